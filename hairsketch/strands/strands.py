@@ -10,8 +10,8 @@ from hairsketch.core.frame import FULL, Box, View
 
 __all__ = ["Strands", "DEFAULT_COLOR", "DEFAULT_WIDTH"]
 
-#: A neutral dark-brown hair color, linear RGB in [0, 1].
-DEFAULT_COLOR = (0.23, 0.15, 0.09)
+#: A neutral dark-brown hair color, linear RGB in [0, 1] (medium brown).
+DEFAULT_COLOR = (0.085, 0.05, 0.028)
 #: Strand width in world units (about 0.1 mm at 0.82 m per unit).
 DEFAULT_WIDTH = 1.2e-4
 

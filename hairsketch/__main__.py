@@ -1,0 +1,5 @@
+import sys
+
+from hairsketch.cli import main
+
+sys.exit(main())

@@ -1,0 +1,184 @@
+"""The ``hairsketch`` command. Each subcommand is a thin wrapper over library calls."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Callable
+
+__all__ = ["main"]
+
+_COMMANDS: dict[str, tuple[str, Callable, Callable]] = {}
+
+
+def command(name: str, help: str):
+    """Register ``fn(args)`` as a subcommand; ``fn.configure(parser)`` adds its options."""
+
+    def wrap(fn):
+        _COMMANDS[name] = (help, fn, getattr(fn, "configure", lambda p: None))
+        return fn
+
+    return wrap
+
+
+def _view(text: str):
+    from hairsketch.core.frame import View
+
+    try:
+        return View.parse(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _load_hair(path: str):
+    from hairsketch.strands.io import load_strands
+
+    return load_strands(path)
+
+
+def _configure_render(p):
+    p.add_argument("file", help="strands file: .obj, .data (USC-HairSalon) or .hair (cyHair)")
+    p.add_argument("--view", type=_view, default="0,0,0", help="yaw,pitch,roll in degrees (default 0,0,0)")
+    p.add_argument("-o", "--out", required=True, help="output PNG")
+    p.add_argument("--size", type=int, default=512, help="image side in pixels (default 512)")
+    p.add_argument("--no-bust", action="store_true", help="draw the strands alone")
+    p.add_argument("--bust", help="a bust mesh (.obj) in the canonical frame instead of the built-in one")
+
+
+@command("render", "draw strands and the bust from any view to a PNG (CPU renderer)")
+def _render(args):
+    from hairsketch.core.bust import Bust
+    from hairsketch.core.images import save_png
+    from hairsketch.core.render import RenderConfig, render
+
+    if not 64 <= args.size <= 4096:
+        raise ValueError(f"--size must be between 64 and 4096 pixels, got {args.size}")
+    strands = _load_hair(args.file)
+    bust = None if args.no_bust else (Bust.from_obj(args.bust) if args.bust else Bust.default())
+    t0 = time.perf_counter()
+    img = render(strands, bust, args.view, RenderConfig(size=args.size))
+    save_png(args.out, img)
+    print(f"{args.out}: {len(strands)} strands, view {args.view.to_dict()}, {time.perf_counter() - t0:.2f} s")
+
+
+_render.configure = _configure_render
+
+
+def _configure_maps(p):
+    p.add_argument("file", help="strands file: .obj, .data or .hair")
+    p.add_argument("--view", type=_view, default="0,0,0", help="yaw,pitch,roll in degrees")
+    p.add_argument("-o", "--out", required=True, help="output PNG: orientation, mask, depth, sketch")
+    p.add_argument("--npz", help="also save the arrays (orientation, mask, depth, sketch_map) as .npz")
+    p.add_argument("--sketch", help="also save the traced sketch as sketch.json")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sketch tracing")
+    p.add_argument("--scale", type=int, default=3, help="pixel zoom of the 128 px maps in the PNG")
+
+
+@command("maps", "the network maps of a hairstyle in a view: orientation, mask, bust depth, traced sketch")
+def _maps(args):
+    import numpy as np
+
+    from hairsketch.core.bust import Bust
+    from hairsketch.core.images import depth_to_rgb, mask_to_rgb, orientation_to_rgb, save_png, side_by_side
+    from hairsketch.core.raster import hair_maps
+    from hairsketch.core.trace import trace_to_sketch
+
+    strands = _load_hair(args.file)
+    bust = Bust.default()
+    maps = hair_maps(strands.rotated(args.view), occluder_z=bust.front_z(args.view))
+    depth = bust.depth_map(args.view)
+    sketch = trace_to_sketch(maps.orientation, maps.mask, args.view, seed=args.seed)
+    sketch_map, _ = sketch.rasterize()
+    sk = orientation_to_rgb(sketch_map)
+    sk[(maps.mask) & ~np.any(sketch_map != 0, axis=0)] = (70, 28, 28)
+    pics = [orientation_to_rgb(maps.orientation, maps.mask), mask_to_rgb(maps.mask), depth_to_rgb(depth), sk]
+    labels = ["orientation", "mask", "bust depth", f"traced sketch ({len(sketch.strokes)} strokes)"]
+    save_png(args.out, side_by_side(pics, labels, scale=args.scale))
+    if args.npz:
+        np.savez_compressed(
+            args.npz, orientation=maps.orientation, mask=maps.mask, depth=depth, sketch_map=sketch_map
+        )
+    if args.sketch:
+        sketch.save(args.sketch)
+    print(f"{args.out}: mask {int(maps.mask.sum())} px, {len(sketch.strokes)} traced strokes")
+
+
+_maps.configure = _configure_maps
+
+
+def _configure_convert(p):
+    p.add_argument("src", help="strands file: .obj, .data or .hair")
+    p.add_argument("dst", help="output strands file: .obj, .data or .hair")
+
+
+@command("convert", "convert a strands file between OBJ, USC .data and cyHair .hair")
+def _convert(args):
+    from hairsketch.strands.io import save_strands
+
+    strands = _load_hair(args.src)
+    save_strands(args.dst, strands)
+    print(f"{args.dst}: {len(strands)} strands, {strands.n_points} points")
+
+
+_convert.configure = _configure_convert
+
+
+def _configure_voxelize(p):
+    p.add_argument("file", help="strands file: .obj, .data or .hair")
+    p.add_argument("-o", "--out", required=True, help="output field: .npz, or .mat (Hair-GAN layout)")
+    p.add_argument("--scale", choices=["full", "half"], default="full", help="volume resolution")
+
+
+@command("voxelize", "the 3D orientation field of a strands file (.npz or Hair-GAN .mat)")
+def _voxelize(args):
+    from hairsketch.core.field import OrientationField
+    from hairsketch.core.frame import box_for
+    from hairsketch.core.raster import voxelize
+
+    strands = _load_hair(args.file)
+    box = box_for(args.scale)
+    field = OrientationField(voxelize(strands, box))
+    if str(args.out).lower().endswith(".mat"):
+        field.to_mat(args.out)
+    else:
+        field.save(args.out)
+    print(f"{args.out}: {int(field.occupancy.sum())} occupied cells of {field.occupancy.size}")
+
+
+_voxelize.configure = _configure_voxelize
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hairsketch", description="Strand-level 3D hair from 2D sketches (DeepSketchHair)."
+    )
+    parser.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
+    for name, (help, fn, configure) in _COMMANDS.items():
+        p = sub.add_parser(name, help=help, description=help)
+        configure(p)
+        p.set_defaults(func=fn)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        args.func(args)
+    except KeyboardInterrupt:
+        print("hairsketch: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as e:
+        if args.debug or os.environ.get("HAIRSKETCH_DEBUG"):
+            raise
+        where = f" ({e.filename})" if isinstance(e, OSError) and getattr(e, "filename", None) else ""
+        msg = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+        print(f"hairsketch {args.command}: error: {msg}{where}", file=sys.stderr)
+        return 2
+    return 0
