@@ -1,0 +1,409 @@
+"""The user's sketch: mask polygons and directed strokes, its file, and its rasterization.
+
+A :class:`Sketch` lives in **pixel** space (see ``frame.py``): ``(u, v)`` with
+the origin at the top-left corner of the image, ``v`` down, over an image of
+``image_size = (W, H)`` pixels that spans the box's x-y face. Strokes run
+root to tip. The file is ``sketch.json`` version 1::
+
+    {"format": "hairsketch.sketch", "version": 1, "image_size": [W, H],
+     "view": {"yaw": 0, "pitch": 0, "roll": 0},
+     "mask": [polygon, ...], "strokes": [polyline, ...]}
+
+Rasterization (:meth:`Sketch.rasterize`) gives the network input: the mask as
+the union of the polygons (each filled by the even-odd rule at pixel centres)
+and the sparse sketch map holding the unit stroke tangent in the image plane's
+world axes (x right, y up) at every pixel a stroke passes through.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hairsketch.core.frame import IMAGE_SIZE, View
+
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "MAX_POINTS",
+    "MAX_IMAGE_SIDE",
+    "COORD_LIMIT",
+    "Sketch",
+    "SketchError",
+    "fill_polygons",
+    "draw_strokes",
+    "mask_to_polygons",
+]
+
+FORMAT = "hairsketch.sketch"
+VERSION = 1
+#: Most points (mask vertices plus stroke vertices) a sketch may hold.
+MAX_POINTS = 100_000
+#: Largest image side a sketch may declare, in pixels.
+MAX_IMAGE_SIDE = 16384
+#: Coordinates must satisfy ``|u| <= COORD_LIMIT * W`` and ``|v| <= COORD_LIMIT * H``.
+COORD_LIMIT = 4.0
+#: Largest step between stroke samples when drawing, in pixels.
+STROKE_STEP = 0.5
+
+_KEYS = {"format", "version", "image_size", "view", "mask", "strokes"}
+
+
+class SketchError(ValueError):
+    """A sketch (file, JSON text or arrays) is malformed; the message says where and how."""
+
+
+@dataclass(frozen=True, eq=False)
+class Sketch:
+    """Mask polygons plus root-to-tip strokes drawn in a view, in pixel coordinates.
+
+    image_size : (W, H) positive ints, the image the coordinates refer to
+    view : the view the sketch was drawn in
+    mask : tuple of (k, 2) float64 polygons, k >= 3 (closed implicitly)
+    strokes : tuple of (m, 2) float64 polylines, m >= 2, root to tip
+
+    Arrays are converted to read-only float64 on construction; use
+    :meth:`equals` to compare (``==`` is identity).
+    """
+
+    image_size: tuple[int, int]
+    view: View = field(default_factory=View)
+    mask: tuple[np.ndarray, ...] = ()
+    strokes: tuple[np.ndarray, ...] = ()
+
+    def __post_init__(self):
+        size = _check_size(self.image_size, "Sketch")
+        if not isinstance(self.view, View):
+            raise SketchError(f"Sketch: view must be a View, got {type(self.view).__name__}")
+        mask = _as_arrays(self.mask, "mask", "Sketch")
+        strokes = _as_arrays(self.strokes, "strokes", "Sketch")
+        _check_arrays(mask, strokes, size, "Sketch")
+        object.__setattr__(self, "image_size", size)
+        object.__setattr__(self, "mask", mask)
+        object.__setattr__(self, "strokes", strokes)
+
+    # -- files -------------------------------------------------------------
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Sketch:
+        """Read a sketch.json file; raises :class:`SketchError` naming the file and problem."""
+        path = Path(path)
+        try:
+            raw = path.read_bytes()
+        except OSError as e:
+            raise SketchError(f"{path}: cannot read the sketch file ({e.strerror or e})") from None
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise SketchError(f"{path}: not a sketch file (not UTF-8 text)") from None
+        return cls.from_json(text, source=str(path))
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write sketch.json atomically (a temporary file in the same folder, then ``os.replace``)."""
+        path = Path(path)
+        text = self.to_json()
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    def to_dict(self) -> dict:
+        """The JSON-ready mapping of sketch.json v1 (floats round-trip exactly)."""
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "image_size": [int(self.image_size[0]), int(self.image_size[1])],
+            "view": self.view.to_dict(),
+            "mask": [p.tolist() for p in self.mask],
+            "strokes": [s.tolist() for s in self.strokes],
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), separators=(",", ":"))
+
+    @classmethod
+    def from_json(cls, text: str, source: str = "sketch JSON") -> Sketch:
+        """Parse sketch.json text; ``source`` names the origin in error messages."""
+        try:
+            data = json.loads(text)
+        except (json.JSONDecodeError, RecursionError) as e:
+            raise SketchError(f"{source}: not a sketch file (not valid JSON: {e})") from None
+        return cls.from_dict(data, source)
+
+    @classmethod
+    def from_dict(cls, data, source: str = "sketch") -> Sketch:
+        """Check and convert a decoded sketch.json mapping."""
+        if not isinstance(data, dict):
+            raise SketchError(f"{source}: not a sketch file (top level is not a JSON object)")
+        if data.get("format") != FORMAT:
+            raise SketchError(
+                f"{source}: not a sketch file (format is {data.get('format')!r}, expected {FORMAT!r})"
+            )
+        version = data.get("version")
+        if isinstance(version, bool) or not isinstance(version, int):
+            raise SketchError(f"{source}: unsupported sketch version {version!r} (expected {VERSION})")
+        if version > VERSION:
+            raise SketchError(
+                f"{source}: sketch version {version} was written by a newer hairsketch "
+                f"(this one reads version {VERSION}); please upgrade hairsketch"
+            )
+        if version != VERSION:
+            raise SketchError(f"{source}: unsupported sketch version {version} (expected {VERSION})")
+        missing, extra = _KEYS - set(data), set(data) - _KEYS
+        if missing:
+            raise SketchError(f"{source}: missing keys {sorted(missing)}")
+        if extra:
+            raise SketchError(f"{source}: unknown keys {sorted(extra)}")
+        size = _check_size(data["image_size"], source)
+        try:
+            view = View.from_dict(data["view"])
+        except ValueError as e:
+            raise SketchError(f"{source}: view: {e}") from None
+        mask = _parse_lists(data["mask"], "mask", source)
+        strokes = _parse_lists(data["strokes"], "strokes", source)
+        _check_arrays(mask, strokes, size, source)
+        return cls(size, view, mask, strokes)
+
+    # -- derived -------------------------------------------------------------
+    def equals(self, other: Sketch) -> bool:
+        """Exact equality of size, view and every coordinate."""
+        return (
+            self.image_size == other.image_size
+            and self.view == other.view
+            and len(self.mask) == len(other.mask)
+            and len(self.strokes) == len(other.strokes)
+            and all(np.array_equal(a, b) for a, b in zip(self.mask, other.mask, strict=True))
+            and all(np.array_equal(a, b) for a, b in zip(self.strokes, other.strokes, strict=True))
+        )
+
+    def scaled_to(self, size: int | tuple[int, int]) -> Sketch:
+        """The same sketch in an image of ``size`` (side, or ``(W, H)``) covering the same extent.
+
+        Coordinates scale by ``(W' / W, H' / H)``: the app draws on e.g. 512 px,
+        the networks read 128 px.
+        """
+        new = _check_size((size, size) if isinstance(size, (int, np.integer)) else size, "scaled_to")
+        s = np.array([new[0] / self.image_size[0], new[1] / self.image_size[1]])
+        if np.all(s == 1.0):
+            return self
+        return Sketch(new, self.view, tuple(p * s for p in self.mask), tuple(p * s for p in self.strokes))
+
+    def with_strokes(self, strokes) -> Sketch:
+        return Sketch(self.image_size, self.view, self.mask, tuple(strokes))
+
+    def rasterize(self, size: int = IMAGE_SIZE) -> tuple[np.ndarray, np.ndarray]:
+        """The network input at ``size`` x ``size`` pixels.
+
+        returns : sketch_map (2, size, size) float32, unit world (x, y-up) stroke
+            tangents on the stroke pixels, 0 elsewhere; mask (size, size) bool
+        """
+        s = self.scaled_to(size)
+        shape = (size, size)
+        return draw_strokes(s.strokes, shape), fill_polygons(s.mask, shape)
+
+
+# -- rasterization kernels ---------------------------------------------------
+def fill_polygons(polygons, shape: tuple[int, int]) -> np.ndarray:
+    """Union of polygons, each filled by the even-odd rule at pixel centres.
+
+    polygons : sequence of (k, 2) float pixel (u, v) polygons, closed implicitly
+    shape : (H, W)
+    returns : (H, W) bool
+
+    A scanline fill: each edge crosses the rows whose centre ``v = r + 0.5``
+    lies in ``[v_min, v_max)`` (half open, so a shared vertex counts once); a
+    pixel is inside when an odd number of crossings lie to the right of its
+    centre.
+    """
+    H, W = int(shape[0]), int(shape[1])
+    out = np.zeros((H, W), dtype=bool)
+    for poly in polygons:
+        p = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+        if len(p) < 3:
+            continue
+        a, b = p, np.roll(p, -1, axis=0)
+        ylo, yhi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+        r0 = np.clip(np.ceil(ylo - 0.5), 0, H).astype(np.int64)
+        r1 = np.clip(np.ceil(yhi - 0.5), 0, H).astype(np.int64)  # exclusive
+        n = np.maximum(r1 - r0, 0)
+        if n.sum() == 0:
+            continue
+        e = np.repeat(np.arange(len(p)), n)
+        row = r0[e] + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+        yc = row + 0.5
+        t = (yc - a[e, 1]) / (b[e, 1] - a[e, 1])  # rows only exist where the edge is not horizontal
+        xi = a[e, 0] + t * (b[e, 0] - a[e, 0])
+        left = np.clip(np.ceil(xi - 0.5), 0, W).astype(np.int64)  # centres strictly left of xi
+        hist = np.bincount(row * (W + 1) + left, minlength=H * (W + 1)).reshape(H, W + 1)
+        right_of = np.cumsum(hist[:, ::-1], axis=1)[:, ::-1]  # crossings at index >= j
+        out |= (right_of[:, 1:] & 1).astype(bool)
+    return out
+
+
+def draw_strokes(strokes, shape: tuple[int, int]) -> np.ndarray:
+    """Sparse sketch map: unit stroke tangents on the pixels the strokes pass through.
+
+    strokes : sequence of (m, 2) float pixel polylines, root to tip
+    shape : (H, W)
+    returns : (2, H, W) float32, world (x right, y up) tangent; 0 off the strokes
+
+    Each segment is sampled at steps of at most 0.5 px, exactly one pixel per
+    sample (no anti-aliasing). Where samples share a pixel the later one wins:
+    a later stroke over an earlier one, and within a stroke a later segment.
+    Zero-length segments draw nothing.
+    """
+    H, W = int(shape[0]), int(shape[1])
+    out = np.zeros((2, H, W), dtype=np.float32)
+    segs = [np.stack([s[:-1], s[1:]], axis=1) for s in (np.asarray(x, np.float64) for x in strokes)]
+    segs = [s for s in segs if len(s)]
+    if not segs:
+        return out
+    seg = np.concatenate(segs)  # (n, 2 ends, 2), in drawing order
+    d = seg[:, 1] - seg[:, 0]
+    length = np.linalg.norm(d, axis=1)
+    keep = length > 0
+    seg, d, length = seg[keep], d[keep], length[keep]
+    t0, t1 = _clip_segments(seg[:, 0], d, W, H)
+    vis = t1 > t0
+    seg, d, length, t0, t1 = seg[vis], d[vis], length[vis], t0[vis], t1[vis]
+    if len(seg) == 0:
+        return out
+    k = np.maximum(np.ceil((t1 - t0) * length / STROKE_STEP).astype(np.int64), 1) + 1
+    i = np.repeat(np.arange(len(seg)), k)
+    j = np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)
+    t = t0[i] + (t1 - t0)[i] * (j / (k - 1)[i])
+    q = seg[i, 0] + t[:, None] * d[i]
+    c = np.floor(q[:, 0]).astype(np.int64)
+    r = np.floor(q[:, 1]).astype(np.int64)
+    ok = (c >= 0) & (c < W) & (r >= 0) & (r < H)
+    lin, src = (r * W + c)[ok], i[ok]
+    _, first_rev = np.unique(lin[::-1], return_index=True)
+    last = len(lin) - 1 - first_rev  # the last sample on each pixel
+    tang = d / length[:, None]
+    out[0].reshape(-1)[lin[last]] = tang[src[last], 0]
+    out[1].reshape(-1)[lin[last]] = 0.0 - tang[src[last], 1]  # pixel v down -> world y up; no -0.0
+    return out
+
+
+def mask_to_polygons(mask: np.ndarray) -> tuple[np.ndarray, ...]:
+    """An exact polygon cover of a binary mask: one rectangle per horizontal run of pixels.
+
+    mask : (H, W) bool
+    returns : tuple of (4, 2) float64 rectangles; :func:`fill_polygons` of them
+        at the same shape reproduces ``mask`` exactly
+    """
+    m = np.asarray(mask, dtype=bool)
+    padded = np.pad(m, ((0, 0), (1, 1)))
+    dm = np.diff(padded.astype(np.int8), axis=1)
+    rs, cs = np.nonzero(dm == 1)
+    re, ce = np.nonzero(dm == -1)  # row-major order pairs starts with ends
+    rs, cs, ce = rs.astype(np.float64), cs.astype(np.float64), ce.astype(np.float64)
+    rects = np.stack(
+        [np.stack([cs, rs], 1), np.stack([ce, rs], 1), np.stack([ce, rs + 1], 1), np.stack([cs, rs + 1], 1)],
+        axis=1,
+    )
+    return tuple(rects)
+
+
+def _clip_segments(p0: np.ndarray, d: np.ndarray, W: int, H: int) -> tuple[np.ndarray, np.ndarray]:
+    """Liang-Barsky: parameter range ``[t0, t1]`` of ``p0 + t d`` inside ``[0, W] x [0, H]``."""
+    t0, t1 = np.zeros(len(p0)), np.ones(len(p0))
+    for axis, hi in ((0, W), (1, H)):
+        x, dx = p0[:, axis], d[:, axis]
+        moving = dx != 0
+        safe = np.where(moving, dx, 1.0)
+        ta, tb = (0.0 - x) / safe, (hi - x) / safe
+        lo, up = np.minimum(ta, tb), np.maximum(ta, tb)
+        t0 = np.where(moving, np.maximum(t0, lo), t0)
+        t1 = np.where(moving, np.minimum(t1, up), t1)
+        outside = ~moving & ((x < 0) | (x > hi))
+        t1 = np.where(outside, -1.0, t1)
+    return t0, t1
+
+
+# -- validation -----------------------------------------------------------------
+def _check_size(size, source: str) -> tuple[int, int]:
+    ok = isinstance(size, (list, tuple)) and len(size) == 2
+    ok = ok and all(isinstance(x, (int, np.integer)) and not isinstance(x, bool) for x in size)
+    if not ok or not all(0 < int(x) <= MAX_IMAGE_SIDE for x in size):
+        raise SketchError(
+            f"{source}: image_size must be two positive integers [W, H] "
+            f"(at most {MAX_IMAGE_SIDE}), got {size!r}"
+        )
+    return (int(size[0]), int(size[1]))
+
+
+def _parse_lists(items, key: str, source: str) -> tuple[np.ndarray, ...]:
+    """Check the JSON structure of ``mask`` or ``strokes`` point by point, then convert."""
+    what = "polygon" if key == "mask" else "stroke"
+    if not isinstance(items, list):
+        raise SketchError(f"{source}: {key} must be a list of {what}s, got {type(items).__name__}")
+    total = 0
+    for i, poly in enumerate(items):
+        if not isinstance(poly, list):
+            raise SketchError(f"{source}: {key}[{i}] must be a list of [x, y] points")
+        total += len(poly)
+    if total > MAX_POINTS:
+        raise SketchError(f"{source}: {key} has {total} points, more than the limit of {MAX_POINTS}")
+    out = []
+    for i, poly in enumerate(items):
+        for j, pt in enumerate(poly):
+            if not (
+                isinstance(pt, list)
+                and len(pt) == 2
+                and all(type(x) in (int, float) and math.isfinite(x) for x in pt)
+            ):
+                raise SketchError(f"{source}: {key}[{i}][{j}] is not two finite numbers [x, y]: {pt!r}")
+        out.append(np.array(poly, dtype=np.float64).reshape(-1, 2))
+    return tuple(out)
+
+
+def _as_arrays(items, key: str, source: str) -> tuple[np.ndarray, ...]:
+    if isinstance(items, np.ndarray) or not isinstance(items, (list, tuple)):
+        raise SketchError(f"{source}: {key} must be a sequence of (n, 2) arrays")
+    out = []
+    for i, a in enumerate(items):
+        try:
+            a = np.array(a, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise SketchError(f"{source}: {key}[{i}] is not an array of numbers") from None
+        if a.ndim != 2 or a.shape[1] != 2:
+            raise SketchError(f"{source}: {key}[{i}] must have shape (n, 2), got {a.shape}")
+        a.flags.writeable = False
+        out.append(a)
+    return tuple(out)
+
+
+def _check_arrays(mask, strokes, size: tuple[int, int], source: str) -> None:
+    total = sum(len(p) for p in mask) + sum(len(s) for s in strokes)
+    if total > MAX_POINTS:
+        raise SketchError(f"{source}: {total} points in all, more than the limit of {MAX_POINTS}")
+    lim = COORD_LIMIT * np.array(size, dtype=np.float64)
+    for key, items, need in (("mask", mask, 3), ("strokes", strokes, 2)):
+        what = "a mask polygon" if key == "mask" else "a stroke"
+        for i, a in enumerate(items):
+            if len(a) < need:
+                raise SketchError(f"{source}: {key}[{i}] has {len(a)} point(s); {what} needs at least {need}")
+            bad = ~np.all(np.isfinite(a), axis=1)
+            if bad.any():
+                j = int(np.argmax(bad))
+                raise SketchError(f"{source}: {key}[{i}][{j}] is not two finite numbers: {a[j].tolist()}")
+            far = np.any(np.abs(a) > lim, axis=1)
+            if far.any():
+                j = int(np.argmax(far))
+                raise SketchError(
+                    f"{source}: {key}[{i}][{j}] = {a[j].tolist()} lies absurdly far outside the "
+                    f"{size[0]} x {size[1]} image (limit {COORD_LIMIT:g} x the image size)"
+                )
