@@ -256,3 +256,17 @@ class View:
         if not all(np.isfinite(vals)):
             raise ValueError(f"view angles must be finite, got {text!r}")
         return cls(*vals)
+
+
+def pixel_to_world_dirs(dirs: np.ndarray) -> np.ndarray:
+    """2D directions from pixel axes ``(du, dv)`` (v down) to world ``(x, y)`` (y up).
+
+    dirs : (..., 2) float; returns (..., 2) float64. Zero stays +0.0.
+    """
+    d = np.asarray(dirs, dtype=np.float64)
+    return np.stack([d[..., 0], 0.0 - d[..., 1]], axis=-1)
+
+
+def world_to_pixel_dirs(dirs: np.ndarray) -> np.ndarray:
+    """2D directions from world ``(x, y)`` (y up) to pixel axes ``(du, dv)`` (v down)."""
+    return pixel_to_world_dirs(dirs)

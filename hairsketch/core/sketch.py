@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hairsketch.core.frame import IMAGE_SIZE, View
+from hairsketch.core.frame import IMAGE_SIZE, View, pixel_to_world_dirs
 
 __all__ = [
     "FORMAT",
@@ -291,9 +291,9 @@ def draw_strokes(strokes, shape: tuple[int, int]) -> np.ndarray:
     lin, src = (r * W + c)[ok], i[ok]
     _, first_rev = np.unique(lin[::-1], return_index=True)
     last = len(lin) - 1 - first_rev  # the last sample on each pixel
-    tang = d / length[:, None]
+    tang = pixel_to_world_dirs(d / length[:, None])
     out[0].reshape(-1)[lin[last]] = tang[src[last], 0]
-    out[1].reshape(-1)[lin[last]] = 0.0 - tang[src[last], 1]  # pixel v down -> world y up; no -0.0
+    out[1].reshape(-1)[lin[last]] = tang[src[last], 1]
     return out
 
 

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View
+from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, world_to_pixel_dirs
 from hairsketch.core.sketch import Sketch, mask_to_polygons
 from hairsketch.strands.strands import Strands
 
@@ -124,7 +124,7 @@ def trace_sketch(
     if not valid.any() or config.n_strokes == 0 or config.max_strokes == 0:
         return []
     safe = np.where(norm > 1e-6, norm, 1.0)
-    dirs = np.stack([o[0] / safe, -o[1] / safe], axis=-1).reshape(-1, 2)  # pixel axes (du, dv)
+    dirs = world_to_pixel_dirs(np.stack([o[0] / safe, o[1] / safe], axis=-1)).reshape(-1, 2)
     seeds = _stratified_seeds(valid, (H, W), config.candidates, rng)
     pts, count = _trace_candidates(dirs, valid, (H, W), seeds, config)
     pts = _smooth(pts, count, valid, W, config.smooth_iterations)
