@@ -29,7 +29,7 @@ class RenderConfig:
     """Lines are drawn at ``size * supersample`` and box filtered down."""
     background: tuple[float, float, float] = (0.035, 0.04, 0.05)
     """Linear RGB behind everything."""
-    bust_color: tuple[float, float, float] = (0.74, 0.70, 0.66)
+    bust_color: tuple[float, float, float] = (0.42, 0.40, 0.38)
     """Albedo of the bust."""
     light: tuple[float, float, float] = (0.35, 0.75, 0.55)
     """Direction toward the key light, in view space (camera looks along -z)."""
@@ -45,6 +45,8 @@ class RenderConfig:
     """Per-strand random brightness variation (fraction)."""
     tip_lighten: float = 0.18
     """Root-to-tip gradient: tips are this much lighter."""
+    scalp_tint: float = 0.8
+    """How far the bust's scalp takes the hair's mean color (hides gaps between roots)."""
 
 
 def render(
@@ -67,7 +69,10 @@ def render(
     light = np.asarray(config.light, np.float64)
     light /= np.linalg.norm(light)
     if bust is not None:
-        _draw_bust(rgb, zbuf, bust, view, config, box, light)
+        hair_color = None
+        if strands is not None and len(strands) and config.scalp_tint > 0:
+            hair_color = strands.colors.mean(axis=0)
+        _draw_bust(rgb, zbuf, bust, view, config, box, light, hair_color)
     if strands is not None and len(strands):
         _draw_hair(rgb, zbuf, strands.rotated(view, box), config, box, light)
     f = config.supersample
@@ -80,7 +85,7 @@ def _background(s: int, color) -> np.ndarray:
     return np.asarray(color, np.float32)[None, None, :] * ramp
 
 
-def _draw_bust(rgb, zbuf, bust, view, config, box, light):
+def _draw_bust(rgb, zbuf, bust, view, config, box, light, hair_color=None):
     from hairsketch.core.zbuffer import rasterize_mesh
 
     verts = view.apply(np.asarray(bust.vertices, np.float64), box)
@@ -97,7 +102,14 @@ def _draw_bust(rgb, zbuf, bust, view, config, box, light):
     fill /= np.linalg.norm(fill)
     lam = 0.22 + 0.7 * np.clip(n @ light, 0, None) + 0.18 * np.clip(n @ fill, 0, None)
     rim = 0.12 * (1.0 - np.clip(n[:, 2], 0, 1)) ** 3
-    rgb[hit] = (np.asarray(config.bust_color, np.float32) * lam[:, None] + rim[:, None]).astype(np.float32)
+    albedo = np.broadcast_to(np.asarray(config.bust_color, np.float64), (lam.size, 3))
+    if hair_color is not None and hasattr(bust, "is_scalp"):
+        xy = box.pixel_centers(rgb.shape[0])[hit]
+        world = view.unapply(np.column_stack([xy, z[hit]]), box)
+        scalp = np.asarray(bust.is_scalp(world), bool)
+        tint = np.asarray(hair_color, np.float64) * 0.6
+        albedo = np.where(scalp[:, None], albedo + config.scalp_tint * (tint - albedo), albedo)
+    rgb[hit] = (albedo * lam[:, None] + rim[:, None]).astype(np.float32)
     zbuf[hit] = z[hit]
 
 
