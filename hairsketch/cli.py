@@ -13,11 +13,11 @@ __all__ = ["main"]
 _COMMANDS: dict[str, tuple[str, Callable, Callable]] = {}
 
 
-def command(name: str, help: str):
-    """Register ``fn(args)`` as a subcommand; ``fn.configure(parser)`` adds its options."""
+def command(name: str, help: str, configure: Callable = lambda parser: None):
+    """Register ``fn(args)`` as a subcommand; ``configure(parser)`` adds its options."""
 
     def wrap(fn):
-        _COMMANDS[name] = (help, fn, getattr(fn, "configure", lambda p: None))
+        _COMMANDS[name] = (help, fn, configure)
         return fn
 
     return wrap
@@ -47,7 +47,7 @@ def _configure_render(p):
     p.add_argument("--bust", help="a bust mesh (.obj) in the canonical frame instead of the built-in one")
 
 
-@command("render", "draw strands and the bust from any view to a PNG (CPU renderer)")
+@command("render", "draw strands and the bust from any view to a PNG (CPU renderer)", _configure_render)
 def _render(args):
     from hairsketch.core.bust import Bust
     from hairsketch.core.images import save_png
@@ -63,9 +63,6 @@ def _render(args):
     print(f"{args.out}: {len(strands)} strands, view {args.view.to_dict()}, {time.perf_counter() - t0:.2f} s")
 
 
-_render.configure = _configure_render
-
-
 def _configure_maps(p):
     p.add_argument("file", help="strands file: .obj, .data or .hair")
     p.add_argument("--view", type=_view, default="0,0,0", help="yaw,pitch,roll in degrees")
@@ -76,7 +73,11 @@ def _configure_maps(p):
     p.add_argument("--scale", type=int, default=3, help="pixel zoom of the 128 px maps in the PNG")
 
 
-@command("maps", "the network maps of a hairstyle in a view: orientation, mask, bust depth, traced sketch")
+@command(
+    "maps",
+    "the network maps of a hairstyle in a view: orientation, mask, bust depth, traced sketch",
+    _configure_maps,
+)
 def _maps(args):
     import numpy as np
 
@@ -89,7 +90,7 @@ def _maps(args):
     bust = Bust.default()
     maps = hair_maps(strands.rotated(args.view), occluder_z=bust.front_z(args.view))
     depth = bust.depth_map(args.view)
-    sketch = trace_to_sketch(maps.orientation, maps.mask, args.view, seed=args.seed)
+    sketch = trace_to_sketch(maps.orientation, maps.mask, args.view, rng=args.seed)
     sketch_map, _ = sketch.rasterize()
     sk = orientation_to_rgb(sketch_map)
     sk[(maps.mask) & ~np.any(sketch_map != 0, axis=0)] = (70, 28, 28)
@@ -105,15 +106,12 @@ def _maps(args):
     print(f"{args.out}: mask {int(maps.mask.sum())} px, {len(sketch.strokes)} traced strokes")
 
 
-_maps.configure = _configure_maps
-
-
 def _configure_convert(p):
     p.add_argument("src", help="strands file: .obj, .data or .hair")
     p.add_argument("dst", help="output strands file: .obj, .data or .hair")
 
 
-@command("convert", "convert a strands file between OBJ, USC .data and cyHair .hair")
+@command("convert", "convert a strands file between OBJ, USC .data and cyHair .hair", _configure_convert)
 def _convert(args):
     from hairsketch.strands.io import save_strands
 
@@ -122,16 +120,15 @@ def _convert(args):
     print(f"{args.dst}: {len(strands)} strands, {strands.n_points} points")
 
 
-_convert.configure = _configure_convert
-
-
 def _configure_voxelize(p):
     p.add_argument("file", help="strands file: .obj, .data or .hair")
     p.add_argument("-o", "--out", required=True, help="output field: .npz, or .mat (Hair-GAN layout)")
     p.add_argument("--scale", choices=["full", "half"], default="full", help="volume resolution")
 
 
-@command("voxelize", "the 3D orientation field of a strands file (.npz or Hair-GAN .mat)")
+@command(
+    "voxelize", "the 3D orientation field of a strands file (.npz or Hair-GAN .mat)", _configure_voxelize
+)
 def _voxelize(args):
     from hairsketch.core.field import OrientationField
     from hairsketch.core.frame import box_for
@@ -147,7 +144,58 @@ def _voxelize(args):
     print(f"{args.out}: {int(field.occupancy.sum())} occupied cells of {field.occupancy.size}")
 
 
-_voxelize.configure = _configure_voxelize
+def _configure_data(p):
+    sub = p.add_subparsers(dest="data_command", metavar="ACTION", required=True)
+    b = sub.add_parser("build", help="build (or resume) a training dataset, with a progress bar")
+    b.add_argument("--out", required=True, help="dataset folder (created; an existing build resumes)")
+    b.add_argument("--styles", type=int, default=660, help="number of hairstyles (default 660)")
+    b.add_argument("--views", type=int, default=8, help="views per style; view 0 is the front (default 8)")
+    b.add_argument(
+        "--scale", choices=["full", "half"], default="half", help="field resolution (default half)"
+    )
+    b.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    b.add_argument("--strands", type=int, default=10000, help="strands per procedural style (default 10000)")
+    b.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes (default 2)")
+    b.add_argument("--from-data", help="a folder of USC-HairSalon .data hairstyles to use instead")
+    s = sub.add_parser("stats", help="counts per family and split; strand length and occupancy histograms")
+    s.add_argument("dir", help="dataset folder")
+    w = sub.add_parser("show", help="draw one sample's maps to a PNG")
+    w.add_argument("dir", help="dataset folder")
+    w.add_argument("--index", type=int, default=0, help="sample index (default 0)")
+    w.add_argument("-o", "--out", required=True, help="output PNG")
+
+
+@command("data", "training data: build a dataset, print its statistics, show a sample", _configure_data)
+def _data(args):
+    from hairsketch.dataset.build import BuildConfig, build_dataset
+    from hairsketch.dataset.reader import Dataset, dataset_stats, format_stats, sample_picture
+    from hairsketch.dataset.samples import SampleConfig
+
+    if args.data_command == "build":
+        if args.styles < 1 or args.views < 1 or args.strands < 1 or args.workers < 1:
+            raise ValueError("--styles, --views, --strands and --workers must be positive")
+        config = BuildConfig(
+            styles=args.styles,
+            scale=args.scale,
+            seed=args.seed,
+            n_strands=args.strands,
+            from_data=args.from_data,
+            sample=SampleConfig(views=args.views),
+        )
+        t0 = time.perf_counter()
+        m = build_dataset(args.out, config, workers=args.workers)
+        print(
+            f"{args.out}: {len(m['samples'])} samples, {m['style_splits']} styles per split, "
+            f"{time.perf_counter() - t0:.0f} s"
+        )
+    elif args.data_command == "stats":
+        print(format_stats(dataset_stats(args.dir)))
+    else:
+        from hairsketch.core.images import save_png
+
+        ds = Dataset(args.dir)
+        save_png(args.out, sample_picture(ds[args.index]))
+        print(f"{args.out}: sample {args.index} of {len(ds)}")
 
 
 def build_parser() -> argparse.ArgumentParser:

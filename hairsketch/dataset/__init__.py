@@ -1,0 +1,1 @@
+"""Training data: procedural (or USC-HairSalon) hairstyles rendered into network samples."""

@@ -1,0 +1,113 @@
+import json
+
+import numpy as np
+import pytest
+
+from hairsketch.dataset import build as build_mod
+from hairsketch.dataset.build import BuildConfig, DatasetError, build_dataset, plan_styles, split_of
+from hairsketch.dataset.reader import Dataset, dataset_stats, format_stats, sample_picture
+from hairsketch.dataset.samples import SampleConfig
+
+TINY = BuildConfig(
+    styles=3, scale="half", n_strands=300, n_vertices=30, styles_per_shard=1, sample=SampleConfig(views=2)
+)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds")
+    build_dataset(out, TINY, workers=1, progress=False)
+    return out
+
+
+def test_samples_have_the_documented_arrays(built):
+    ds = Dataset(built)
+    assert len(ds) == 6
+    s = ds[1]
+    assert s["orientation"].shape == (2, 128, 128) and s["sketch"].shape == (2, 128, 128)
+    assert s["mask"].dtype == np.bool_ and s["mask"].any()
+    assert s["field"].shape == (3, 48, 64, 64)
+    assert s["depth"].max() <= 1 and (s["depth"] > 0).any()
+    # sketches lie on hair: traced strokes inside the mask
+    on = np.any(s["sketch"] != 0, axis=0)
+    assert on.any() and on[s["mask"]].sum() == on.sum()
+    assert s["record"]["view_index"] == 1 and ds[0]["record"]["view"] == {
+        "yaw": 0.0,
+        "pitch": 0.0,
+        "roll": 0.0,
+    }
+    with pytest.raises(IndexError):
+        ds[6]
+
+
+def test_build_is_reproducible_and_resumes(built, tmp_path):
+    out = tmp_path / "again"
+    calls = []
+    real = build_mod.build_shard
+
+    def flaky(o, j, styles, config):
+        calls.append(j)
+        if j == 1 and calls.count(1) == 1:
+            raise KeyboardInterrupt  # stopped mid-build
+        return real(o, j, styles, config)
+
+    build_mod.build_shard = flaky
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            build_dataset(out, TINY, workers=1, progress=False)
+        assert (out / "shard_00000.json").exists() and not (out / "shard_00001.json").exists()
+        assert not list(out.glob(".*tmp"))  # nothing half-written
+        m = build_dataset(out, TINY, workers=1, progress=False)
+    finally:
+        build_mod.build_shard = real
+    assert calls == [0, 1, 1, 2]  # shard 0 was not rebuilt
+    assert m["complete"] and len(m["samples"]) == 6
+    for name in ("shard_00000.npz", "shard_00002.npz"):
+        a, b = np.load(built / name), np.load(out / name)
+        for k in a.files:
+            np.testing.assert_array_equal(a[k], b[k])
+
+
+def test_other_settings_in_the_same_folder_are_refused(built):
+    with pytest.raises(DatasetError, match="other settings"):
+        build_dataset(built, BuildConfig(**{**TINY.to_dict(), "seed": 5, "sample": SampleConfig(views=2)}))
+
+
+def test_splits_are_by_style_and_fixed():
+    plan = plan_styles(BuildConfig(styles=660))
+    by_style = {p["style"]: p["split"] for p in plan}
+    n_test = sum(s == "test" for s in by_style.values())
+    assert 0.09 <= n_test / 660 <= 0.11, n_test
+    families = {p["family"] for p in plan if p["split"] == "test"}
+    assert len(families) == len({p["family"] for p in plan})  # every family is tested
+    assert [split_of(k) for k in range(20)].count("test") == 2
+    assert plan_styles(BuildConfig(styles=660)) == plan
+
+
+def test_stats_and_picture(built):
+    st = dataset_stats(built)
+    assert st["samples"] == 6 and st["styles"] == 3
+    text = format_stats(st)
+    assert "family" in text and "occupancy" in text
+    img = sample_picture(Dataset(built)[0], scale=1)
+    assert img.ndim == 3 and img.shape[2] == 3 and img.std() > 5
+
+
+def test_from_data_builds_from_usc_files(tmp_path):
+    from hairsketch.strands.io import write_data
+    from hairsketch.strands.styles import generate_style
+
+    src = tmp_path / "usc"
+    src.mkdir()
+    for k, fam in enumerate(["bob", "long_straight"]):
+        strands, _ = generate_style(fam, k, 300, 30)
+        write_data(src / f"strands{k:05d}.data", strands)
+    cfg = BuildConfig(
+        styles=0, scale="half", from_data=str(src), styles_per_shard=2, sample=SampleConfig(views=2)
+    )
+    m = build_dataset(tmp_path / "ds", cfg, workers=1, progress=False)
+    assert len(m["samples"]) == 4 and {s["family"] for s in m["samples"]} == {"usc"}
+    assert json.loads((tmp_path / "ds" / "manifest.json").read_text())["complete"]
+    assert Dataset(tmp_path / "ds")[2]["mask"].any()
+    with pytest.raises(DatasetError, match="no .data files"):
+        plan_styles(BuildConfig(from_data=str(tmp_path)))
