@@ -149,7 +149,7 @@ def _configure_data(p):
     b = sub.add_parser("build", help="build (or resume) a training dataset, with a progress bar")
     b.add_argument("--out", required=True, help="dataset folder (created; an existing build resumes)")
     b.add_argument("--styles", type=int, default=660, help="number of hairstyles (default 660)")
-    b.add_argument("--views", type=int, default=8, help="views per style; view 0 is the front (default 8)")
+    b.add_argument("--views", type=int, default=6, help="views per style; view 0 is the front (default 6)")
     b.add_argument(
         "--scale", choices=["full", "half"], default="half", help="field resolution (default half)"
     )
