@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from hairsketch.core.frame import FULL, HALF, Box, box_for_grid
+from hairsketch.fileio import atomic_write
 
 __all__ = [
     "FORMAT",
@@ -222,8 +223,12 @@ class OrientationField:
     # -- .npz ------------------------------------------------------------
     def save(self, path) -> None:
         """Write ``path`` as .npz (format tag, version, data), exactly as given."""
-        with open(path, "wb") as f:
-            np.savez_compressed(f, format=np.array(FORMAT), version=np.array(VERSION), data=self.data)
+        atomic_write(
+            path,
+            lambda f: np.savez_compressed(
+                f, format=np.array(FORMAT), version=np.array(VERSION), data=self.data
+            ),
+        )
 
     @classmethod
     def load(cls, path) -> OrientationField:
@@ -259,8 +264,9 @@ class OrientationField:
         _, D, H, W = self.data.shape
         # Ori[h, w, c * D + k] = data[c, D - 1 - k, h, w]
         ori = self.data[:, ::-1].transpose(2, 3, 0, 1).reshape(H, W, 3 * D)
-        with open(path, "wb") as f:
-            scipy.io.savemat(f, {"Ori": np.ascontiguousarray(ori)}, do_compression=True)
+        atomic_write(
+            path, lambda f: scipy.io.savemat(f, {"Ori": np.ascontiguousarray(ori)}, do_compression=True)
+        )
 
     @classmethod
     def from_mat(cls, path) -> OrientationField:

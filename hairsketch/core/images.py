@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from hairsketch.fileio import atomic_write
 
 __all__ = [
     "orientation_to_rgb",
@@ -81,16 +82,7 @@ def save_png(path: str | os.PathLike, image: np.ndarray) -> Path:
     if a.dtype != np.uint8:
         raise ValueError(f"save_png needs uint8 pixels, got {a.dtype}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            Image.fromarray(a).save(f, format="PNG")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_write(path, lambda f: Image.fromarray(a).save(f, format="PNG"))
 
 
 def load_rgb(path: str | os.PathLike) -> np.ndarray:

@@ -20,13 +20,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from hairsketch.core.frame import IMAGE_SIZE, View, pixel_to_world_dirs
+from hairsketch.fileio import atomic_write
 
 __all__ = [
     "FORMAT",
@@ -105,19 +105,7 @@ class Sketch:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write sketch.json atomically (a temporary file in the same folder, then ``os.replace``)."""
-        path = Path(path)
-        text = self.to_json()
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write(path, self.to_json().encode("utf-8"))
 
     def to_dict(self) -> dict:
         """The JSON-ready mapping of sketch.json v1 (floats round-trip exactly)."""

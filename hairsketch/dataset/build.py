@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 
 from hairsketch.core.frame import box_for
 from hairsketch.dataset.samples import SampleConfig, make_samples, random_views
+from hairsketch.fileio import atomic_write
 
 __all__ = ["BuildConfig", "DatasetError", "plan_styles", "build_dataset", "load_manifest", "split_of"]
 
@@ -161,23 +161,9 @@ def build_shard(out: Path, j: int, styles: list[dict], config: BuildConfig) -> i
             )
     npz, rec_path = _shard_paths(out, j)
     stacked = {k: np.concatenate(v) for k, v in arrays.items()}
-    _atomic_write(npz, lambda f: np.savez_compressed(f, **stacked))
-    _atomic_write(rec_path, lambda f: f.write(json.dumps(records).encode()))
+    atomic_write(npz, lambda f: np.savez_compressed(f, **stacked))
+    atomic_write(rec_path, lambda f: f.write(json.dumps(records).encode()))
     return len(records)
-
-
-def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _worker(job):
@@ -276,7 +262,7 @@ def finalize(out: Path) -> dict:
 
 
 def _write_json(path: Path, obj) -> None:
-    _atomic_write(path, lambda f: f.write(json.dumps(obj, indent=1).encode()))
+    atomic_write(path, lambda f: f.write(json.dumps(obj, indent=1).encode()))
 
 
 def load_manifest(out: str | os.PathLike, rebuild: bool = True) -> dict:

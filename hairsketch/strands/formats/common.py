@@ -71,9 +71,10 @@ def read_file(path) -> bytes:
 
 
 def write_file(path, data: bytes) -> None:
+    from hairsketch.fileio import atomic_write
+
     try:
-        with open(path, "wb") as f:
-            f.write(data)
+        atomic_write(path, data)
     except FileNotFoundError:
         folder = os.path.dirname(os.fsdecode(path)) or "."
         raise StrandFileError(path, f"cannot write: the folder {folder!r} does not exist") from None
