@@ -70,6 +70,7 @@ def _configure_maps(p):
     p.add_argument("--npz", help="also save the arrays (orientation, mask, depth, sketch_map) as .npz")
     p.add_argument("--sketch", help="also save the traced sketch as sketch.json")
     p.add_argument("--seed", type=int, default=0, help="seed of the sketch tracing")
+    p.add_argument("--strokes", type=int, default=24, help="number of traced strokes (default 24)")
     p.add_argument("--scale", type=int, default=3, help="pixel zoom of the 128 px maps in the PNG")
 
 
@@ -84,16 +85,19 @@ def _maps(args):
     from hairsketch.core.bust import Bust
     from hairsketch.core.images import depth_to_rgb, mask_to_rgb, orientation_to_rgb, save_png, side_by_side
     from hairsketch.core.raster import hair_maps
-    from hairsketch.core.trace import trace_to_sketch
+    from hairsketch.core.trace import TraceConfig, trace_to_sketch
 
     strands = _load_hair(args.file)
     bust = Bust.default()
     maps = hair_maps(strands.rotated(args.view), occluder_z=bust.front_z(args.view))
     depth = bust.depth_map(args.view)
-    sketch = trace_to_sketch(maps.orientation, maps.mask, args.view, rng=args.seed)
+    if args.strokes < 0:
+        raise ValueError(f"--strokes must be 0 or more, got {args.strokes}")
+    config = TraceConfig(n_strokes=args.strokes)
+    sketch = trace_to_sketch(maps.orientation, maps.mask, args.view, rng=args.seed, config=config)
     sketch_map, _ = sketch.rasterize()
     sk = orientation_to_rgb(sketch_map)
-    sk[(maps.mask) & ~np.any(sketch_map != 0, axis=0)] = (70, 28, 28)
+    sk[maps.mask & ~np.any(sketch_map != 0, axis=0)] = (48, 48, 52)
     pics = [orientation_to_rgb(maps.orientation, maps.mask), mask_to_rgb(maps.mask), depth_to_rgb(depth), sk]
     labels = ["orientation", "mask", "bust depth", f"traced sketch ({len(sketch.strokes)} strokes)"]
     save_png(args.out, side_by_side(pics, labels, scale=args.scale))

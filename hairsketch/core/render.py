@@ -37,7 +37,7 @@ class RenderConfig:
     """Strength of hair self-shadowing, 0 turns it off."""
     shadow_depth: float = 0.02
     """World distance into the hair over which light falls to ``1 - shadow``."""
-    specular: float = 0.35
+    specular: float = 0.16
     """Strength of the primary (white) highlight."""
     shininess: float = 60.0
     """Kajiya-Kay specular exponent."""
@@ -45,6 +45,8 @@ class RenderConfig:
     """Per-strand random brightness variation (fraction)."""
     tip_lighten: float = 0.18
     """Root-to-tip gradient: tips are this much lighter."""
+    strand_px: float = 1.0
+    """Strand footprint width in output pixels (drawn as a square of that side)."""
     scalp_tint: float = 0.8
     """How far the bust's scalp takes the hair's mean color (hides gaps between roots)."""
 
@@ -152,6 +154,12 @@ def _front_most(pix: np.ndarray, z: np.ndarray) -> np.ndarray:
 def _draw_hair(rgb, zbuf, strands: Strands, config: RenderConfig, box: Box, light):
     s = rgb.shape[0]
     uv, z, seg, t = _line_samples(strands, box, s)
+    k = max(1, int(round(config.strand_px * config.supersample)))
+    if k > 1:  # a k x k footprint: repeat every sample at the k*k offsets
+        grid = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+        off = np.stack(grid, -1).reshape(-1, 2) - (k - 1) / 2
+        uv = (uv[:, None, :] + off[None]).reshape(-1, 2)
+        z, seg, t = (np.repeat(a, k * k) for a in (z, seg, t))
     iu, iv = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
     ok = (iu >= 0) & (iu < s) & (iv >= 0) & (iv < s)
     pix = iv * s + iu
