@@ -276,12 +276,23 @@ class Bust:
         ids, area = self._scalp_faces()
         if ids.size == 0:
             raise BustError(f"{self.name}: the bust has no scalp")
-        rng = np.random.default_rng(int(seed))
-        tri = self.vertices[self.faces[ids]]
-        p, face, bary = _poisson_disk(tri, area, scalp_mask, int(n), rng)
-        nrm = np.einsum("nk,nkc->nc", bary, self.vertex_normals[self.faces[ids[face]]])
-        nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-        return p.astype(np.float32), nrm.astype(np.float32)
+
+        def make():
+            rng = np.random.default_rng(int(seed))
+            tri = self.vertices[self.faces[ids]]
+            p, face, bary = _poisson_disk(tri, area, scalp_mask, int(n), rng)
+            nrm = np.einsum("nk,nkc->nc", bary, self.vertex_normals[self.faces[ids[face]]])
+            nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+            out = p.astype(np.float32), nrm.astype(np.float32)
+            for a in out:
+                a.flags.writeable = False
+            return out
+
+        # roots are reused across hairstyles (read-only); keep the cache bounded
+        roots = [k for k in self._cache if isinstance(k, tuple) and k[0] == "roots"]
+        if len(roots) >= 32:
+            del self._cache[roots[0]]
+        return self._cached(("roots", int(n), int(seed)), make)
 
     # -- images -----------------------------------------------------------------
     def raster(self, view: View = View(), size: int = 128, box: Box = FULL) -> Raster:

@@ -158,6 +158,10 @@ def hairline_weight(points: np.ndarray, k: int = 40) -> np.ndarray:
     return smoothstep(0.4, 0.06, pull)
 
 
+#: Distinct root layouts drawn on the scalp; styles reuse them.
+ROOT_LAYOUTS = 16
+
+
 def sample_roots(bust, n: int, seed: int, taper: float, oversample: float = 1.4):
     """Scalp roots with density tapering to ``1 - taper`` of the interior at the hairline.
 
@@ -166,7 +170,9 @@ def sample_roots(bust, n: int, seed: int, taper: float, oversample: float = 1.4)
     if n <= 0:
         return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32), np.zeros(0)
     m = int(np.ceil(n * oversample)) if taper > 0 else n
-    roots, normals = bust.scalp_roots(m, seed)
+    # a few blue-noise layouts serve every style (the bust caches them); the
+    # taper below still picks a different subset per seed
+    roots, normals = bust.scalp_roots(m, seed % ROOT_LAYOUTS)
     roots, normals = np.asarray(roots, np.float32), np.asarray(normals, np.float32)
     w = hairline_weight(roots) if len(roots) > 20 else np.ones(len(roots))
     if taper > 0:
