@@ -73,9 +73,19 @@ def main() -> None:
     parser.add_argument("--vertices", type=int, default=100)
     parser.add_argument("--points", type=int, default=1_000_000)
     parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument(
+        "--style",
+        default="long_wavy",
+        help="procedural family to time on, or 'synthetic' for wavy test curves",
+    )
     args = parser.parse_args()
 
-    strands = synthetic_strands(args.strands, args.vertices)
+    if args.style == "synthetic":
+        strands = synthetic_strands(args.strands, args.vertices)
+    else:
+        from hairsketch.strands.styles import generate_style
+
+        strands = generate_style(args.style, 0, args.strands, args.vertices)[0]
     field = voxelize(strands, FULL)
     rng = np.random.default_rng(1)
     # sample points: the strand vertices themselves (the growth access pattern), plus
@@ -96,7 +106,10 @@ def main() -> None:
         f"{os.cpu_count()} cpus, python {platform.python_version()}, numpy {np.__version__} "
         "(single-threaded numpy; torch is not used)"
     )
-    print(f"data: {strands.n_strands:,} strands x {args.vertices} vertices, field {field.shape}")
+    print(
+        f"data: {args.style}, {strands.n_strands:,} strands, {strands.n_points:,} vertices, "
+        f"field {field.shape}"
+    )
     print()
     print("| operation | median s | min s | runs |")
     print("|---|---|---|---|")
