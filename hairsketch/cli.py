@@ -153,7 +153,7 @@ def _configure_data(p):
     b = sub.add_parser("build", help="build (or resume) a training dataset, with a progress bar")
     b.add_argument("--out", required=True, help="dataset folder (created; an existing build resumes)")
     b.add_argument("--styles", type=int, default=660, help="number of hairstyles (default 660)")
-    b.add_argument("--views", type=int, default=6, help="views per style; view 0 is the front (default 6)")
+    b.add_argument("--views", type=int, default=4, help="views per style; view 0 is the front (default 4)")
     b.add_argument(
         "--scale", choices=["full", "half"], default="half", help="field resolution (default half)"
     )
@@ -200,6 +200,113 @@ def _data(args):
         ds = Dataset(args.dir)
         save_png(args.out, sample_picture(ds[args.index]))
         print(f"{args.out}: sample {args.index} of {len(ds)}")
+
+
+def _load_field(path: str):
+    from hairsketch.core.field import FieldFileError, OrientationField
+
+    ext = os.path.splitext(str(path))[1].lower()
+    if ext == ".npz":
+        return OrientationField.load(path)
+    if ext == ".mat":
+        return OrientationField.from_mat(path)
+    raise FieldFileError(f"{path}: a field is an .npz (hairsketch) or .mat (Hair-GAN / NeuralHDHair) file")
+
+
+def _configure_grow(p):
+    p.add_argument("field", help="3D orientation field: .npz (hairsketch) or .mat (Hair-GAN, NeuralHDHair)")
+    p.add_argument("-o", "--out", required=True, help="output strands file: .obj, .data or .hair")
+    p.add_argument("--roots", type=int, default=10000, help="scalp roots to grow from (default 10000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the roots and the second pass (default 0)")
+    p.add_argument("--step", type=float, default=0.75, help="step length in cells, below 1 (default 0.75)")
+    p.add_argument(
+        "--no-second-pass", action="store_true", help="the first pass only: strands from the roots"
+    )
+    p.add_argument("--simple", action="store_true", help="the simple baseline grower (30 deg stop, one pass)")
+    p.add_argument("--bust", help="a bust mesh (.obj) in the canonical frame instead of the built-in one")
+
+
+@command(
+    "grow", "strands grown from a 3D orientation field (paper §4.3): .npz or Hair-GAN .mat", _configure_grow
+)
+def _grow(args):
+    from dataclasses import replace
+
+    from hairsketch.core.bust import Bust
+    from hairsketch.strands.growth import GrowthConfig, grow_strands
+    from hairsketch.strands.io import save_strands
+    from hairsketch.strands.simple_grower import simple_config
+
+    field = _load_field(args.field)
+    bust = Bust.from_obj(args.bust) if args.bust else Bust.default()
+    config = GrowthConfig(n_roots=args.roots, seed=args.seed, step=args.step)
+    if args.no_second_pass:
+        config = replace(config, second_pass=None)
+    if args.simple:
+        config = simple_config(config)
+    t0 = time.perf_counter()
+    strands = grow_strands(field, bust, config)
+    dt = time.perf_counter() - t0
+    save_strands(args.out, strands)
+    print(f"{args.out}: {len(strands)} strands, {strands.n_points} points, grown in {dt:.2f} s")
+
+
+#: ``hairsketch eval TARGET``: name -> (help, fn(args), configure(parser)).
+_EVAL_TARGETS: dict[str, tuple[str, Callable, Callable]] = {}
+
+
+def eval_target(name: str, help: str, configure: Callable = lambda parser: None):
+    """Register ``fn(args)`` as ``hairsketch eval NAME``; ``configure(parser)`` adds its options."""
+
+    def wrap(fn):
+        _EVAL_TARGETS[name] = (help, fn, configure)
+        return fn
+
+    return wrap
+
+
+def _configure_eval(p):
+    sub = p.add_subparsers(dest="target", metavar="TARGET", title="targets", required=True)
+    for name, (help, fn, configure) in _EVAL_TARGETS.items():
+        t = sub.add_parser(name, help=help, description=help)
+        configure(t)
+        t.set_defaults(eval_func=fn)
+
+
+@command("eval", "evaluations that print a table (targets: growth)", _configure_eval)
+def _eval(args):
+    args.eval_func(args)
+
+
+def _configure_eval_growth(p):
+    p.add_argument("--styles", type=int, default=20, help="held-out procedural styles (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="which held-out styles; the growth seed (default 0)")
+    p.add_argument(
+        "--strands", type=int, default=10000, help="strands per style, roots grown (default 10000)"
+    )
+    p.add_argument("--vertices", type=int, default=100, help="vertices per true strand (default 100)")
+    p.add_argument("--scale", choices=["full", "half"], default="full", help="volume resolution")
+    p.add_argument("--quiet", action="store_true", help="no per-style lines")
+
+
+_EVAL_GROWTH_HELP = "grow from the voxelized field of held-out styles; ours beside the simple grower"
+
+
+@eval_target("growth", _EVAL_GROWTH_HELP, _configure_eval_growth)
+def _eval_growth(args):
+    from hairsketch.core.frame import box_for
+    from hairsketch.strands.eval_growth import evaluate_growth, format_table
+
+    if args.styles < 1 or args.strands < 1 or args.vertices < 2:
+        raise ValueError("--styles and --strands must be positive and --vertices at least 2")
+    t0 = time.perf_counter()
+    log = None if args.quiet else (lambda s: print(s, flush=True))
+    ev = evaluate_growth(args.styles, args.seed, args.strands, args.vertices, box_for(args.scale), log=log)
+    print(
+        f"growth evaluation: {args.styles} held-out styles (seed {args.seed}), {args.strands} strands x "
+        f"{args.vertices} vertices, {args.scale} volume, {time.perf_counter() - t0:.0f} s"
+    )
+    print(format_table(ev))
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -207,16 +207,16 @@ class View:
         return self.yaw == 0.0 and self.pitch == 0.0 and self.roll == 0.0
 
     def apply(self, points: np.ndarray, box: Box = FULL) -> np.ndarray:
-        """Rotate world points (..., 3) into this view about the box centre."""
-        p = np.asarray(points, dtype=np.float64)
-        c = box.center
-        return (p - c) @ self.matrix.T + c
+        """Rotate world points (..., 3) into this view about the box centre.
+
+        float32 input stays float32 (one fused pass, for big strand sets);
+        anything else is computed in float64.
+        """
+        return _affine(points, self.matrix, box.center)
 
     def unapply(self, points: np.ndarray, box: Box = FULL) -> np.ndarray:
         """Inverse of :meth:`apply`: view points back to the canonical frame."""
-        p = np.asarray(points, dtype=np.float64)
-        c = box.center
-        return (p - c) @ self.matrix + c
+        return _affine(points, self.matrix.T, box.center)
 
     def apply_dirs(self, dirs: np.ndarray) -> np.ndarray:
         """Rotate direction vectors (..., 3); no translation."""
@@ -256,6 +256,16 @@ class View:
         if not all(np.isfinite(vals)):
             raise ValueError(f"view angles must be finite, got {text!r}")
         return cls(*vals)
+
+
+def _affine(points: np.ndarray, m: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``(p - c) @ m.T + c`` as ``p @ m.T + (c - m c)``, keeping float32 input in float32."""
+    p = np.asarray(points)
+    dt = np.float32 if p.dtype == np.float32 else np.float64
+    p = p.astype(dt, copy=False)
+    out = p @ m.T.astype(dt)
+    out += (c - m @ c).astype(dt)
+    return out
 
 
 def pixel_to_world_dirs(dirs: np.ndarray) -> np.ndarray:

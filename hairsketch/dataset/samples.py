@@ -29,7 +29,7 @@ ARRAY_KEYS = {
 class SampleConfig:
     """How views and sketches are drawn for each style."""
 
-    views: int = 6
+    views: int = 4
     """Views per style; view 0 is the front view, the rest random."""
     yaw: float = 30.0
     """Random yaw range, +- degrees (paper §3.3)."""
