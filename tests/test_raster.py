@@ -271,3 +271,18 @@ def test_bad_arguments():
         hair_maps(s, 64, occluder_z=np.full((64, 64), np.nan))
     empty = hair_maps(Strands.empty(), 32)
     assert not empty.mask.any() and not empty.orientation.any()
+
+
+def test_voxelize_does_not_depend_on_how_finely_a_line_is_sampled():
+    from hairsketch.core.frame import FULL
+    from hairsketch.core.raster import voxelize
+    from hairsketch.strands.strands import Strands
+
+    a, b = np.array([-0.21, 1.31, -0.17]), np.array([0.19, 1.83, 0.2])
+    coarse = Strands.from_list([np.stack([a, b])])
+    fine = Strands.from_list([a + np.linspace(0, 1, 97)[:, None] * (b - a)])
+    fc, ff = voxelize(coarse, FULL), voxelize(fine, FULL)
+    occ = (fc**2).sum(0) > 0
+    assert occ.sum() > 100
+    np.testing.assert_array_equal(occ, (ff**2).sum(0) > 0)
+    np.testing.assert_allclose(fc, ff, atol=1e-5)

@@ -365,8 +365,12 @@ def voxelize(strands: Strands, box: Box = FULL) -> np.ndarray:
     valid = strands.segment_mask
     if not valid.any():
         return np.zeros((3, D, H, W), dtype=np.float32)
+    _check_finite(strands.points)
+    # segments longer than a cell would send their whole strand down the slow path;
+    # cutting them (which leaves every cell's sum unchanged) keeps nearly all fast
+    strands = _split_long(strands, box)
+    valid = strands.segment_mask
     p = strands.points
-    _check_finite(p)
     pc = [p[:, c].astype(np.float64) for c in range(3)]
     # frame's cell k spans grid [k - 0.5, k + 0.5): shift so cells span [k, k + 1)
     cols = _columns(p, lambda q: box.world_to_grid(q) + 0.5)
@@ -395,6 +399,27 @@ def voxelize(strands: Strands, box: Box = FULL) -> np.ndarray:
     for c in range(3):
         field[c, hit] = out[c][hit] * inv
     return field.reshape(3, D, H, W)
+
+
+def _split_long(strands: Strands, box: Box, limit: float = 0.95) -> Strands:
+    """Strands with every segment cut into equal parts spanning under ``limit`` cells per axis."""
+    p = strands.points
+    if len(p) < 2:
+        return strands
+    span = np.abs(np.diff(p, axis=0)).max(axis=1)
+    seg = np.flatnonzero((span > limit * box.cell) & strands.segment_mask)
+    if seg.size == 0:
+        return strands
+    pieces = np.ceil(span[seg] / (limit * box.cell)).astype(np.int64)
+    extra = pieces - 1
+    at = np.repeat(seg, extra)
+    t = (np.arange(at.size) - np.repeat(np.cumsum(extra) - extra, extra) + 1) / np.repeat(pieces, extra)
+    new = p[at] + (t[:, None] * (p[at + 1] - p[at])).astype(np.float32)
+    pts = np.insert(p, at + 1, new, axis=0)
+    counts = strands.counts + np.bincount(strands.strand_index[seg], extra, minlength=len(strands)).astype(
+        np.int64
+    )
+    return Strands(pts, np.concatenate([[0], np.cumsum(counts)]), strands.colors, strands.widths)
 
 
 def _visits(strands: Strands, pc: list[np.ndarray], fast: _Fast, slow: np.ndarray, min_len: float):
