@@ -285,4 +285,4 @@ def test_voxelize_does_not_depend_on_how_finely_a_line_is_sampled():
     occ = (fc**2).sum(0) > 0
     assert occ.sum() > 100
     np.testing.assert_array_equal(occ, (ff**2).sum(0) > 0)
-    np.testing.assert_allclose(fc, ff, atol=1e-5)
+    np.testing.assert_allclose(fc, ff, atol=1e-4)  # float32 vertices bend the fine line by ~1e-5
