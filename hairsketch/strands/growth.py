@@ -1,0 +1,643 @@
+"""Strand synthesis from a 3D orientation field, first pass (paper §4.3).
+
+``grow_strands(field, bust, config)`` grows one strand from each scalp root
+along the field, then runs the second pass (:mod:`hairsketch.strands.second_pass`).
+
+The tracer advances **all strands together**, one loop iteration per step
+(numpy, no per-strand loop). For a strand at ``p`` whose last segment has
+direction ``prev``:
+
+1. ``v`` = the field at ``p``, trilinear between cell centres (as
+   :class:`~hairsketch.core.field.FieldSampler`), ``d = v / |v|``; a field
+   that cancels there (``|v| ~ 0``) ends the strand.
+2. Turn rule (:func:`turn_rule`): a turn from ``prev`` to ``d`` above
+   ``stop_angle`` (150°) ends the strand; above ``mean_angle`` (60°) the step
+   goes along ``(d + prev) / |d + prev|``.
+3. Otherwise, where ``d`` and the previous step's ``d`` differ by less than
+   ``AB2_ANGLE``, the step is second order (Adams-Bashforth,
+   ``1.5 d - 0.5 d_last``, unit): the same field, followed with less drift on
+   curls.
+4. ``q = p + step * cell * direction``. A ``q`` closer than ``bust_offset`` to
+   the bust is pushed out along the signed-distance gradient.
+5. ``q`` outside the box, or whose nearest cell is invalid (``|v|^2 < 0.5``),
+   ends the strand without ``q``.
+6. Beyond §4.3: ``q`` in a cell the strand passed 12 or more cells of arc
+   earlier ends it (:class:`_LoopGuard`). The field is stationary, so such a
+   strand is on a closed streamline and would circle it up to ``max_length``
+   (the coils of a bun).
+
+**Roots** are ``bust.scalp_roots(n_roots, seed)``, pushed out to
+``sdf >= ROOT_OFFSET`` (10 µm) so that no vertex is inside the bust. A root's
+own cell is often invalid (hair starts at the surface; the cell is mostly
+inside the head): while in invalid cells a strand steps along the root
+normal, at most ``root_lift`` cells. Its first field step has no turn rule
+(the normal is not a hair direction). A strand that never reaches a valid
+cell, or that has fewer than ``min_length / step`` steps, is dropped, so
+roots under no hair grow nothing.
+
+The field and the bust's signed distance are sampled together, one gather
+of 8 corners per point (4 floats: the field and the distance at the field's
+cell centres), because per-step call overhead dominates the tail of the
+loop. The field part equals ``FieldSampler`` inside the box (tested).
+
+Lengths in :class:`GrowthConfig` are in cells of the field's box.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from dataclasses import field as dc_field
+from typing import NamedTuple
+
+import numpy as np
+
+from hairsketch.core.field import OrientationField
+from hairsketch.core.frame import FULL, Box, box_for_grid
+from hairsketch.strands.strands import Strands
+
+__all__ = [
+    "AB2_ANGLE",
+    "ROOT_OFFSET",
+    "Collider",
+    "Traced",
+    "GrowthConfig",
+    "GrowthError",
+    "SecondPassConfig",
+    "Volume",
+    "grow_from_points",
+    "grow_strands",
+    "scalp_start",
+    "trace",
+    "turn_rule",
+]
+
+#: Adams-Bashforth steps only where the field turns by less than this (degrees).
+AB2_ANGLE = 30.0
+#: Roots are pushed out to at least this signed distance (world units).
+ROOT_OFFSET = 1e-5
+_FAR = np.float32(1e3)  # the distance channel without a bust
+
+
+class GrowthError(ValueError):
+    """A field or a growth setting that cannot be grown from."""
+
+
+@dataclass(frozen=True)
+class SecondPassConfig:
+    """The second pass (paper §4.3): strands for the valid cells no first-pass strand reached."""
+
+    max_seeds: int = 1000
+    """Most seed cells per round, drawn at random from the uncovered valid cells..."""
+    seed_fraction: float = 0.25
+    """...and at most this fraction of them."""
+    max_length: float = 32.0
+    """Each way from its seed a candidate grows at most this far (cells)."""
+    rounds: int = 2
+    """Seed, grow, connect; then again from the cells still uncovered."""
+    min_length: float = 4.0
+    """Candidates shorter than this (cells) are dropped."""
+    match_radius: float = 2.5
+    """A candidate vertex matches a guide vertex within this distance (cells)..."""
+    match_angle: float = 30.0
+    """...whose tangent differs by less than this (degrees)..."""
+    match_curvature: float = 0.15
+    """...and whose curvature differs by less than this (radians per cell)..."""
+    match_curvature_rel: float = 0.5
+    """...or by less than this fraction of the larger of the two curvatures."""
+    match_fraction: float = 1.0 / 3.0
+    """A guide is accepted when more than this fraction of consecutive vertices match."""
+    window: int = 8
+    """Guide vertices searched on each side of the predicted match."""
+    connect_radius: float = 4.0
+    """The new root is a scalp root within this distance (cells) of the guide's root."""
+    connect_k: int = 6
+    """How many of the guide's nearest roots the new strands are spread over."""
+
+
+@dataclass(frozen=True)
+class GrowthConfig:
+    """Strand growth. Lengths are in cells of the field's box."""
+
+    n_roots: int = 10000
+    """Scalp roots (``Bust.scalp_roots``), one first-pass strand each at most."""
+    seed: int = 0
+    """Seed of the roots and of the second pass's seed cells."""
+    step: float = 0.75
+    """Step length, a fraction of a cell."""
+    max_length: float = 320.0
+    """Longest strand (cells)."""
+    min_length: float = 2.0
+    """First-pass strands with fewer than ``min_length / step`` steps are dropped."""
+    stop_angle: float = 150.0
+    """A turn above this (degrees) ends the strand."""
+    mean_angle: float | None = 60.0
+    """A turn above this (degrees) steps along the mean of ``d`` and the previous direction; None: never."""
+    second_order: bool = True
+    """Adams-Bashforth steps where the field turns gently (see the module doc)."""
+    root_lift: float = 2.0
+    """Largest distance (cells) grown along the root normal to reach a valid cell."""
+    bust_offset: float = 0.2
+    """Vertices keep at least this distance (cells) from the bust."""
+    second_pass: SecondPassConfig | None = dc_field(default_factory=SecondPassConfig)
+    """The second pass; None to skip it."""
+
+    def __post_init__(self):
+        for name in ("step", "max_length", "root_lift", "stop_angle"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+                raise GrowthError(f"growth {name} must be a positive number, got {v!r}")
+        if self.step >= 1.0:
+            raise GrowthError(f"the growth step must be a fraction of a cell (< 1), got {self.step}")
+        if (
+            isinstance(self.n_roots, bool)
+            or not isinstance(self.n_roots, (int, np.integer))
+            or self.n_roots < 1
+        ):
+            raise GrowthError(f"n_roots must be a positive integer, got {self.n_roots!r}")
+        if self.mean_angle is not None and not 0 < self.mean_angle <= 180:
+            raise GrowthError(f"mean_angle must be in (0, 180] or None, got {self.mean_angle!r}")
+        if not self.bust_offset >= 0 or not self.min_length >= 0:
+            raise GrowthError("bust_offset and min_length must not be negative")
+
+
+# -- the prepared field ------------------------------------------------------
+def _checked_field(field) -> tuple[np.ndarray, Box]:
+    """(3, D, H, W) float32 data and its box, from an OrientationField or an array."""
+    if isinstance(field, OrientationField):
+        return field.data, field.box
+    a = np.asarray(field)
+    if a.ndim != 4 or a.shape[0] != 3:
+        raise GrowthError(f"a field must have shape (3, D, H, W), got {a.shape}")
+    if not np.issubdtype(a.dtype, np.floating):
+        raise GrowthError(f"a field must hold floats, got {a.dtype}")
+    nan = int(np.count_nonzero(np.isnan(a)))
+    if nan:
+        raise GrowthError(f"the field holds {nan} NaN values; growth needs a finite field")
+    if not np.isfinite(a).all():
+        raise GrowthError("the field holds infinite values; growth needs a finite field")
+    try:
+        box = box_for_grid(a.shape[1:])
+    except ValueError as exc:
+        raise GrowthError(str(exc)) from None
+    return np.asarray(a, dtype=np.float32), box
+
+
+def _grid_map(box: Box) -> tuple[np.ndarray, np.ndarray]:
+    """The frame's affine world -> grid map of ``box``: ``grid = M @ world + c`` (M (3, 3), c (3,))."""
+    c = box.world_to_grid(np.zeros(3))
+    return np.stack([box.world_to_grid(e) - c for e in np.eye(3)], axis=1), c
+
+
+class Volume:
+    """A field prepared for growth, with the bust's signed distance alongside.
+
+    field : OrientationField or (3, D, H, W) float array (FULL or HALF grid)
+    bust : sampled as a 4th channel at the field's cell centres; None: far everywhere
+    """
+
+    def __init__(self, field, bust=None):
+        data, box = _checked_field(field)
+        self.data, self.box, self.bust = data, box, bust
+        D, H, W = box.grid_shape
+        self.dims = np.array([D, H, W])
+        self.valid = np.einsum("cdhw,cdhw->dhw", data, data) >= 0.5  # (D, H, W), paper §4.3
+        # padded by two cells, so a step from inside the box never leaves the table
+        self._valid_pad = np.pad(self.valid, 2).ravel()
+        table = np.zeros((D + 4, H + 4, W + 4, 4), dtype=np.float32)  # the field is 0 beyond its cells
+        table[2:-2, 2:-2, 2:-2, :3] = np.moveaxis(data, 0, -1)
+        table[..., 3] = _FAR if bust is None else _padded_distance(bust, box)
+        self._table = table.reshape(-1, 4).view(np.complex128).ravel()  # a cell's 4 floats in one gather
+        #: how much the distance channel may exceed ``Bust.sdf``: exact on FULL (the bust's
+        #: own nodes), interpolated between HALF cell centres otherwise
+        self.sdf_slack = 0.0 if box == FULL else 0.5 * box.cell
+        m, c = _grid_map(box)
+        # float32 from here: 1e-5 cells of precision, half the memory traffic
+        self._m, self._c = m.astype(np.float32), (c + 2.0)[:, None].astype(np.float32)  # cells at 2..n+1
+        self._hi = (self.dims + 3.0 - 1e-3)[:, None].astype(np.float32)
+        self._strides = np.array([(H + 4) * (W + 4), W + 4, 1], dtype=np.float32)
+        s = self._strides.astype(np.int64)
+        self._corners = np.array([i * s[0] + j * s[1] + k for i in (0, 1) for j in (0, 1) for k in (0, 1)])[
+            :, None
+        ]
+
+    def sample(self, points: np.ndarray, clip: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """The field and bust distance at world points (3, N) float32.
+
+        clip : False only for points within one cell of the box (the tracer's
+          steps): others then read a wrong but harmless value
+        returns : (4, N) float32 (field x, y, z; signed distance), and the
+          nearest cells (N,) int64 (:meth:`padded_cells`; ``valid_padded`` there
+          says inside the box and valid)
+        """
+        g = self._m @ points + self._c
+        if clip:
+            np.minimum(np.maximum(g, 0.0, out=g), self._hi, out=g)
+        f = np.floor(g)
+        t = g - f
+        near = (self._strides @ np.floor(g + 0.5)).astype(np.int64)
+        c = np.take(self._table, (self._strides @ f).astype(np.int64) + self._corners, mode="clip")
+        c = np.ascontiguousarray(c.view(np.float32).reshape(8, -1, 4).transpose(0, 2, 1))  # (8, 4, N)
+        c = c[0::2] + (c[1::2] - c[0::2]) * t[2]  # along w
+        c = c[0::2] + (c[1::2] - c[0::2]) * t[1]  # along h
+        np.clip(near, 0, self._valid_pad.size - 1, out=near)
+        return c[0] + (c[1] - c[0]) * t[0], near  # along d
+
+    def padded_cells(self, points: np.ndarray) -> np.ndarray:
+        """(N,) int64 nearest cell of world points (3, N) float32, flat in the grid padded by 2.
+
+        Points outside the box land in the padding (clipped to it).
+        """
+        g = self._m @ points + self._c
+        np.minimum(np.maximum(g, 0.0, out=g), self._hi, out=g)
+        return (self._strides @ np.floor(g + 0.5)).astype(np.int64)
+
+    @property
+    def valid_padded(self) -> np.ndarray:
+        """(n_padded,) bool, ``valid`` padded by 2 cells of False, flat."""
+        return self._valid_pad
+
+    def unpad(self, padded: np.ndarray) -> np.ndarray:
+        """(N, 3) int64 cells ``(d, h, w)`` of flat padded cell indices (N,) (real cells only)."""
+        D, H, W = self.dims
+        return np.stack(np.unravel_index(padded, (D + 4, H + 4, W + 4)), axis=1) - 2
+
+    def cell_index(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) int64 nearest cell ``(d, h, w)`` of world points (N, 3); -1 or n outside."""
+        m, c = self._m.astype(np.float64), self._c.astype(np.float64)
+        g = np.floor(m @ np.asarray(points, dtype=np.float64).reshape(-1, 3).T + c - 1.5)
+        return np.clip(g, -1, self.dims[:, None]).astype(np.int64).T
+
+    def flat_cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat index (N,) int64 into the (D, H, W) grid of world points (N, 3), and inside (N,) bool."""
+        c = self.cell_index(points)
+        inside = np.all((c >= 0) & (c < self.dims), axis=1)
+        return np.ravel_multi_index(tuple(np.clip(c, 0, self.dims - 1).T), tuple(self.dims)), inside
+
+
+@functools.lru_cache(maxsize=4)
+def _padded_distance(bust, box: Box) -> np.ndarray:
+    """(D + 4, H + 4, W + 4) float32 ``bust.sdf`` at the cell centres, edge-padded by 2."""
+    if box == FULL:
+        sdf = _distance_table(bust)[0].reshape(FULL.grid_shape)
+    else:
+        sdf = bust.sdf(box.cell_centers()).astype(np.float32)
+    return np.pad(sdf, 2, mode="edge")
+
+
+# -- the bust ------------------------------------------------------------------
+class Collider:
+    """Pushes points to ``offset`` (world) outside the bust along the distance gradient.
+
+    The bust's distance grid has its nodes at FULL cell centres (see
+    :mod:`hairsketch.core.bust`), so trilinear interpolation of ``Bust.sdf``
+    there is ``Bust.sdf`` inside the FULL box; its gradient is exact too. Up to
+    six Newton steps, then the bust's own ``project_out`` for what is left.
+    """
+
+    def __init__(self, bust, offset: float):
+        self.bust, self.offset = bust, float(offset)
+        self._table, (self._m, c) = _distance_table(bust)
+        self._c = c[:, None]
+        D, H, W = FULL.grid_shape
+        self._hi = (np.array([D, H, W]) - 1.000001)[:, None]
+        self._strides = np.array([H * W, W, 1], dtype=np.float64)
+        s = self._strides.astype(np.int64)
+        self._corners = np.array([i * s[0] + j * s[1] + k for i in (0, 1) for j in (0, 1) for k in (0, 1)])[
+            :, None
+        ]
+
+    def _gather(self, points: np.ndarray):
+        g = self._m @ points + self._c
+        np.minimum(np.maximum(g, 0.0, out=g), self._hi, out=g)
+        f = np.floor(g)
+        c = self._table[(self._strides @ f).astype(np.int64) + self._corners].astype(np.float64)
+        return c, g - f
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (N,) float64 at world points (3, N) (``Bust.sdf`` inside the FULL box)."""
+        c, (a, b, e) = self._gather(points)
+        c = c[0::2] + (c[1::2] - c[0::2]) * e
+        c = c[0::2] + (c[1::2] - c[0::2]) * b
+        return c[0] + (c[1] - c[0]) * a
+
+    def distance_and_gradient(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance (N,) and its world gradient (3, N), float64, at world points (3, N)."""
+        c, (a, b, e) = self._gather(points)
+        c4 = c[0::2] + (c[1::2] - c[0::2]) * e  # along w: index 2 d + h
+        c2 = c4[0::2] + (c4[1::2] - c4[0::2]) * b  # along h: index d
+        dw = c[1::2] - c[0::2]
+        dgrid = np.empty((3, len(a)))
+        dgrid[0] = c2[1] - c2[0]
+        dgrid[1] = (1 - a) * (c4[1] - c4[0]) + a * (c4[3] - c4[2])
+        dgrid[2] = (1 - a) * ((1 - b) * dw[0] + b * dw[1]) + a * ((1 - b) * dw[2] + b * dw[3])
+        return c2[0] + (c2[1] - c2[0]) * a, self._m.T @ dgrid
+
+    def push(self, points: np.ndarray) -> np.ndarray:
+        """points (3, N) world -> (3, N) float64 at ``sdf >= offset`` (unchanged where already)."""
+        q = np.array(points, dtype=np.float64)
+        target = self.offset * (1.0 + 1e-3) + 1e-9  # a hair past the offset
+        todo = np.arange(q.shape[1])
+        for _ in range(6):  # Newton steps along the gradient
+            s, g = self.distance_and_gradient(q[:, todo])
+            low = s < self.offset
+            todo, s, g = todo[low], s[low], g[:, low]
+            if todo.size == 0:
+                return q
+            q[:, todo] += (target - s) * g / np.maximum(np.einsum("ij,ij->j", g, g), 1e-12)
+        todo = todo[self.distance(q[:, todo]) < self.offset]
+        if todo.size:  # a flat or misleading gradient: the bust's own projection
+            q[:, todo] = self.bust.project_out(q[:, todo].T, target, iterations=16).T
+        return q
+
+
+@functools.lru_cache(maxsize=4)
+def _distance_table(bust):
+    """``bust.sdf`` at FULL cell centres, flat float32, and FULL's world -> grid map."""
+    sdf = bust.sdf(FULL.cell_centers()).astype(np.float32)
+    sdf.flags.writeable = False
+    return sdf.ravel(), _grid_map(FULL)
+
+
+@functools.lru_cache(maxsize=8)
+def _roots(bust, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    roots, normals = bust.scalp_roots(n, seed)
+    roots = bust.project_out(roots.astype(np.float64), ROOT_OFFSET)
+    normals = normals.astype(np.float64)
+    for a in (roots, normals):
+        a.flags.writeable = False
+    return roots, normals
+
+
+def scalp_start(bust, config: GrowthConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The roots (S, 3) float64 pushed out to ``ROOT_OFFSET`` and their unit normals (S, 3).
+
+    Cached per bust, count and seed (read-only arrays).
+    """
+    return _roots(bust, int(config.n_roots), int(config.seed))
+
+
+# -- the tracer --------------------------------------------------------------------
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.sqrt(np.maximum(np.einsum("ij,ij->j", v, v), 1e-30))
+
+
+def turn_rule(d: np.ndarray, prev: np.ndarray, stop_angle: float, mean_angle: float | None):
+    """The §4.3 turn rule for unit directions ``d`` and ``prev`` (3, N).
+
+    returns : step directions (3, N) float64 (``d``, or the unit mean of ``d``
+      and ``prev`` where the turn exceeds ``mean_angle``), stop (N,) bool (the
+      turn exceeds ``stop_angle``), mean (N,) bool (the mean was taken)
+    """
+    d = np.array(d, dtype=np.float64)
+    cos = np.einsum("ij,ij->j", d, prev)
+    stop = cos < np.cos(np.radians(stop_angle))
+    mean = ~stop & (cos < (-2.0 if mean_angle is None else np.cos(np.radians(mean_angle))))
+    if mean.any():
+        cols = np.flatnonzero(mean)
+        m = d[:, cols] + prev[:, cols]
+        m2 = np.einsum("ij,ij->j", m, m)
+        d[:, cols] = m / np.sqrt(np.maximum(m2, 1e-30))
+        stop[cols[m2 < 1e-12]] = True  # an exact reversal has no mean
+        mean[cols[m2 < 1e-12]] = False
+    return d, stop, mean
+
+
+#: Every this many steps a strand records its cell as an anchor.
+_LOOP_EVERY = 16
+#: Anchors kept per strand.
+_LOOP_SLOTS = 8
+
+
+class _LoopGuard:
+    """Ends strands that come back to a cell they passed one anchor or more ago.
+
+    The field does not change, so such a strand would go round the same closed
+    loop until ``max_length`` (the coils of a bun do this). Each strand records
+    its cell every ``_LOOP_EVERY`` steps (12 cells of arc at the default step)
+    and keeps the last ``_LOOP_SLOTS`` of them; at every step its cell is
+    compared with all of them but the newest.
+    """
+
+    def __init__(self, n: int):
+        self.cells = np.full((_LOOP_SLOTS, n), -1, dtype=np.int64)
+        self.newest = 0
+
+    def keep(self, rows: np.ndarray) -> None:
+        self.cells = np.take(self.cells, rows, axis=1)
+
+    def revisits(self, cells: np.ndarray, k: int) -> np.ndarray | None:
+        """(A,) bool: ``cells`` (A,) at step ``k`` is one of the older anchors (None: not
+        checked at this step); records the anchors."""
+        hit = None
+        for j in range(_LOOP_SLOTS):
+            if j != self.newest:
+                hit = (self.cells[j] == cells) if hit is None else hit | (self.cells[j] == cells)
+        if k % _LOOP_EVERY == 0:
+            self.newest = (k // _LOOP_EVERY) % _LOOP_SLOTS
+            self.cells[self.newest] = cells
+        return hit
+
+
+def trace(
+    vol: Volume,
+    starts,
+    directions,
+    config: GrowthConfig,
+    *,
+    sign=1.0,
+    lift=False,
+    collider=None,
+    min_vertices=1,
+    max_length=None,
+    bust_stops=False,
+):
+    """Grow polylines from ``starts`` along ``sign`` times the field, all together.
+
+    starts : (S, 3) world; directions : (S, 3) unit root normals, grown along
+      while in invalid cells when ``lift`` (else a start in an invalid cell stays alone)
+    sign : 1, -1 (against the field) or an (S,) array of those
+    collider : a :class:`Collider` to keep the strands out of the bust (the volume's bust)
+    min_vertices : above 1, keep only strands that reached a valid cell with this many vertices
+    max_length : cells, instead of ``config.max_length``
+    bust_stops : a step that would need a push out of the bust ends the strand instead
+    returns : :class:`Traced` (points, offsets, index, cells)
+    """
+    starts = np.asarray(starts, dtype=np.float64).reshape(-1, 3)
+    n = len(starts)
+    h = config.step * vol.box.cell
+    max_lift = config.root_lift * vol.box.cell + 1e-9
+    cos_stop = np.cos(np.radians(config.stop_angle))
+    cos_mean = -2.0 if config.mean_angle is None else np.cos(np.radians(config.mean_angle))
+    cos_ab2 = np.cos(np.radians(AB2_ANGLE)) if config.second_order else 2.0
+    offset = -np.inf if collider is None else collider.offset + vol.sdf_slack  # tested, then exact
+    start32 = np.ascontiguousarray(starts.T, dtype=np.float32)  # (3, S): state is column-wise, float32
+    vals, cells = vol.sample(start32)
+    valid0 = vol.valid_padded[cells]
+    reached = valid0.copy()
+    rec_ids, rec_pts, rec_alive = [np.arange(n)], [_packed(start32, cells)], [np.ones(n, dtype=bool)]
+
+    ids = np.flatnonzero(valid0 | lift)
+    p, vals = start32[:, ids], vals[:, ids]
+    signs = np.broadcast_to(np.asarray(sign, dtype=np.float32), (n,))[ids]
+    normal = np.ascontiguousarray(np.asarray(directions, dtype=np.float32).reshape(-1, 3)[ids].T)
+    prev, d_last = normal.copy(), np.zeros_like(p)
+    lifting = ~valid0[ids]
+    fresh = np.ones(len(ids), dtype=bool)  # no field step taken yet: no turn rule
+    lifted = np.zeros(len(ids))
+    act = np.ones(len(ids), dtype=bool)
+    loops = _LoopGuard(len(ids))
+    for k in range(1, int(np.ceil((max_length or config.max_length) / config.step)) + 1):
+        alive = np.count_nonzero(act)
+        if alive == 0:
+            break
+        if alive < 0.9 * len(act):  # drop the finished strands now and then
+            sel = np.flatnonzero(act)
+            ids, lifting, fresh, lifted, act = ids[sel], lifting[sel], fresh[sel], lifted[sel], act[sel]
+            signs = signs[sel]
+            loops.keep(sel)
+            p, vals, prev, d_last, normal = (np.take(a, sel, axis=1) for a in (p, vals, prev, d_last, normal))
+        v = vals[:3] * signs
+        n2 = np.einsum("ij,ij->j", v, v)
+        d = v / np.sqrt(np.maximum(n2, 1e-30))
+        cos = np.einsum("ij,ij->j", d, prev)
+        special = fresh | lifting
+        stop = ((cos < cos_stop) & ~special) | ((n2 < 1e-12) & ~lifting)
+        mean = (cos < cos_mean) & ~special & ~stop
+        if mean.any():
+            cols = np.flatnonzero(mean)
+            m = d[:, cols] + prev[:, cols]
+            m2 = np.einsum("ij,ij->j", m, m)
+            d[:, cols] = m / np.sqrt(np.maximum(m2, 1e-30))
+            stop[cols[m2 < 1e-12]] = True  # an exact reversal has no mean
+        c2 = np.einsum("ij,ij->j", d, d_last)
+        step = (1.5 * d - 0.5 * d_last) / np.sqrt(np.maximum(2.5 - 1.5 * c2, 1e-6))
+        plain = np.flatnonzero(special | mean | (c2 <= cos_ab2))
+        step[:, plain] = d[:, plain]
+        if lifting.any():
+            cols = np.flatnonzero(lifting)
+            step[:, cols], d[:, cols] = normal[:, cols], 0.0
+        q = p + np.float32(h) * step
+        vals, cells = vol.sample(q, clip=False)
+        moved = np.flatnonzero((vals[3] < offset) & act)
+        if moved.size and not bust_stops:
+            q[:, moved] = collider.push(q[:, moved])
+            vals[:, moved], cells[moved] = vol.sample(q[:, moved], clip=False)
+            step[:, moved] = _unit(q[:, moved] - p[:, moved])
+        valid = vol.valid_padded[cells]
+        if moved.size and bust_stops:
+            valid[moved] = False
+        lifted[lifting] += h
+        act = act & ~stop & (valid | (lifting & (lifted + h <= max_lift)))
+        looped = loops.revisits(cells, k)
+        if looped is not None:
+            act &= ~looped
+        reached[ids[act & valid]] = True
+        rec_ids.append(ids)
+        rec_pts.append(_packed(q, cells))
+        rec_alive.append(act)
+        fresh &= lifting
+        lifting &= ~valid
+        p, prev, d_last = q, step, d
+    return _assemble(n, (rec_ids, rec_pts, rec_alive), reached if min_vertices > 1 else None, min_vertices)
+
+
+def _packed(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """(N,) complex128 records: a vertex (3, N) float32 and its cell as int32, 16 bytes each."""
+    rec = np.empty((points.shape[1], 4), dtype=np.float32)
+    rec[:, :3] = points.T
+    rec.view(np.int32)[:, 3] = cells
+    return rec.view(np.complex128).ravel()
+
+
+class Traced(NamedTuple):
+    """What :func:`trace` grew."""
+
+    points: np.ndarray
+    """(N, 3) float32 vertices, strand after strand."""
+    offsets: np.ndarray
+    """(K + 1,) int64."""
+    index: np.ndarray
+    """(K,) int64: strand ``j`` grew from ``starts[index[j]]``."""
+    cells: np.ndarray
+    """(N,) int64 nearest cell of each vertex, flat in the padded grid (``Volume.padded_cells``)."""
+
+
+def _assemble(n, recs, reached, min_vertices) -> Traced:
+    """Pack per-step records into strands: vertex ``k`` of a strand is its step ``k``.
+
+    recs : per step lists of (A,) strand ids, (A,) packed vertices (:func:`_packed`), (A,) recorded;
+    reached : (n,) bool, or None to keep every strand
+    """
+    rec_ids, rec_pts, rec_alive = recs
+    alive = np.concatenate(rec_alive)
+    all_ids = np.concatenate(rec_ids)
+    counts = np.bincount(all_ids[alive], minlength=n)
+    if reached is None:
+        index = np.arange(n)
+    else:
+        index = np.flatnonzero(reached & (counts >= min_vertices))
+        keep = np.zeros(n, dtype=bool)
+        keep[index] = True
+        alive &= keep[all_ids]
+    alive = np.flatnonzero(alive)
+    steps = np.repeat(np.arange(len(rec_ids)), [len(i) for i in rec_ids])[alive]
+    all_ids = all_ids[alive]
+    offsets = np.concatenate([[0], np.cumsum(counts[index])]).astype(np.int64)
+    start = np.zeros(n, dtype=np.int64)
+    start[index] = offsets[:-1]
+    dest = start[all_ids] + steps
+    out = np.empty(len(dest), dtype=np.complex128)
+    out[dest] = np.concatenate(rec_pts)[alive]  # one 16-byte scatter: the vertices are in step order
+    out = out.view(np.float32).reshape(-1, 4)
+    return Traced(out[:, :3].copy(), offsets, index, out.view(np.int32)[:, 3].astype(np.int64))
+
+
+# -- public entry points ---------------------------------------------------------
+def grow_from_points(
+    field, starts, directions=None, bust=None, config: GrowthConfig | None = None
+) -> Strands:
+    """One polyline per start point along the field: no second pass, nothing dropped.
+
+    starts : (S, 3) world; directions : (S, 3) unit lift directions, followed while a
+      start is in an invalid cell (None: such a start gives a 1-vertex strand)
+    bust : vertices keep ``config.bust_offset`` cells from it when given
+    returns : Strands, S strands, the i-th starting at ``starts[i]``
+    """
+    config = config or GrowthConfig(second_pass=None)
+    vol = Volume(field, bust)
+    starts = np.asarray(starts, dtype=np.float64).reshape(-1, 3)
+    dirs = np.zeros_like(starts) if directions is None else np.asarray(directions, dtype=np.float64)
+    collider = None if bust is None else Collider(bust, config.bust_offset * vol.box.cell)
+    grown = trace(vol, starts, dirs, config, lift=directions is not None, collider=collider)
+    return Strands(grown.points, grown.offsets)
+
+
+def grow_strands(field, bust=None, config: GrowthConfig | None = None) -> Strands:
+    """Strands grown from the scalp along an orientation field (paper §4.3), both passes.
+
+    field : OrientationField or (3, D, H, W) float array over FULL or HALF
+      (root-to-tip directions; NaN raises :class:`GrowthError`)
+    bust : the bust whose scalp holds the roots (``Bust.default()`` when None)
+    config : :class:`GrowthConfig` (defaults when None)
+    returns : Strands, each starting at a scalp root; empty when the field has no valid cell
+    """
+    config = config or GrowthConfig()
+    if bust is None:
+        from hairsketch.core.bust import Bust
+
+        bust = Bust.default()
+    vol = Volume(field, bust)
+    if not vol.valid.any():
+        return Strands.empty()
+    roots, normals = scalp_start(bust, config)
+    collider = Collider(bust, config.bust_offset * vol.box.cell)
+    min_vertices = max(int(np.ceil(config.min_length / config.step)) + 1, 2)
+    grown = trace(vol, roots, normals, config, lift=True, collider=collider, min_vertices=min_vertices)
+    good = Strands(grown.points, grown.offsets)
+    if config.second_pass is None or len(good) == 0:
+        return good
+    from hairsketch.strands.second_pass import second_pass
+
+    extra = second_pass(vol, good, grown.cells, grown.index, roots, config, collider)
+    return Strands.concatenate([good, extra])

@@ -1,0 +1,302 @@
+import numpy as np
+import pytest
+
+from hairsketch.cli import main
+from hairsketch.core.bust import Bust
+from hairsketch.core.field import FieldSampler, OrientationField
+from hairsketch.core.frame import FULL, HALF
+from hairsketch.core.raster import voxelize
+from hairsketch.strands.growth import (
+    Collider,
+    GrowthConfig,
+    GrowthError,
+    Volume,
+    grow_from_points,
+    grow_strands,
+    scalp_start,
+    trace,
+    turn_rule,
+)
+from hairsketch.strands.io import load_strands
+from hairsketch.strands.simple_grower import reference_grow, simple_config, simple_grow_strands
+from hairsketch.strands.strands import Strands
+
+ONE_PASS = GrowthConfig(second_pass=None)
+
+
+@pytest.fixture(scope="module")
+def bust():
+    return Bust.default()
+
+
+def flow_field(box, fn):
+    """A field (3, D, H, W) float32 of the unit vectors fn(cell centres (..., 3)) (..., 3)."""
+    v = np.array(fn(box.cell_centers()), dtype=np.float64)
+    v /= np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+    return np.ascontiguousarray(np.moveaxis(v, -1, 0), dtype=np.float32)
+
+
+def two_flows(box, x0, a, b):
+    """Direction a where x < x0, b elsewhere."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return flow_field(box, lambda c: np.where(c[..., :1] < x0, a, b))
+
+
+def unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+@pytest.fixture(scope="module")
+def falling(bust):
+    """A tiny falling style on HALF: roots lift off the scalp, then fall; its field."""
+    roots, normals = bust.scalp_roots(600, seed=7)
+    s = np.linspace(0.0, 0.25, 60)[None, :, None]
+    lift = np.minimum(s, 0.015)
+    pts = roots[:, None] + normals[:, None] * lift + np.array([0.0, -1.0, 0.0]) * np.maximum(s - 0.015, 0.0)
+    pts = bust.project_out(pts.reshape(-1, 3).astype(np.float64), 0.004).reshape(pts.shape)
+    truth = Strands.from_array(pts)
+    return truth, voxelize(truth, HALF)
+
+
+# -- the turn rule -----------------------------------------------------------------
+@pytest.mark.parametrize("angle, stop, mean", [(30, False, False), (100, False, True), (160, True, False)])
+def test_turn_rule(angle, stop, mean):
+    prev = np.array([[1.0], [0.0], [0.0]])
+    t = np.radians(angle)
+    d = np.array([[np.cos(t)], [np.sin(t)], [0.0]])
+    out, s, m = turn_rule(d, prev, 150.0, 60.0)
+    assert s[0] == stop and m[0] == mean
+    expect = unit(d[:, 0] + prev[:, 0]) if mean else d[:, 0]
+    np.testing.assert_allclose(out[:, 0], expect, atol=1e-12)
+
+
+def test_turn_rule_without_mean_and_at_reversal():
+    prev = np.array([[1.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
+    d = np.array([[np.cos(np.radians(100)), -1.0], [np.sin(np.radians(100)), 0.0], [0.0, 0.0]])
+    out, stop, mean = turn_rule(d, prev, 150.0, None)
+    np.testing.assert_allclose(out, d)
+    assert not mean.any() and list(stop) == [False, True]
+    _, stop, mean = turn_rule(d, prev, 180.0, 60.0)  # an exact reversal has no mean: it stops
+    assert list(stop) == [False, True] and list(mean) == [True, False]
+
+
+# -- analytic flows ------------------------------------------------------------------
+def test_straight_flow_gives_straight_strands():
+    field = flow_field(HALF, lambda c: np.broadcast_to([0.0, -1.0, 0.0], c.shape))
+    starts = np.array([[0.0, 1.9, 0.0], [0.1, 1.8, -0.1], [-0.2, 1.7, 0.2]])
+    s = grow_from_points(field, starts)
+    for i, strand in enumerate(s):
+        assert len(strand) > 10
+        np.testing.assert_allclose(
+            strand[:, [0, 2]], starts[i, [0, 2]][None].repeat(len(strand), 0), atol=1e-5
+        )
+        np.testing.assert_allclose(np.diff(strand[:, 1]), -0.75 * HALF.cell, rtol=1e-4)
+        # it ends in the last cell row, within one step of the bottom of the box
+        assert strand[-1, 1] - HALF.lo[1] < 0.75 * HALF.cell + 1e-6
+
+
+def helix_field(c, axis, pitch):
+    r = c[..., [0, 2]] - axis
+    t = np.stack([-r[..., 1], np.zeros(r.shape[:-1]), r[..., 0]], axis=-1)  # about +y
+    t /= np.maximum(np.linalg.norm(t, axis=-1, keepdims=True), 1e-12)
+    return t + np.array([0.0, -pitch, 0.0])
+
+
+def test_helix_flow_gives_helices():
+    axis, pitch, radius = np.array([0.0, 0.0]), 0.4, 7 * FULL.cell
+    field = flow_field(FULL, lambda c: helix_field(c, axis, pitch))
+    start = np.array([[radius, 1.9, 0.0]])
+    drift = {}
+    for second_order in (True, False):
+        cfg = GrowthConfig(second_pass=None, second_order=second_order, max_length=120.0)
+        s = grow_from_points(field, start, config=cfg)
+        p = s.strand(0).astype(np.float64)
+        assert (s.lengths[0] / np.sqrt(1 + pitch**2)) / (2 * np.pi * radius) > 2.0  # turns
+        r = np.linalg.norm(p[:, [0, 2]] - axis, axis=1)
+        drift[second_order] = np.abs(r - radius).max() / FULL.cell
+        # the analytic helices fall ``pitch`` per unit of travel around the axis, at any radius
+        fall = (p[0, 1] - p[-1, 1]) / np.linalg.norm(np.diff(p[:, [0, 2]], axis=0), axis=1).sum()
+        assert abs(fall - pitch) < 0.01
+    assert drift[True] < 0.3  # cells, over two turns
+    assert drift[True] < 0.2 * drift[False]  # the Adams-Bashforth step drifts far less than Euler's
+
+
+# -- sharp turns --------------------------------------------------------------------
+def test_reversal_stops_the_strand():
+    x0 = 0.0
+    field = two_flows(HALF, x0, [1, 0, 0], [-1, 0, 0])
+    # the interpolated field flips halfway between the last +x and the first -x cell centre
+    xs = HALF.cell_centers()[0, 0, :, 0]
+    flip = 0.5 * (xs[xs < x0].max() + xs[xs >= x0].min())
+    start = np.array([[-0.2, 1.6, 0.0]])
+    for cfg in (ONE_PASS, simple_config()):
+        p = grow_from_points(field, start, config=cfg).strand(0)
+        assert np.all(np.diff(p[:, 0]) > 0)  # never turned back
+        # it stops at the first vertex past the flip, where the field turned by 180 degrees
+        assert flip < p[-1, 0] < flip + 0.75 * HALF.cell + 1e-6
+
+
+def test_mean_rule_at_a_sharp_turn():
+    # down-right, then up-right past x0: a 145 degree turn, below the stop angle
+    a, b = unit([0.3, -0.95, 0.0]), unit([0.3, 0.95, 0.0])
+    field = two_flows(HALF, 0.0, a, b)
+    start = np.array([[-0.05, 1.7, 0.0]])
+    ours = grow_from_points(field, start).strand(0).astype(np.float64)
+    simple = grow_from_points(field, start, config=simple_config()).strand(0)
+    assert simple[:, 0].max() < 1.0 * HALF.cell  # the simple grower stops at the turn
+    assert ours[:, 0].max() > 5 * HALF.cell  # ours turns and goes on along b
+    seg = unit(np.diff(ours, axis=0))
+    assert seg[-1] @ b > 0.999
+    d = unit(FieldSampler(field, HALF)(ours))
+    big = 0
+    for k in range(1, len(ours) - 1):  # where the field turned by more than 60 degrees: the mean
+        if d[k] @ seg[k - 1] < np.cos(np.radians(60)):
+            big += 1
+            assert seg[k] @ unit(d[k] + seg[k - 1]) > 0.9999
+    assert big >= 1
+    assert np.min(np.einsum("ij,ij->i", seg[1:], seg[:-1])) > np.cos(np.radians(76))
+
+
+# -- the bust and the scalp --------------------------------------------------------------
+def test_strands_stay_out_of_the_bust_and_start_on_the_scalp(bust):
+    down = flow_field(HALF, lambda c: np.broadcast_to([0.0, -1.0, 0.0], c.shape))  # straight into the head
+    cfg = GrowthConfig(n_roots=500, second_pass=None)
+    s = grow_strands(down, bust, cfg)
+    assert len(s) > 300
+    offset = cfg.bust_offset * HALF.cell
+    inner = np.ones(s.n_points, bool)
+    inner[s.offsets[:-1]] = False
+    assert bust.sdf(s.points[inner]).min() >= 0.9 * offset
+    assert bust.sdf(s.roots).min() >= 0.0
+    assert bust.is_scalp(s.roots, tol=1e-3).all()
+    roots, _ = scalp_start(bust, cfg)
+    d = np.linalg.norm(s.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1)
+    assert d.max() < 1e-6
+
+
+def test_second_pass_covers_more_and_roots_on_the_scalp(bust, falling):
+    truth, field = falling
+    occ = np.einsum("cdhw,cdhw->dhw", field, field) >= 0.5
+    cfg = GrowthConfig(n_roots=150, seed=3)
+    one = grow_strands(field, bust, GrowthConfig(n_roots=150, seed=3, second_pass=None))
+    both = grow_strands(field, bust, cfg)
+
+    def coverage(s):
+        g = voxelize(s, HALF)
+        return ((np.einsum("cdhw,cdhw->dhw", g, g) >= 0.5) & occ).sum() / occ.sum()
+
+    assert len(both) > len(one)
+    assert coverage(both) > coverage(one) + 0.02
+    assert bust.is_scalp(both.roots, tol=1e-3).all()
+    roots, _ = scalp_start(bust, cfg)
+    d = np.linalg.norm(both.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1)
+    assert d.max() < 1e-6
+    inner = np.ones(both.n_points, bool)
+    inner[both.offsets[:-1]] = False
+    assert bust.sdf(both.points[inner]).min() >= 0.0
+
+
+def test_growth_follows_a_voxelized_style(bust, falling):
+    truth, field = falling
+    s = grow_strands(field, bust, GrowthConfig(n_roots=300))
+    assert len(s) > 200
+    assert abs(s.points[:, 1].min() - truth.points[:, 1].min()) < HALF.cell  # as long as the truth
+
+    def down(st):  # the mean downward tangent where the truth falls, or lies on the shoulders
+        return -st.tangents[st.points[:, 1] < 1.6, 1].mean()
+
+    assert down(s) > 0.95 and abs(down(s) - down(truth)) < 0.03
+
+
+# -- the reference and the sampler ------------------------------------------------------
+def test_reference_grower_matches_the_vectorized_one(bust, falling):
+    _, field = falling
+    cfg = GrowthConfig(n_roots=300, second_pass=None)
+    ref = reference_grow(field, bust, cfg, limit=40)
+    vol = Volume(field, bust)
+    roots, normals = scalp_start(bust, cfg)
+    got = trace(
+        vol,
+        roots[:40],
+        normals[:40],
+        cfg,
+        lift=True,
+        collider=Collider(bust, 0.2 * HALF.cell),
+        min_vertices=4,
+    )
+    assert len(ref) > 20
+    np.testing.assert_array_equal(np.diff(got.offsets), ref.counts)
+    assert np.abs(got.points - ref.points).max() < 1e-3 * HALF.cell
+
+
+def test_volume_sample_equals_field_sampler_and_bust_distance(bust, falling):
+    _, field = falling
+    rng = np.random.default_rng(0)
+    pts = HALF.lo + rng.random((3000, 3)) * (HALF.hi - HALF.lo)
+    vol = Volume(field, bust)
+    vals, cells = vol.sample(np.ascontiguousarray(pts.T, dtype=np.float32))
+    np.testing.assert_allclose(vals[:3].T, FieldSampler(field, HALF)(pts), atol=2e-5)
+    occ = np.einsum("cdhw,cdhw->dhw", field, field) >= 0.5
+    c, inside = HALF.world_to_cell(pts)
+    expect = inside & occ[tuple(np.clip(c, 0, np.array(HALF.grid_shape) - 1).T)]
+    np.testing.assert_array_equal(vol.valid_padded[cells], expect)
+    roots, normals = scalp_start(bust, GrowthConfig(n_roots=500))
+    near = roots + normals * rng.uniform(-0.01, 0.01, (len(roots), 1))
+    col = Collider(bust, 0.001)
+    np.testing.assert_allclose(col.distance(near.T), bust.sdf(near), atol=1e-6)
+    pushed = col.push(near.T).T
+    assert bust.sdf(pushed).min() >= 0.001
+    far = bust.sdf(near) >= 0.001
+    np.testing.assert_array_equal(pushed[far], near[far])
+
+
+# -- edge cases and errors ------------------------------------------------------------------
+def test_empty_and_invalid_fields_give_nothing(bust):
+    zero = np.zeros((3, *HALF.grid_shape), np.float32)
+    assert len(grow_strands(zero, bust, GrowthConfig(n_roots=200))) == 0
+    weak = zero.copy()
+    weak[1] = -0.6  # |v|^2 = 0.36 < 0.5: no valid cell
+    assert len(grow_strands(weak, bust, GrowthConfig(n_roots=200))) == 0
+    assert len(grow_strands(OrientationField(zero), bust, GrowthConfig(n_roots=200))) == 0
+    assert len(simple_grow_strands(zero, bust, GrowthConfig(n_roots=200))) == 0
+
+
+def test_bad_fields_raise_clear_errors(bust):
+    f = np.zeros((3, *HALF.grid_shape), np.float32)
+    f[0, 3, 4, 5] = np.nan
+    with pytest.raises(GrowthError, match="1 NaN"):
+        grow_strands(f, bust)
+    with pytest.raises(GrowthError, match="shape"):
+        grow_strands(np.zeros((2, 4, 4, 4), np.float32), bust)
+    with pytest.raises(GrowthError, match="neither full"):
+        grow_strands(np.zeros((3, 4, 4, 4), np.float32), bust)
+    with pytest.raises(GrowthError, match="floats"):
+        grow_strands(np.zeros((3, *HALF.grid_shape), np.int32), bust)
+
+
+@pytest.mark.parametrize(
+    "kw", [{"step": 1.0}, {"step": 0.0}, {"n_roots": 0}, {"mean_angle": 200.0}, {"max_length": -1}]
+)
+def test_bad_configs_raise(kw):
+    with pytest.raises(GrowthError):
+        GrowthConfig(**kw)
+
+
+# -- the command line ---------------------------------------------------------------------------
+def test_grow_command_reads_npz_and_mat(tmp_path, falling, capsys):
+    _, field = falling
+    f = OrientationField(field)
+    f.save(tmp_path / "field.npz")
+    f.to_mat(tmp_path / "field.mat")
+    for name in ("field.npz", "field.mat"):
+        out = tmp_path / f"{name}.obj"
+        assert main(["grow", str(tmp_path / name), "-o", str(out), "--roots", "200"]) == 0
+        s = load_strands(out)
+        assert len(s) > 100
+    assert "strands" in capsys.readouterr().out
+    assert main(["grow", str(tmp_path / "missing.npz"), "-o", str(tmp_path / "x.obj")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    (tmp_path / "field.txt").write_text("nope")
+    assert main(["grow", str(tmp_path / "field.txt"), "-o", str(tmp_path / "x.obj")]) == 2
+    assert ".npz" in capsys.readouterr().err
