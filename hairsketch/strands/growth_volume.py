@@ -1,0 +1,223 @@
+"""The field prepared for strand growth, and the bust collider (paper §4.3).
+
+``Volume`` holds the orientation field with the bust's signed distance as a
+fourth channel, so one trilinear gather per point serves both; ``Collider``
+keeps grown vertices outside the bust. Used by ``growth.py``.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from hairsketch.core.field import OrientationField
+from hairsketch.core.frame import FULL, Box, box_for_grid
+
+__all__ = ["ROOT_OFFSET", "Collider", "GrowthError", "Volume"]
+
+#: Roots are pushed out to at least this signed distance (world units).
+ROOT_OFFSET = 1e-5
+_FAR = np.float32(1e3)  # the distance channel without a bust
+
+
+class GrowthError(ValueError):
+    """A field or a growth setting that cannot be grown from."""
+
+
+# -- the prepared field ------------------------------------------------------
+def _checked_field(field) -> tuple[np.ndarray, Box]:
+    """(3, D, H, W) float32 data and its box, from an OrientationField or an array."""
+    if isinstance(field, OrientationField):
+        return field.data, field.box
+    a = np.asarray(field)
+    if a.ndim != 4 or a.shape[0] != 3:
+        raise GrowthError(f"a field must have shape (3, D, H, W), got {a.shape}")
+    if not np.issubdtype(a.dtype, np.floating):
+        raise GrowthError(f"a field must hold floats, got {a.dtype}")
+    nan = int(np.count_nonzero(np.isnan(a)))
+    if nan:
+        raise GrowthError(f"the field holds {nan} NaN values; growth needs a finite field")
+    if not np.isfinite(a).all():
+        raise GrowthError("the field holds infinite values; growth needs a finite field")
+    try:
+        box = box_for_grid(a.shape[1:])
+    except ValueError as exc:
+        raise GrowthError(str(exc)) from None
+    return np.asarray(a, dtype=np.float32), box
+
+
+def _grid_map(box: Box) -> tuple[np.ndarray, np.ndarray]:
+    """The frame's affine world -> grid map of ``box``: ``grid = M @ world + c`` (M (3, 3), c (3,))."""
+    c = box.world_to_grid(np.zeros(3))
+    return np.stack([box.world_to_grid(e) - c for e in np.eye(3)], axis=1), c
+
+
+class Volume:
+    """A field prepared for growth, with the bust's signed distance alongside.
+
+    field : OrientationField or (3, D, H, W) float array (FULL or HALF grid)
+    bust : sampled as a 4th channel at the field's cell centres; None: far everywhere
+    """
+
+    def __init__(self, field, bust=None):
+        data, box = _checked_field(field)
+        self.data, self.box, self.bust = data, box, bust
+        D, H, W = box.grid_shape
+        self.dims = np.array([D, H, W])
+        self.valid = np.einsum("cdhw,cdhw->dhw", data, data) >= 0.5  # (D, H, W), paper §4.3
+        # padded by two cells, so a step from inside the box never leaves the table
+        self._valid_pad = np.pad(self.valid, 2).ravel()
+        table = np.zeros((D + 4, H + 4, W + 4, 4), dtype=np.float32)  # the field is 0 beyond its cells
+        table[2:-2, 2:-2, 2:-2, :3] = np.moveaxis(data, 0, -1)
+        table[..., 3] = _FAR if bust is None else _padded_distance(bust, box)
+        self._table = table.reshape(-1, 4).view(np.complex128).ravel()  # a cell's 4 floats in one gather
+        #: how much the distance channel may exceed ``Bust.sdf``: exact on FULL (the bust's
+        #: own nodes), interpolated between HALF cell centres otherwise
+        self.sdf_slack = 0.0 if box == FULL else 0.5 * box.cell
+        m, c = _grid_map(box)
+        # float32 from here: 1e-5 cells of precision, half the memory traffic
+        self._m, self._c = m.astype(np.float32), (c + 2.0)[:, None].astype(np.float32)  # cells at 2..n+1
+        self._hi = (self.dims + 3.0 - 1e-3)[:, None].astype(np.float32)
+        self._strides = np.array([(H + 4) * (W + 4), W + 4, 1], dtype=np.float32)
+        s = self._strides.astype(np.int64)
+        self._corners = np.array([i * s[0] + j * s[1] + k for i in (0, 1) for j in (0, 1) for k in (0, 1)])[
+            :, None
+        ]
+
+    def sample(self, points: np.ndarray, clip: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """The field and bust distance at world points (3, N) float32.
+
+        clip : False only for points within one cell of the box (the tracer's
+          steps): others then read a wrong but harmless value
+        returns : (4, N) float32 (field x, y, z; signed distance), and the
+          nearest cells (N,) int64 (:meth:`padded_cells`; ``valid_padded`` there
+          says inside the box and valid)
+        """
+        g = self._m @ points + self._c
+        if clip:
+            np.minimum(np.maximum(g, 0.0, out=g), self._hi, out=g)
+        f = np.floor(g)
+        t = g - f
+        near = (self._strides @ np.floor(g + 0.5)).astype(np.int64)
+        c = np.take(self._table, (self._strides @ f).astype(np.int64) + self._corners, mode="clip")
+        c = np.ascontiguousarray(c.view(np.float32).reshape(8, -1, 4).transpose(0, 2, 1))  # (8, 4, N)
+        c = c[0::2] + (c[1::2] - c[0::2]) * t[2]  # along w
+        c = c[0::2] + (c[1::2] - c[0::2]) * t[1]  # along h
+        np.clip(near, 0, self._valid_pad.size - 1, out=near)
+        return c[0] + (c[1] - c[0]) * t[0], near  # along d
+
+    def padded_cells(self, points: np.ndarray) -> np.ndarray:
+        """(N,) int64 nearest cell of world points (3, N) float32, flat in the grid padded by 2.
+
+        Points outside the box land in the padding (clipped to it).
+        """
+        g = self._m @ points + self._c
+        np.minimum(np.maximum(g, 0.0, out=g), self._hi, out=g)
+        return (self._strides @ np.floor(g + 0.5)).astype(np.int64)
+
+    @property
+    def valid_padded(self) -> np.ndarray:
+        """(n_padded,) bool, ``valid`` padded by 2 cells of False, flat."""
+        return self._valid_pad
+
+    def unpad(self, padded: np.ndarray) -> np.ndarray:
+        """(N, 3) int64 cells ``(d, h, w)`` of flat padded cell indices (N,) (real cells only)."""
+        D, H, W = self.dims
+        return np.stack(np.unravel_index(padded, (D + 4, H + 4, W + 4)), axis=1) - 2
+
+    def cell_index(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) int64 nearest cell ``(d, h, w)`` of world points (N, 3); -1 or n outside."""
+        m, c = self._m.astype(np.float64), self._c.astype(np.float64)
+        g = np.floor(m @ np.asarray(points, dtype=np.float64).reshape(-1, 3).T + c - 1.5)
+        return np.clip(g, -1, self.dims[:, None]).astype(np.int64).T
+
+    def flat_cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat index (N,) int64 into the (D, H, W) grid of world points (N, 3), and inside (N,) bool."""
+        c = self.cell_index(points)
+        inside = np.all((c >= 0) & (c < self.dims), axis=1)
+        return np.ravel_multi_index(tuple(np.clip(c, 0, self.dims - 1).T), tuple(self.dims)), inside
+
+
+@functools.lru_cache(maxsize=4)
+def _padded_distance(bust, box: Box) -> np.ndarray:
+    """(D + 4, H + 4, W + 4) float32 ``bust.sdf`` at the cell centres, edge-padded by 2."""
+    if box == FULL:
+        sdf = _distance_table(bust)[0].reshape(FULL.grid_shape)
+    else:
+        sdf = bust.sdf(box.cell_centers()).astype(np.float32)
+    return np.pad(sdf, 2, mode="edge")
+
+
+# -- the bust ------------------------------------------------------------------
+class Collider:
+    """Pushes points to ``offset`` (world) outside the bust along the distance gradient.
+
+    The bust's distance grid has its nodes at FULL cell centres (see
+    :mod:`hairsketch.core.bust`), so trilinear interpolation of ``Bust.sdf``
+    there is ``Bust.sdf`` inside the FULL box; its gradient is exact too. Up to
+    six Newton steps, then the bust's own ``project_out`` for what is left.
+    """
+
+    def __init__(self, bust, offset: float):
+        self.bust, self.offset = bust, float(offset)
+        self._table, (self._m, c) = _distance_table(bust)
+        self._c = c[:, None]
+        D, H, W = FULL.grid_shape
+        self._hi = (np.array([D, H, W]) - 1.000001)[:, None]
+        self._strides = np.array([H * W, W, 1], dtype=np.float64)
+        s = self._strides.astype(np.int64)
+        self._corners = np.array([i * s[0] + j * s[1] + k for i in (0, 1) for j in (0, 1) for k in (0, 1)])[
+            :, None
+        ]
+
+    def _gather(self, points: np.ndarray):
+        g = self._m @ points + self._c
+        np.minimum(np.maximum(g, 0.0, out=g), self._hi, out=g)
+        f = np.floor(g)
+        c = self._table[(self._strides @ f).astype(np.int64) + self._corners].astype(np.float64)
+        return c, g - f
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (N,) float64 at world points (3, N) (``Bust.sdf`` inside the FULL box)."""
+        c, (a, b, e) = self._gather(points)
+        c = c[0::2] + (c[1::2] - c[0::2]) * e
+        c = c[0::2] + (c[1::2] - c[0::2]) * b
+        return c[0] + (c[1] - c[0]) * a
+
+    def distance_and_gradient(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance (N,) and its world gradient (3, N), float64, at world points (3, N)."""
+        c, (a, b, e) = self._gather(points)
+        c4 = c[0::2] + (c[1::2] - c[0::2]) * e  # along w: index 2 d + h
+        c2 = c4[0::2] + (c4[1::2] - c4[0::2]) * b  # along h: index d
+        dw = c[1::2] - c[0::2]
+        dgrid = np.empty((3, len(a)))
+        dgrid[0] = c2[1] - c2[0]
+        dgrid[1] = (1 - a) * (c4[1] - c4[0]) + a * (c4[3] - c4[2])
+        dgrid[2] = (1 - a) * ((1 - b) * dw[0] + b * dw[1]) + a * ((1 - b) * dw[2] + b * dw[3])
+        return c2[0] + (c2[1] - c2[0]) * a, self._m.T @ dgrid
+
+    def push(self, points: np.ndarray) -> np.ndarray:
+        """points (3, N) world -> (3, N) float64 at ``sdf >= offset`` (unchanged where already)."""
+        q = np.array(points, dtype=np.float64)
+        target = self.offset * (1.0 + 1e-3) + 1e-9  # a hair past the offset
+        todo = np.arange(q.shape[1])
+        for _ in range(6):  # Newton steps along the gradient
+            s, g = self.distance_and_gradient(q[:, todo])
+            low = s < self.offset
+            todo, s, g = todo[low], s[low], g[:, low]
+            if todo.size == 0:
+                return q
+            q[:, todo] += (target - s) * g / np.maximum(np.einsum("ij,ij->j", g, g), 1e-12)
+        todo = todo[self.distance(q[:, todo]) < self.offset]
+        if todo.size:  # a flat or misleading gradient: the bust's own projection
+            q[:, todo] = self.bust.project_out(q[:, todo].T, target, iterations=16).T
+        return q
+
+
+@functools.lru_cache(maxsize=4)
+def _distance_table(bust):
+    """``bust.sdf`` at FULL cell centres, flat float32, and FULL's world -> grid map."""
+    sdf = bust.sdf(FULL.cell_centers()).astype(np.float32)
+    sdf.flags.writeable = False
+    return sdf.ravel(), _grid_map(FULL)
