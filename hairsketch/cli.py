@@ -198,6 +198,8 @@ def _data(args):
         from hairsketch.core.images import save_png
 
         ds = Dataset(args.dir)
+        if not 0 <= args.index < len(ds):
+            raise ValueError(f"--index {args.index} is out of range: {args.dir} has {len(ds)} samples")
         save_png(args.out, sample_picture(ds[args.index]))
         print(f"{args.out}: sample {args.index} of {len(ds)}")
 

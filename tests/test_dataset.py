@@ -111,3 +111,13 @@ def test_from_data_builds_from_usc_files(tmp_path):
     assert Dataset(tmp_path / "ds")[2]["mask"].any()
     with pytest.raises(DatasetError, match="no .data files"):
         plan_styles(BuildConfig(from_data=str(tmp_path)))
+
+
+def test_data_show_errors_are_one_clear_line(built, tmp_path, capsys):
+    from hairsketch.cli import main
+
+    assert main(["data", "show", str(built), "--index", "99", "-o", str(tmp_path / "x.png")]) == 2
+    assert "out of range" in capsys.readouterr().err
+    assert main(["data", "stats", str(tmp_path)]) == 2
+    assert "not a hairsketch dataset" in capsys.readouterr().err
+    assert main(["data", "show", str(built), "--index", "3", "-o", str(tmp_path / "ok.png")]) == 0
