@@ -93,22 +93,28 @@ def style_loss(
     return total
 
 
+def _scored(critic: Critic, x: torch.Tensor, cond: torch.Tensor | None) -> torch.Tensor:
+    return critic(x if cond is None else critic_input(x, cond))
+
+
 def gradient_penalty(
     critic: Critic,
     real: torch.Tensor,
     fake: torch.Tensor,
-    cond: torch.Tensor,
+    cond: torch.Tensor | None = None,
     weight: float = 10.0,
 ) -> torch.Tensor:
     """WGAN-GP penalty (lambda = ``weight``); scalar with a graph to the
     critic's parameters (``create_graph=True``).
 
-    real, fake : (B, 2, H, W); cond : (B, 3, H, W). ``critic(x)`` maps
-    ``(B, 5, H, W)`` to ``(B,)`` (or ``(B, 1)``).
+    real, fake : (B, ...) the critic's subject (S2ONet: (B, 2, H, W) maps;
+    O2VNet: (B, 3, D, H, W) fields), one eps per sample. cond : (B, 3, H, W)
+    concatenated to the subject (``critic_input``), or None for an
+    unconditional critic. The gradient is taken w.r.t. the subject only.
     """
-    eps = torch.rand(real.shape[0], 1, 1, 1, dtype=real.dtype, device=real.device)
+    eps = torch.rand(real.shape[0], *([1] * (real.ndim - 1)), dtype=real.dtype, device=real.device)
     x_hat = (eps * real.detach() + (1 - eps) * fake.detach()).requires_grad_(True)
-    score = critic(critic_input(x_hat, cond.detach()))
+    score = _scored(critic, x_hat, None if cond is None else cond.detach())
     (grad,) = torch.autograd.grad(score.sum(), x_hat, create_graph=True)
     norm = grad.flatten(1).norm(dim=1)
     return weight * (norm - 1).square().mean()
@@ -118,7 +124,7 @@ def critic_loss(
     critic: Critic,
     real: torch.Tensor,
     fake: torch.Tensor,
-    cond: torch.Tensor,
+    cond: torch.Tensor | None = None,
     gp_weight: float = 10.0,
 ) -> torch.Tensor:
     """``mean D(fake) - mean D(real) + gradient_penalty``; scalar.
@@ -126,8 +132,8 @@ def critic_loss(
     ``fake`` is detached, so no gradient reaches the generator.
     """
     fake = fake.detach()
-    d_fake = critic(critic_input(fake, cond)).mean()
-    d_real = critic(critic_input(real, cond)).mean()
+    d_fake = _scored(critic, fake, cond).mean()
+    d_real = _scored(critic, real, cond).mean()
     return d_fake - d_real + gradient_penalty(critic, real, fake, cond, gp_weight)
 
 

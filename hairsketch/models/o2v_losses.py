@@ -34,7 +34,14 @@ from collections.abc import Callable, Sequence
 import torch
 import torch.nn.functional as F
 
-from hairsketch.models.losses import CONTENT_LAYERS, STYLE_LAYERS, content_loss, style_loss
+from hairsketch.models.losses import (
+    CONTENT_LAYERS,
+    STYLE_LAYERS,
+    content_loss,
+    critic_loss,
+    gradient_penalty,
+    style_loss,
+)
 
 __all__ = [
     "laplacian",
@@ -161,19 +168,15 @@ def _flat(feats: Sequence[torch.Tensor]) -> list[torch.Tensor]:
 def o2v_gradient_penalty(
     critic: Critic, real: torch.Tensor, fake: torch.Tensor, weight: float = 10.0
 ) -> torch.Tensor:
-    """WGAN-GP penalty on ``x_hat = eps real + (1 - eps) fake``, one eps per sample; scalar."""
-    eps = torch.rand(real.shape[0], *([1] * (real.ndim - 1)), dtype=real.dtype, device=real.device)
-    x_hat = (eps * real.detach() + (1 - eps) * fake.detach()).requires_grad_(True)
-    (grad,) = torch.autograd.grad(critic(x_hat).sum(), x_hat, create_graph=True)
-    return weight * (grad.flatten(1).norm(dim=1) - 1).square().mean()
+    """WGAN-GP penalty of the unconditional field critic (``losses.gradient_penalty``)."""
+    return gradient_penalty(critic, real, fake, None, weight)
 
 
 def o2v_critic_loss(
     critic: Critic, real: torch.Tensor, fake: torch.Tensor, gp_weight: float = 10.0
 ) -> torch.Tensor:
-    """``mean D(fake) - mean D(real) + gradient penalty``; ``fake`` detached; scalar."""
-    fake = fake.detach()
-    return critic(fake).mean() - critic(real).mean() + o2v_gradient_penalty(critic, real, fake, gp_weight)
+    """``mean D(fake) - mean D(real) + gradient penalty`` (``losses.critic_loss``); scalar."""
+    return critic_loss(critic, real, fake, None, gp_weight)
 
 
 def o2v_generator_loss(
