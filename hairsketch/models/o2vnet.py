@@ -44,6 +44,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from hairsketch.models.blocks import Residual2d
+
 __all__ = ["O2VConfig", "O2VCritic", "O2VGenerator"]
 
 _TILE_SOURCE = (1, 2, 1, 0)
@@ -132,25 +134,9 @@ class O2VConfig:
         )
 
 
-class _Residual2d(nn.Module):
-    def __init__(self, c_in: int, c_out: int) -> None:
-        super().__init__()
-        self.body = nn.Sequential(
-            nn.Conv2d(c_in, c_out, 3, padding=1),
-            nn.InstanceNorm2d(c_out, affine=True),
-            nn.ReLU(inplace=True),
-            nn.Conv2d(c_out, c_out, 3, padding=1),
-            nn.InstanceNorm2d(c_out, affine=True),
-        )
-        self.skip = nn.Identity() if c_in == c_out else nn.Conv2d(c_in, c_out, 1)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.skip(x) + self.body(x)
-
-
 def _decoder(cfg: O2VConfig) -> nn.Sequential:
     c = cfg.encoder_channels[-1]
-    layers: list[nn.Module] = [_Residual2d(c, c)]
+    layers: list[nn.Module] = [Residual2d(c, c)]
     for s in cfg.decoder_strides:
         k = 4 if s == 2 else 3
         layers += [
@@ -184,7 +170,7 @@ class O2VGenerator(nn.Module):
         self.config = cfg = config or O2VConfig()
         blocks, c = [], cfg.in_channels
         for out in cfg.encoder_channels:
-            blocks.append(_Residual2d(c, out))
+            blocks.append(Residual2d(c, out))
             c = out
         self.encoder = nn.ModuleList(blocks)
         self.decoders = nn.ModuleList(_decoder(cfg) for _ in range(3))

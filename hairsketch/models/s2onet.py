@@ -34,6 +34,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from hairsketch.models.blocks import Residual2d
+
 __all__ = [
     "S2OConfig",
     "S2OGenerator",
@@ -117,21 +119,6 @@ class S2OConfig:
         )
 
 
-class _Residual(nn.Module):
-    def __init__(self, channels: int) -> None:
-        super().__init__()
-        self.body = nn.Sequential(
-            nn.Conv2d(channels, channels, 3, padding=1),
-            nn.InstanceNorm2d(channels, affine=True),
-            nn.ReLU(inplace=True),
-            nn.Conv2d(channels, channels, 3, padding=1),
-            nn.InstanceNorm2d(channels, affine=True),
-        )
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x + self.body(x)
-
-
 class S2OGenerator(nn.Module):
     """Encoder - residual blocks - decoder generator of S2ONet.
 
@@ -153,7 +140,7 @@ class S2OGenerator(nn.Module):
             ]
             c = out
         self.down = nn.Sequential(*down)
-        self.residual = nn.Sequential(*(_Residual(c) for _ in range(config.n_residual)))
+        self.residual = nn.Sequential(*(Residual2d(c) for _ in range(config.n_residual)))
         up: list[nn.Module] = []
         for out in config.up_channels:
             up += [
