@@ -253,6 +253,97 @@ def _grow(args):
     print(f"{args.out}: {len(strands)} strands, {strands.n_points} points, grown in {dt:.2f} s")
 
 
+def _configure_train(p):
+    p.add_argument("network", choices=["s2o", "o2v"], help="which network")
+    p.add_argument("--data", required=True, help="dataset folder (hairsketch data build)")
+    p.add_argument("--out", help="run folder for checkpoint.pt and curves.png (default runs/NETWORK-VARIANT)")
+    p.add_argument("--preset", choices=["cpu", "paper", "tiny"], default="cpu", help="network sizes")
+    p.add_argument(
+        "--variant",
+        default="full",
+        help="ablation: s2o full|random (random-selection sketches); o2v full|no_proj|2d",
+    )
+    p.add_argument("--steps", type=int, default=2000, help="generator steps (default 2000)")
+    p.add_argument("--batch", type=int, default=8, help="batch size per process (default 8)")
+    p.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate (default 1e-4)")
+    p.add_argument(
+        "--warmup",
+        type=float,
+        default=0.0,
+        help="fraction of steps on the L2 term alone, no critic (default 0)",
+    )
+    p.add_argument(
+        "--late-from",
+        type=float,
+        default=0.5,
+        help="fraction of steps before the o2v projection/Laplacian terms",
+    )
+    p.add_argument("--critic-steps", type=int, default=1, help="critic updates per generator update")
+    p.add_argument("--adversarial", type=float, default=1.0, help="weight of the WGAN term (paper: 1)")
+    p.add_argument(
+        "--weight",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a loss weight (s2o: alpha, beta; o2v: iota, kappa, gamma, delta, epsilon)",
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--checkpoint-every", type=int, default=100, help="steps between checkpoints")
+    p.add_argument("--val-every", type=int, default=200, help="steps between validations")
+    p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's)")
+    p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N")
+    p.add_argument("--restart", action="store_true", help="ignore an existing checkpoint in --out")
+    p.add_argument("--export", metavar="WEIGHTS.pt", help="at the end, write float16 generator weights here")
+
+
+def _weights(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        name, _, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"--weight {item!r}: expected NAME=NUMBER") from None
+    return out
+
+
+@command(
+    "train",
+    "train S2ONet or O2VNet (resumable; data parallel under torchrun)",
+    _configure_train,
+)
+def _train(args):
+    from hairsketch.training.loop import TrainConfig, export_weights, train
+
+    config = TrainConfig(
+        network=args.network,
+        preset=args.preset,
+        variant=args.variant,
+        steps=args.steps,
+        batch_size=args.batch,
+        lr=args.lr,
+        critic_steps=args.critic_steps,
+        warmup=args.warmup,
+        late_from=args.late_from,
+        adversarial=args.adversarial,
+        weights=_weights(args.weight),
+        seed=args.seed,
+        checkpoint_every=args.checkpoint_every,
+        val_every=args.val_every,
+        threads=args.threads,
+        device=args.device,
+    )
+    out = args.out or os.path.join("runs", f"{args.network}-{args.variant}")
+    history = train(config, args.data, out, resume=not args.restart)
+    if int(os.environ.get("RANK", "0")) == 0:
+        last = history["val"][-1] if history["val"] else {}
+        figures = ", ".join(f"{k} {v:.4g}" for k, v in last.items() if k != "step")
+        print(f"{out}: {config.steps} steps, {history['wall']:.0f} s; validation {figures}")
+        if args.export:
+            export_weights(os.path.join(out, "checkpoint.pt"), args.export)
+            print(f"wrote {args.export}")
+
+
 #: ``hairsketch eval TARGET``: name -> (help, fn(args), configure(parser)).
 _EVAL_TARGETS: dict[str, tuple[str, Callable, Callable]] = {}
 
@@ -275,7 +366,7 @@ def _configure_eval(p):
         t.set_defaults(eval_func=fn)
 
 
-@command("eval", "evaluations that print a table (targets: growth)", _configure_eval)
+@command("eval", "evaluations that print a table (targets: growth, models, pipeline)", _configure_eval)
 def _eval(args):
     args.eval_func(args)
 
@@ -309,6 +400,113 @@ def _eval_growth(args):
         f"{args.vertices} vertices, {args.scale} volume, {time.perf_counter() - t0:.0f} s"
     )
     print(format_table(ev))
+
+
+def _configure_eval_models(p):
+    p.add_argument("--data", required=True, help="dataset folder with a test split")
+    p.add_argument("--limit", type=int, help="use only the first N test samples")
+    p.add_argument("--weights", default=None, help="folder of weights files (default: the shipped ones)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+_ABLATIONS = {
+    "s2o": [("S2ONet, random selection (ii)", "s2o_random"), ("S2ONet", "s2o")],
+    "o2v": [
+        ("HairGAN-style 2D only", "o2v_2d"),
+        ("O2VNet without proj. & Lap.", "o2v_no_proj"),
+        ("O2VNet", "o2v"),
+    ],
+}
+
+
+def _weights_path(folder: str | None, name: str) -> str:
+    from hairsketch.models.inference import WEIGHTS_DIR
+
+    return os.path.join(folder or WEIGHTS_DIR, f"{name}.pt")
+
+
+@eval_target(
+    "models", "S2ONet and O2VNet against the paper's baselines on held-out styles", _configure_eval_models
+)
+def _eval_models(args):
+    import torch
+
+    from hairsketch.models.inference import load_generator
+    from hairsketch.training.evaluate import evaluate_o2v, evaluate_s2o, format_models_table, inference_time
+
+    torch.set_num_threads(2)
+    nets = {
+        kind: {label: load_generator(_weights_path(args.weights, name)) for label, name in rows}
+        for kind, rows in _ABLATIONS.items()
+    }
+    times = {label: inference_time(m) for group in nets.values() for label, m in group.items()}
+    s2o = evaluate_s2o(args.data, nets["s2o"], args.limit, args.quiet)
+    o2v = evaluate_o2v(args.data, nets["o2v"], args.limit, args.quiet)
+    print(format_models_table(s2o, o2v, times))
+
+
+def _configure_eval_pipeline(p):
+    p.add_argument("--data", required=True, help="dataset folder with a test split")
+    p.add_argument("--styles", type=int, default=20, help="held-out styles (default 20)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+@eval_target(
+    "pipeline", "sketch -> S2ONet -> O2VNet -> strands on held-out styles, rendered", _configure_eval_pipeline
+)
+def _eval_pipeline(args):
+    from hairsketch.eval_pipeline import evaluate_pipeline, format_pipeline_table
+
+    if args.styles < 1:
+        raise ValueError("--styles must be positive")
+    print(format_pipeline_table(evaluate_pipeline(args.data, args.styles, quiet=args.quiet)))
+
+
+def _configure_build(p):
+    p.add_argument("sketch", help="sketch.json (mask polygons and strokes, with its view)")
+    p.add_argument("-o", "--out", required=True, help="strands file to write (.obj, .data, .hair)")
+    p.add_argument("--roots", type=int, default=10000, help="scalp roots to grow from (default 10000)")
+    p.add_argument("--field", help="also write the predicted field (.npz)")
+    p.add_argument("--maps", help="also write a PNG of the sketch, orientation map and a render")
+    p.add_argument("--s2o", default="s2o", help="S2ONet weights: a shipped name or a .pt path")
+    p.add_argument("--o2v", default="o2v", help="O2VNet weights: a shipped name or a .pt path")
+
+
+@command("build", "single-view pipeline: sketch.json -> S2ONet -> O2VNet -> grown strands", _configure_build)
+def _build(args):
+    from hairsketch.core.field import OrientationField
+    from hairsketch.core.sketch import Sketch
+    from hairsketch.pipeline import build_single_view
+    from hairsketch.strands.growth import GrowthConfig
+    from hairsketch.strands.io import save_strands
+
+    sketch = Sketch.load(args.sketch)
+    t0 = time.perf_counter()
+    res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=GrowthConfig(n_roots=args.roots))
+    save_strands(args.out, res.strands)
+    stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
+    print(f"{args.out}: {len(res.strands)} strands in {time.perf_counter() - t0:.2f} s ({stages})")
+    if args.field:
+        OrientationField(res.field).save(args.field)
+        print(f"wrote {args.field}")
+    if args.maps:
+        _build_picture(res, args.maps)
+        print(f"wrote {args.maps}")
+
+
+def _build_picture(res, path: str) -> None:
+    import numpy as np
+
+    from hairsketch.core.bust import Bust
+    from hairsketch.core.images import orientation_to_rgb, save_png, side_by_side
+    from hairsketch.core.render import RenderConfig, render
+
+    img = render(res.strands, Bust.default(), res.view, RenderConfig(size=384))
+    up = [
+        np.kron(orientation_to_rgb(m, res.mask), np.ones((3, 3, 1), np.uint8))
+        for m in (res.sketch_map, res.orientation)
+    ]
+    save_png(path, side_by_side([*up, img], ["sketch and mask", "S2ONet orientation", "grown strands"]))
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -77,6 +77,9 @@ class O2VConfig:
     """Output channels of the critic's stride-2 Conv3d layers."""
     critic_slope: float = 0.2
     """Negative slope of the critic's LeakyReLU."""
+    unet: bool = True
+    """With False, the 3D U-Net is left out and the field is ``tanh`` of the
+    stacked decoder outputs: the Hair-GAN-style 2D-only ablation."""
 
     def __post_init__(self) -> None:
         chans = (*self.encoder_channels, self.decoder_channels, *self.unet_down, *self.unet_up)
@@ -174,6 +177,8 @@ class O2VGenerator(nn.Module):
             c = out
         self.encoder = nn.ModuleList(blocks)
         self.decoders = nn.ModuleList(_decoder(cfg) for _ in range(3))
+        if not cfg.unet:
+            return
         d1, d2 = cfg.unet_down
         u1, u2 = cfg.unet_up
         self.down = nn.ModuleList([_block3d(3, d1, False), _block3d(d1, d2, False)])
@@ -204,6 +209,8 @@ class O2VGenerator(nn.Module):
             feats2d.append(y)
             y = F.max_pool2d(y, 2)
         vol = torch.stack([dec(y) for dec in self.decoders], dim=1)
+        if not cfg.unet:
+            return torch.tanh(vol)
         e1 = self._tiled(0, feats2d, self.down[0](vol))
         e2 = self._tiled(1, feats2d, self.down[1](e1))
         u1 = self._tiled(2, feats2d, self.up[0](e2))

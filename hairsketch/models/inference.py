@@ -1,0 +1,122 @@
+"""Shipped networks for inference: find, load and run S2ONet and O2VNet.
+
+Weights live in ``hairsketch/models/weights`` as ``NAME.pt`` (float16 state
+dict, loaded with ``torch.load(weights_only=True)``) with a ``NAME.json``
+sidecar written by :func:`hairsketch.training.loop.export_weights` that
+names the network, preset and variant. The shipped names are
+``s2o.pt`` and ``o2v.pt``; the ablations are ``s2o_random.pt``,
+``o2v_no_proj.pt`` and ``o2v_2d.pt``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import replace
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
+from hairsketch.models.s2onet import S2OConfig, S2OGenerator, WeightsError, load_weights
+
+__all__ = [
+    "WEIGHTS_DIR",
+    "load_generator",
+    "weights_info",
+    "sketch_to_orientation",
+    "orientation_to_field",
+]
+
+WEIGHTS_DIR = Path(__file__).with_name("weights")
+
+
+def _path(name_or_path: str | os.PathLike) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".pt" or p.parent != Path("."):
+        return p
+    return WEIGHTS_DIR / f"{name_or_path}.pt"
+
+
+def weights_info(name_or_path: str | os.PathLike) -> dict:
+    """The sidecar of a weights file (``NAME.json``)."""
+    path = _path(name_or_path)
+    side = path.with_suffix(".json")
+    if not path.is_file():
+        raise WeightsError(
+            f"{path}: no weights file; train one with `hairsketch train ... --export {path}` "
+            "(see docs/MODELS.md)"
+        )
+    try:
+        info = json.loads(side.read_text())
+        cfg = info["train_config"]
+        cfg["network"], cfg["preset"], cfg["variant"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise WeightsError(f"{side}: missing or unreadable weights sidecar ({exc})") from None
+    return info
+
+
+def _build(network: str, preset: str, variant: str) -> nn.Module:
+    if network == "s2o":
+        return S2OGenerator(getattr(S2OConfig, preset)())
+    if network == "o2v":
+        cfg = getattr(O2VConfig, preset)()
+        return O2VGenerator(replace(cfg, unet=False) if variant == "2d" else cfg)
+    raise WeightsError(f"unknown network {network!r} in weights sidecar")
+
+
+@lru_cache(maxsize=8)
+def _load(path: str, mtime: float) -> nn.Module:
+    cfg = weights_info(path)["train_config"]
+    model = _build(cfg["network"], cfg["preset"], cfg["variant"])
+    load_weights(model, path)
+    return model.eval()
+
+
+def load_generator(name_or_path: str | os.PathLike = "s2o") -> nn.Module:
+    """The generator of a weights file (a shipped name such as ``"s2o"``, or a path), in eval mode.
+
+    Raises :class:`WeightsError` naming the file when it is missing or does not fit.
+    """
+    path = _path(name_or_path)
+    if not path.is_file():
+        weights_info(path)  # raises the helpful error
+    return _load(str(path), path.stat().st_mtime)
+
+
+def _run(model: nn.Module, x: np.ndarray) -> np.ndarray:
+    with torch.inference_mode():
+        return model(torch.from_numpy(np.ascontiguousarray(x, np.float32))[None])[0].numpy()
+
+
+def sketch_to_orientation(model: nn.Module, sketch_map: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """S2ONet: sketch map (2, S, S) + mask (S, S) -> dense orientation map (2, S, S), unit on the mask."""
+    s = model.config.image_size
+    if sketch_map.shape != (2, s, s) or mask.shape != (s, s):
+        raise ValueError(f"S2ONet needs a (2, {s}, {s}) sketch and a ({s}, {s}) mask")
+    m = np.asarray(mask, bool)
+    out = _run(model, np.concatenate([sketch_map, m[None].astype(np.float32)]))
+    length = np.sqrt((out**2).sum(0))
+    good = m & (length > 1e-6)
+    out[:, good] /= length[good]
+    out[:, ~good] = 0.0
+    return out
+
+
+def orientation_to_field(model: nn.Module, orientation: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """O2VNet: orientation map (2, S, S) + normalized bust depth (S, S) -> field (3, D, H, W).
+
+    Cells the network leaves below the occupancy threshold are set to zero;
+    the others are normalized to unit vectors (the growth's convention).
+    """
+    s = model.config.image_size
+    if orientation.shape != (2, s, s) or depth.shape != (s, s):
+        raise ValueError(f"O2VNet needs a (2, {s}, {s}) orientation map and a ({s}, {s}) depth map")
+    field = _run(model, np.concatenate([orientation, depth[None]]))
+    length2 = (field**2).sum(0)
+    occ = length2 >= 0.5
+    field = np.where(occ, field / np.sqrt(np.maximum(length2, 1e-12)), 0.0).astype(np.float32)
+    return field

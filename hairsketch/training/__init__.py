@@ -1,0 +1,1 @@
+"""Training the networks: data batches, per-network tasks, the resumable (distributed) loop."""

@@ -1,0 +1,139 @@
+"""``hairsketch eval models``: S2ONet and O2VNet against the paper's baselines, on held-out styles.
+
+Every method sees the same test samples (the dataset's ``test`` split,
+styles never trained on). S2ONet methods get the traced sketch and the true
+mask, as a user's sketch would give them; O2VNet methods get the true
+orientation map and the bust depth. Figures are from
+:mod:`hairsketch.training.metrics`, averaged per sample.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from hairsketch.models.laplace import diffuse_strokes
+from hairsketch.progress import Progress
+from hairsketch.training.data import load_split
+from hairsketch.training.metrics import field_metrics, map_metrics
+
+__all__ = ["evaluate_s2o", "evaluate_o2v", "inference_time", "format_models_table", "PAPER_TABLE3"]
+
+#: The paper's Table 3 (MSE of the 2D orientation maps).
+PAPER_TABLE3 = {"Laplacian diffusion": 6.98, "random selection": 6.60, "S2ONet": 4.01}
+
+MapMethod = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def _mean(rows: list[dict]) -> dict:
+    return {k: float(np.nanmean([r[k] for r in rows])) for k in rows[0]}
+
+
+def _net(model) -> Callable[[np.ndarray], np.ndarray]:
+    def run(x: np.ndarray) -> np.ndarray:
+        with torch.inference_mode():
+            return model(torch.from_numpy(x)).numpy()
+
+    return run
+
+
+def evaluate_s2o(
+    data: str | os.PathLike, models: dict[str, torch.nn.Module], limit: int | None = None, quiet: bool = False
+) -> dict[str, dict]:
+    """{method: {"mse", "angle"}} for Laplacian diffusion and each model in ``models``."""
+    test = load_split(data, "test", ("sketch", "mask", "orientation"), limit)
+    n = len(test["style"])
+    rows: dict[str, list] = {"Laplacian diffusion": [], **{k: [] for k in models}}
+    runs = {k: _net(m) for k, m in models.items()}
+    bar = None if quiet else Progress(n, "samples", "eval S2ONet", every=1.0)
+    for i in range(n):
+        sketch = test["sketch"][i].astype(np.float32)
+        mask = test["mask"][i]
+        true = test["orientation"][i].astype(np.float32) * mask
+        lap = diffuse_strokes(sketch, mask)
+        rows["Laplacian diffusion"].append(map_metrics(lap[None], true[None], mask[None]))
+        x = np.concatenate([sketch, mask[None].astype(np.float32)])[None]
+        for k, run in runs.items():
+            rows[k].append(map_metrics(run(x), true[None], mask[None]))
+        if bar:
+            bar.update(1)
+    if bar:
+        bar.__exit__(None, None, None)
+    out = {k: _mean(v) for k, v in rows.items()}
+    out["_samples"] = {"samples": n, "styles": len(set(test["style"].tolist()))}
+    return out
+
+
+def evaluate_o2v(
+    data: str | os.PathLike, models: dict[str, torch.nn.Module], limit: int | None = None, quiet: bool = False
+) -> dict[str, dict]:
+    """{method: {"mse", "angle", "iou"}} for each model in ``models``."""
+    test = load_split(data, "test", ("orientation", "depth", "field"), limit)
+    n = len(test["style"])
+    rows: dict[str, list] = {k: [] for k in models}
+    runs = {k: _net(m) for k, m in models.items()}
+    bar = None if quiet else Progress(n, "samples", "eval O2VNet", every=1.0)
+    for i in range(n):
+        x = np.concatenate([test["orientation"][i], test["depth"][i][None]]).astype(np.float32)[None]
+        true = test["field"][i].astype(np.float32)[None]
+        for k, run in runs.items():
+            rows[k].append(field_metrics(run(x), true))
+        if bar:
+            bar.update(1)
+    if bar:
+        bar.__exit__(None, None, None)
+    out = {k: _mean(v) for k, v in rows.items()}
+    out["_samples"] = {"samples": n, "styles": len(set(test["style"].tolist()))}
+    return out
+
+
+def inference_time(model: torch.nn.Module, runs: int = 7) -> float:
+    """Median seconds of one forward pass at batch 1 (after one warm-up)."""
+    cfg = model.config
+    x = torch.zeros(1, cfg.in_channels, cfg.image_size, cfg.image_size)
+    times = []
+    with torch.inference_mode():
+        model(x)
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            model(x)
+            times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def format_models_table(s2o: dict | None, o2v: dict | None, times: dict[str, float]) -> str:
+    lines = []
+    if s2o:
+        meta = s2o["_samples"]
+        base = s2o["Laplacian diffusion"]["mse"]
+        lines += [
+            f"S2ONet: {meta['samples']} test samples of {meta['styles']} held-out styles (traced sketches)",
+            f"{'method':<34}{'MSE':>9}{'angle':>9}{'MSE/Lap':>9}{'paper':>8}{'time':>10}",
+        ]
+        paper_base = PAPER_TABLE3["Laplacian diffusion"]
+        for k, v in s2o.items():
+            if k.startswith("_"):
+                continue
+            paper_key = next((p for p in PAPER_TABLE3 if p in k), None) if k != "S2ONet" else "S2ONet"
+            paper = f"{PAPER_TABLE3[paper_key] / paper_base:.2f}" if paper_key else ""
+            t = f"{times[k] * 1000:.1f} ms" if k in times else ""
+            lines.append(
+                f"{k:<34}{v['mse']:>9.4f}{v['angle']:>8.2f}°{v['mse'] / base:>9.2f}{paper:>8}{t:>10}"
+            )
+        lines.append("")
+    if o2v:
+        meta = o2v["_samples"]
+        lines += [
+            f"O2VNet: {meta['samples']} test samples of {meta['styles']} held-out styles (true maps in)",
+            f"{'method':<34}{'MSE':>9}{'angle':>9}{'IoU':>8}{'time':>10}",
+        ]
+        for k, v in o2v.items():
+            if k.startswith("_"):
+                continue
+            t = f"{times[k]:.3f} s" if k in times else ""
+            lines.append(f"{k:<34}{v['mse']:>9.4f}{v['angle']:>8.2f}°{v['iou']:>8.3f}{t:>10}")
+    return "\n".join(lines)

@@ -1,0 +1,56 @@
+"""Figures of merit for orientation maps and fields (numpy, batch-first).
+
+* Map MSE: over the pixels of the true mask, the squared length of the 2D
+  vector error ``|pred - true|^2``, averaged.
+* Angle: the angle in degrees between predicted and true directed vectors,
+  averaged over the same pixels (for fields: over the truly occupied cells);
+  a zero prediction counts as 90 degrees.
+* Field MSE: ``|pred - true|^2`` averaged over every cell of the volume.
+* Occupancy IoU: cells with ``|v|^2 >= 0.5`` in the prediction against the truth.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["angle_deg", "map_metrics", "field_metrics", "occupied", "OCCUPIED"]
+
+OCCUPIED = 0.5
+"""A field cell is occupied when its squared length reaches this."""
+
+
+def occupied(field: np.ndarray) -> np.ndarray:
+    """(..., 3, D, H, W) -> (..., D, H, W) bool."""
+    return (np.asarray(field, np.float32) ** 2).sum(axis=-4) >= OCCUPIED
+
+
+def angle_deg(pred: np.ndarray, true: np.ndarray, axis: int) -> np.ndarray:
+    """Angle between vectors along ``axis``, degrees; 90 where either is zero."""
+    p = np.asarray(pred, np.float32)
+    t = np.asarray(true, np.float32)
+    dot = (p * t).sum(axis)
+    n = np.sqrt((p * p).sum(axis) * (t * t).sum(axis))
+    cos = np.where(n > 1e-12, dot / np.maximum(n, 1e-12), 0.0)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def map_metrics(pred: np.ndarray, true: np.ndarray, mask: np.ndarray) -> dict[str, float]:
+    """pred, true : (B, 2, H, W); mask : (B, H, W) -> {"mse", "angle"} over the mask pixels."""
+    m = np.asarray(mask, bool)
+    if not m.any():
+        raise ValueError("map_metrics: the mask is empty")
+    err = ((np.asarray(pred, np.float32) - np.asarray(true, np.float32)) ** 2).sum(1)
+    return {"mse": float(err[m].mean()), "angle": float(angle_deg(pred, true, 1)[m].mean())}
+
+
+def field_metrics(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
+    """pred, true : (B, 3, D, H, W) -> {"mse", "angle", "iou"}."""
+    pred = np.asarray(pred, np.float32)
+    true = np.asarray(true, np.float32)
+    occ_t, occ_p = occupied(true), occupied(pred)
+    union = (occ_t | occ_p).sum()
+    return {
+        "mse": float(((pred - true) ** 2).sum(1).mean()),
+        "angle": float(angle_deg(pred, true, 1)[occ_t].mean()) if occ_t.any() else float("nan"),
+        "iou": float((occ_t & occ_p).sum() / union) if union else 1.0,
+    }

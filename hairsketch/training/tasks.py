@@ -1,0 +1,266 @@
+"""What each network trains on: its models, its batch, its two losses and its figures.
+
+A task turns a batch of dataset arrays (float32 numpy, see :mod:`.data`)
+into tensors, and gives the critic loss, the generator loss and the
+validation figures. The loop in :mod:`.loop` is the same for every task.
+
+Inputs and targets (dataset keys, see ``hairsketch.dataset.samples``):
+
+* ``s2o``: condition ``(sketch | sketch_random, mask)`` (B, 3, S, S) ->
+  ``orientation`` (B, 2, S, S). Variant ``random`` trains on the
+  random-selection sketches (the paper's ablation ii).
+* ``o2v``: ``(orientation, depth)`` (B, 3, S, S) -> ``field`` (B, 3, D, H, W),
+  with the projection and Laplacian terms switched on in the late phase of
+  training (the paper trains the first half without them).
+
+Warm-up (our addition, for a CPU budget): for the first steps of a run
+the generator learns from the per-pixel L2 alone (plus, for O2VNet in the
+late phase, the projection and Laplacian terms), with no critic; then the
+paper's full WGAN-GP objective takes over. See docs/MODELS.md. Variants:
+  ``no_proj`` never switches them on; ``2d`` is the Hair-GAN-style network
+  without the 3D U-Net, trained the same way.
+
+Data larger than the preset's sizes by an integer factor is subsampled
+(nearest), so the tiny test presets train on any dataset.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import ClassVar
+
+import numpy as np
+import torch
+from torch import nn
+
+from hairsketch.models.losses import critic_loss, s2o_generator_loss
+from hairsketch.models.o2v_losses import (
+    laplacian_loss,
+    o2v_critic_loss,
+    o2v_generator_loss,
+    proj_loss,
+    visible_index,
+)
+from hairsketch.models.o2vnet import O2VConfig, O2VCritic, O2VGenerator
+from hairsketch.models.s2onet import S2OConfig, S2OCritic, S2OGenerator
+from hairsketch.training.metrics import field_metrics, map_metrics
+
+__all__ = ["TASKS", "Task", "S2OTask", "O2VTask", "make_task", "PRESETS"]
+
+PRESETS = ("paper", "cpu", "tiny")
+
+
+def _fit(t: torch.Tensor, size: tuple[int, ...]) -> torch.Tensor:
+    """Subsample the trailing dims of ``t`` to ``size`` (integer factors only)."""
+    n = len(size)
+    have = tuple(t.shape[-n:])
+    if have == tuple(size):
+        return t
+    steps = []
+    for a, b in zip(have, size, strict=True):
+        if a % b:
+            raise ValueError(f"data of size {have} does not subsample to the network's {tuple(size)}")
+        steps.append(a // b)
+    index = (Ellipsis, *(slice(s // 2, None, s) for s in steps))
+    return t[index]
+
+
+@dataclass
+class Task:
+    """Base: ``variant`` picks an ablation; ``preset`` the network sizes."""
+
+    preset: str = "cpu"
+    variant: str = "full"
+    adversarial: float = 1.0
+    """Weight of the WGAN term in the generator loss (the paper's is 1)."""
+
+    name: ClassVar[str] = ""
+    variants: ClassVar[tuple[str, ...]] = ("full",)
+
+    def __post_init__(self) -> None:
+        if self.preset not in PRESETS:
+            raise ValueError(f"unknown preset {self.preset!r}; choose from {', '.join(PRESETS)}")
+        if self.variant not in self.variants:
+            raise ValueError(
+                f"{self.name}: unknown variant {self.variant!r}; choose from {', '.join(self.variants)}"
+            )
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        raise NotImplementedError
+
+    def models(self) -> tuple[nn.Module, nn.Module]:
+        raise NotImplementedError
+
+    def tensors(self, b: dict[str, np.ndarray], device) -> dict[str, torch.Tensor]:
+        raise NotImplementedError
+
+    def critic_loss(self, gen, critic, t) -> torch.Tensor:
+        raise NotImplementedError
+
+    def generator_loss(self, gen, critic, t, late: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        """(loss, prediction)."""
+        raise NotImplementedError
+
+    def warmup_loss(self, gen, t, late: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        """The warm-up phase's loss, no critic: the per-pixel (per-cell) L2,
+        ``content(0)`` up to its factor, summed over the channels and averaged."""
+        fake = gen(t["x"])
+        return (fake - t["real"]).square().sum(1).mean(), fake
+
+    def metrics(self, pred: torch.Tensor, t: dict[str, torch.Tensor]) -> dict[str, float]:
+        raise NotImplementedError
+
+    def predict(self, gen, t) -> torch.Tensor:
+        return gen(t["x"])
+
+
+@dataclass
+class S2OTask(Task):
+    name = "s2o"
+    variants = ("full", "random")
+    alpha: float = 0.01
+    beta: float = 5.0
+
+    def config(self) -> S2OConfig:
+        return getattr(S2OConfig, self.preset)()
+
+    @property
+    def keys(self):
+        return ("sketch_random" if self.variant == "random" else "sketch", "mask", "orientation")
+
+    def models(self):
+        cfg = self.config()
+        return S2OGenerator(cfg), S2OCritic(cfg)
+
+    def tensors(self, b, device):
+        s = self.config().image_size
+        sketch = torch.from_numpy(b[self.keys[0]])
+        mask = torch.from_numpy(b["mask"]).unsqueeze(1)
+        x = _fit(torch.cat([sketch, mask], 1), (s, s)).to(device)
+        real = _fit(torch.from_numpy(b["orientation"]), (s, s)).to(device) * x[:, 2:3]
+        return {"x": x, "real": real}
+
+    def critic_loss(self, gen, critic, t):
+        with torch.no_grad():
+            fake = gen(t["x"])
+        return critic_loss(critic, t["real"], fake, t["x"])
+
+    def generator_loss(self, gen, critic, t, late):
+        fake = gen(t["x"])
+        loss = s2o_generator_loss(
+            lambda z, **kw: _scaled(critic, self.adversarial, z, **kw),
+            fake,
+            t["real"],
+            t["x"],
+            alpha=self.alpha,
+            beta=self.beta,
+        )
+        return loss, fake
+
+    def metrics(self, pred, t):
+        mask = t["x"][:, 2] > 0.5
+        return map_metrics(pred.detach().cpu().numpy(), t["real"].cpu().numpy(), mask.cpu().numpy())
+
+
+def _scaled(critic, weight: float, x, return_features: bool = False):
+    """The critic with its score scaled by ``weight`` (features unchanged)."""
+    if not return_features:
+        return critic(x) * weight
+    score, feats = critic(x, return_features=True)
+    return score * weight, feats
+
+
+@dataclass
+class O2VTask(Task):
+    name = "o2v"
+    variants = ("full", "no_proj", "2d")
+    iota: float = 0.01
+    kappa: float = 5.0
+    gamma: float = 0.1
+    delta: float = 0.5
+    epsilon: float = 2e-5
+
+    def config(self) -> O2VConfig:
+        cfg = getattr(O2VConfig, self.preset)()
+        return replace(cfg, unet=False) if self.variant == "2d" else cfg
+
+    @property
+    def keys(self):
+        return ("orientation", "depth", "sketch", "field")
+
+    def models(self):
+        cfg = self.config()
+        return O2VGenerator(cfg), O2VCritic(cfg)
+
+    def tensors(self, b, device):
+        cfg = self.config()
+        s = cfg.image_size
+        ori = _fit(torch.from_numpy(b["orientation"]), (s, s))
+        depth = _fit(torch.from_numpy(b["depth"]), (s, s)).unsqueeze(1)
+        field = _fit(torch.from_numpy(b["field"]), (cfg.depth, cfg.volume_size, cfg.volume_size))
+        t = {
+            "x": torch.cat([ori, depth], 1).to(device),
+            "real": field.to(device),
+            "orientation": ori.to(device),
+            "sketch": _fit(torch.from_numpy(b["sketch"]), (s, s)).to(device),
+        }
+        t["index"], t["valid"] = visible_index(t["real"])
+        return t
+
+    def critic_loss(self, gen, critic, t):
+        with torch.no_grad():
+            fake = gen(t["x"])
+        return o2v_critic_loss(critic, t["real"], fake)
+
+    def generator_loss(self, gen, critic, t, late):
+        fake = gen(t["x"])
+        loss = o2v_generator_loss(
+            lambda z, **kw: _scaled(critic, self.adversarial, z, **kw),
+            fake,
+            t["real"],
+            t["orientation"],
+            t["sketch"],
+            index=t["index"],
+            valid=t["valid"],
+            with_projection=late and self.variant != "no_proj",
+            iota=self.iota,
+            kappa=self.kappa,
+            gamma=self.gamma,
+            delta=self.delta,
+            epsilon=self.epsilon,
+        )
+        return loss, fake
+
+    def warmup_loss(self, gen, t, late):
+        loss, fake = super().warmup_loss(gen, t, late)
+        if late and self.variant != "no_proj":
+            loss = (
+                loss
+                + self.gamma
+                * proj_loss(fake, t["index"], t["valid"], t["orientation"], t["orientation"].abs().sum(1) > 0)
+                + self.delta
+                * proj_loss(fake, t["index"], t["valid"], t["sketch"], t["sketch"].abs().sum(1) > 0)
+                + self.epsilon * laplacian_loss(fake, t["real"])
+            )
+        return loss, fake
+
+    def metrics(self, pred, t):
+        return field_metrics(pred.detach().cpu().numpy(), t["real"].cpu().numpy())
+
+
+TASKS: dict[str, type[Task]] = {"s2o": S2OTask, "o2v": O2VTask}
+
+
+def make_task(name: str, preset: str = "cpu", variant: str = "full", **weights) -> Task:
+    """The task ``name`` ("s2o" or "o2v")."""
+    if name not in TASKS:
+        raise ValueError(f"unknown network {name!r}; choose from {', '.join(TASKS)}")
+    cls = TASKS[name]
+    known = {f.name for f in fields(cls)} - {"preset", "variant"}
+    unknown = sorted(set(weights) - known)
+    if unknown:
+        raise ValueError(
+            f"{name}: unknown loss weight {', '.join(unknown)}; known: {', '.join(sorted(known))}"
+        )
+    return cls(preset=preset, variant=variant, **weights)

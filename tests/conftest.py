@@ -1,0 +1,17 @@
+import pytest
+
+from hairsketch.dataset.build import BuildConfig, build_dataset
+from hairsketch.dataset.samples import SampleConfig
+
+#: Five styles (styles 0-3 train, style 4 val), two views each, few strands.
+TRAIN_DATA = BuildConfig(
+    styles=5, scale="half", n_strands=400, n_vertices=30, styles_per_shard=2, sample=SampleConfig(views=2)
+)
+
+
+@pytest.fixture(scope="session")
+def train_data(tmp_path_factory):
+    """A tiny dataset with a train and a val split, built once per test session."""
+    out = tmp_path_factory.mktemp("train_data")
+    build_dataset(out, TRAIN_DATA, workers=1, progress=False)
+    return out
