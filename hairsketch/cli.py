@@ -278,6 +278,8 @@ def _configure_train(p):
         default=0.5,
         help="fraction of steps before the o2v projection/Laplacian terms",
     )
+    p.add_argument("--critic-warmup", type=int, default=0, help="critic-only steps after the warm-up")
+    p.add_argument("--gan-lr", type=float, default=1.0, help="generator lr factor after the warm-up")
     p.add_argument("--critic-steps", type=int, default=1, help="critic updates per generator update")
     p.add_argument("--adversarial", type=float, default=1.0, help="weight of the WGAN term (paper: 1)")
     p.add_argument(
@@ -294,6 +296,7 @@ def _configure_train(p):
     p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N")
     p.add_argument("--restart", action="store_true", help="ignore an existing checkpoint in --out")
     p.add_argument("--export", metavar="WEIGHTS.pt", help="at the end, write float16 generator weights here")
+    p.add_argument("--best", action="store_true", help="export the best generator on the validation split")
 
 
 def _weights(items: list[str]) -> dict:
@@ -324,6 +327,8 @@ def _train(args):
         lr=args.lr,
         critic_steps=args.critic_steps,
         warmup=args.warmup,
+        critic_warmup=args.critic_warmup,
+        gan_lr=args.gan_lr,
         late_from=args.late_from,
         adversarial=args.adversarial,
         weights=_weights(args.weight),
@@ -340,7 +345,7 @@ def _train(args):
         figures = ", ".join(f"{k} {v:.4g}" for k, v in last.items() if k != "step")
         print(f"{out}: {config.steps} steps, {history['wall']:.0f} s; validation {figures}")
         if args.export:
-            export_weights(os.path.join(out, "checkpoint.pt"), args.export)
+            export_weights(os.path.join(out, "checkpoint.pt"), args.export, best=args.best)
             print(f"wrote {args.export}")
 
 

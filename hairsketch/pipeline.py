@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hairsketch.core.bust import Bust
-from hairsketch.core.frame import FULL, View
+from hairsketch.core.frame import FULL, IMAGE_SIZE, View
 from hairsketch.core.sketch import Sketch
 from hairsketch.models.inference import load_generator, orientation_to_field, sketch_to_orientation
 from hairsketch.strands.growth import GrowthConfig, grow_strands
@@ -92,8 +92,7 @@ def build_single_view(
     is called before each stage. Raises :class:`BuildError` for a sketch
     with no mask, and ``WeightsError`` when the weights are missing.
     """
-    size = load_generator(s2o).config.image_size
-    sketch_map, mask = sketch.rasterize(size)
+    sketch_map, mask = sketch.rasterize(IMAGE_SIZE)
     return build_from_maps(sketch_map, mask, sketch.view, bust, s2o, o2v, growth, progress)
 
 
@@ -108,15 +107,19 @@ def build_from_maps(
     progress=None,
 ) -> SingleView:
     """:func:`build_single_view` from a rasterized sketch: map (2, S, S) and mask (S, S)."""
+    mask = np.asarray(mask, bool)
+    if not mask.any():
+        raise BuildError("the sketch has no hair mask: draw the hair contour first")
     bust = bust or Bust.default()
     say = progress or (lambda stage: None)
     t: dict[str, float] = {}
     t0 = time.perf_counter()
     s2o_net, o2v_net = load_generator(s2o), load_generator(o2v)
     size = s2o_net.config.image_size
-    mask = np.asarray(mask, bool)
-    if not mask.any():
-        raise BuildError("the sketch has no hair mask: draw the hair contour first")
+    if mask.shape != (size, size):
+        raise BuildError(
+            f"the sketch is {mask.shape[1]} x {mask.shape[0]} pixels; the networks take {size} x {size}"
+        )
     t["load"] = time.perf_counter() - t0
     say("S2ONet")
     t0 = time.perf_counter()

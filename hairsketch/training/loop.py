@@ -62,6 +62,11 @@ class TrainConfig:
     """Fraction of the steps after which the projection and Laplacian terms join (o2v)."""
     warmup: float = 0.0
     """Fraction of the steps trained on the L2 term alone, without the critic (see tasks)."""
+    critic_warmup: int = 0
+    """Steps right after the warm-up that train the critic alone, so that the
+    generator first meets a critic that has learned something."""
+    gan_lr: float = 1.0
+    """The generator's learning rate after the warm-up, as a factor of ``lr``."""
     adversarial: float = 1.0
     """Weight of the WGAN term in the generator loss (paper: 1)."""
     flip: bool = True
@@ -267,6 +272,9 @@ def train_models(
             rng = np.random.default_rng([config.seed, rank, step])
             torch.manual_seed(int(rng.integers(2**62)))
             warm = step < warm_step
+            critic_only = warm_step <= step < warm_step + config.critic_warmup
+            for group in opt_g.param_groups:
+                group["lr"] = config.lr * (1.0 if warm else config.gan_lr)
             lc = torch.zeros(())
             for _ in range(1 if warm else config.critic_steps):
                 idx = rng.integers(0, n, config.batch_size)
@@ -285,9 +293,12 @@ def train_models(
                 lg, _ = task.warmup_loss(gen, t, late)
             else:
                 lg, _ = task.generator_loss(gen, critic, t, late)
-            lg.backward()
-            _average_grads(gen, world)
-            opt_g.step()
+            if critic_only:
+                lg = lg.detach()
+            else:
+                lg.backward()
+                _average_grads(gen, world)
+                opt_g.step()
             acc["loss_g"] += float(lg.detach())
             acc["loss_c"] += float(lc.detach())
             acc["n"] += 1
@@ -300,6 +311,10 @@ def train_models(
             if val_set and rank == 0 and (done % config.val_every == 0 or done == config.steps):
                 v = _validate(task, gen, val_set, device, config.batch_size)
                 history["val"].append({"step": done, **v})
+                best = history.get("best")
+                if best is None or v[task.select] < best[task.select]:
+                    history["best"] = {"step": done, **v}
+                    atomic_write(out / "best.pt", lambda f: torch.save(gen.state_dict(), f))
             history["wall"] = wall0 + time.perf_counter() - t_start
             if done % config.checkpoint_every == 0 or done == end:
                 checkpoint(done)
@@ -322,18 +337,31 @@ def _plain(config: TrainConfig) -> dict:
 
 
 def export_weights(
-    checkpoint: str | os.PathLike, path: str | os.PathLike, metrics: dict | None = None
+    checkpoint: str | os.PathLike, path: str | os.PathLike, metrics: dict | None = None, best: bool = False
 ) -> dict:
     """Write the generator of ``checkpoint`` as float16 weights plus a ``.json``
-    sidecar (config, steps, wall time, ``metrics``); returns the sidecar."""
+    sidecar (config, steps, wall time, ``metrics``); returns the sidecar.
+
+    With ``best``, the generator is the run's best on the validation split
+    (``best.pt`` beside the checkpoint, chosen by the task's ``select`` figure).
+    """
     ck = read_checkpoint(checkpoint)
-    state = {k: (v.half() if v.is_floating_point() else v) for k, v in ck["generator"].items()}
+    generator = ck["generator"]
+    chosen = {"step": ck["step"]}
+    if best:
+        best_path = Path(checkpoint).with_name("best.pt")
+        if "best" not in ck["history"] or not best_path.is_file():
+            raise TrainError(f"{best_path}: the run has no validated best generator")
+        generator = read_checkpoint(best_path)
+        chosen = ck["history"]["best"]
+    state = {k: (v.half() if v.is_floating_point() else v) for k, v in generator.items()}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(path, lambda f: torch.save(state, f))
     meta = {
         "train_config": ck["config"],
         "steps": ck["step"],
+        "chosen": chosen,
         "wall_s": round(ck["history"]["wall"], 1),
         "validation": ck["history"]["val"][-1] if ck["history"]["val"] else None,
         "metrics": metrics or {},

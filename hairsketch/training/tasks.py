@@ -76,6 +76,8 @@ class Task:
 
     name: ClassVar[str] = ""
     variants: ClassVar[tuple[str, ...]] = ("full",)
+    select: ClassVar[str] = "mse"
+    """The validation figure (lower is better) that picks a run's best generator."""
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
