@@ -347,6 +347,11 @@ def _train(args):
         if args.export:
             export_weights(os.path.join(out, "checkpoint.pt"), args.export, best=args.best)
             print(f"wrote {args.export}")
+            if args.network == "o2v":
+                from hairsketch.training.evaluate import calibrate_weights
+
+                t = calibrate_weights(args.export, args.data)
+                print(f"occupancy threshold calibrated on the val split: |v|^2 >= {t}")
 
 
 #: ``hairsketch eval TARGET``: name -> (help, fn(args), configure(parser)).
@@ -512,6 +517,69 @@ def _build_picture(res, path: str) -> None:
         for m in (res.sketch_map, res.orientation)
     ]
     save_png(path, side_by_side([*up, img], ["sketch and mask", "S2ONet orientation", "grown strands"]))
+
+
+def _configure_replay(p):
+    p.add_argument("session", help="a .hairsession file")
+    p.add_argument("--check", action="store_true", help="compare every recomputed output with the stored one")
+    p.add_argument(
+        "--export", metavar="OUT", help="write the final strands (.obj .abc .usd[a|c] .data .hair)"
+    )
+    p.add_argument(
+        "--update", action="store_true", help="rewrite the stored outputs with the recomputed ones"
+    )
+
+
+@command("replay", "re-run a .hairsession headless; --check exits 1 when an output moved", _configure_replay)
+def _replay(args):
+    from hairsketch.session.fileformat import load_session, save_session
+    from hairsketch.session.replay import replay
+
+    doc = load_session(args.session)
+    n = len(doc["operations"])
+    print(f"{args.session}: {n} operations, cursor at {doc['cursor']}")
+    t0 = time.perf_counter()
+    reports, ops, state = replay(doc, check=args.check, on_op=lambda r: print(r.line(), flush=True))
+    failed = [r for r in reports if not r.ok]
+    print(
+        f"replayed in {time.perf_counter() - t0:.2f} s" + (f"; {len(failed)} regression(s)" if failed else "")
+    )
+    if args.update:
+        save_session(args.session, {**doc, "operations": ops})
+        print(f"updated the stored outputs of {args.session}")
+    if args.export:
+        if state.strands is None:
+            raise ValueError(f"{args.session}: no strands at the cursor to export (nothing was built)")
+        from hairsketch.strands.io import save_strands
+
+        save_strands(args.export, state.strands)
+        print(f"wrote {args.export}: {len(state.strands)} strands")
+    if failed and args.check and not args.update:
+        first = failed[0]
+        moved = ", ".join(f.name for f in first.figures if not f.ok)
+        print(f"regression: operation {first.index} ({first.kind}): {moved}", file=sys.stderr)
+        raise SystemExit(1)
+
+
+def _configure_export(p):
+    p.add_argument("source", help="a .hairsession (its strands at the cursor) or a strands file")
+    p.add_argument("-o", "--out", required=True, help="output: .obj .abc .usd .usda .usdc .data .hair")
+
+
+@command("export", "write the strands of a session or strands file to another format", _configure_export)
+def _export(args):
+    from hairsketch.strands.io import save_strands
+
+    if args.source.endswith(".hairsession"):
+        from hairsketch.session.session import Session
+
+        strands = Session.load(args.source).state.strands
+        if strands is None:
+            raise ValueError(f"{args.source}: no strands at the cursor (nothing was built)")
+    else:
+        strands = _load_hair(args.source)
+    save_strands(args.out, strands)
+    print(f"wrote {args.out}: {len(strands)} strands, {strands.n_points} points")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -22,6 +22,7 @@ from torch import nn
 
 from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
 from hairsketch.models.s2onet import S2OConfig, S2OGenerator, WeightsError, load_weights
+from hairsketch.training.metrics import OCCUPIED
 
 __all__ = [
     "WEIGHTS_DIR",
@@ -70,9 +71,11 @@ def _build(network: str, preset: str, variant: str) -> nn.Module:
 
 @lru_cache(maxsize=8)
 def _load(path: str, mtime: float) -> nn.Module:
-    cfg = weights_info(path)["train_config"]
+    info = weights_info(path)
+    cfg = info["train_config"]
     model = _build(cfg["network"], cfg["preset"], cfg["variant"])
     load_weights(model, path)
+    model.occupancy = float(info.get("calibration", {}).get("occupancy", OCCUPIED))
     return model.eval()
 
 
@@ -109,14 +112,16 @@ def sketch_to_orientation(model: nn.Module, sketch_map: np.ndarray, mask: np.nda
 def orientation_to_field(model: nn.Module, orientation: np.ndarray, depth: np.ndarray) -> np.ndarray:
     """O2VNet: orientation map (2, S, S) + normalized bust depth (S, S) -> field (3, D, H, W).
 
-    Cells the network leaves below the occupancy threshold are set to zero;
-    the others are normalized to unit vectors (the growth's convention).
+    Cells with ``|v|^2`` below the model's occupancy threshold (``model.occupancy``:
+    calibrated on the validation split and stored in the weights sidecar; 0.5,
+    the paper's, when absent) are set to zero; the others are normalized to
+    unit vectors, so they count as occupied (the growth's convention).
     """
     s = model.config.image_size
     if orientation.shape != (2, s, s) or depth.shape != (s, s):
         raise ValueError(f"O2VNet needs a (2, {s}, {s}) orientation map and a ({s}, {s}) depth map")
     field = _run(model, np.concatenate([orientation, depth[None]]))
     length2 = (field**2).sum(0)
-    occ = length2 >= 0.5
+    occ = length2 >= getattr(model, "occupancy", OCCUPIED)
     field = np.where(occ, field / np.sqrt(np.maximum(length2, 1e-12)), 0.0).astype(np.float32)
     return field

@@ -3,7 +3,10 @@
 Every method sees the same test samples (the dataset's ``test`` split,
 styles never trained on). S2ONet methods get the traced sketch and the true
 mask, as a user's sketch would give them; O2VNet methods get the true
-orientation map and the bust depth. Figures are from
+orientation map and the bust depth, and are scored on the field the
+product uses (:func:`~hairsketch.models.inference.orientation_to_field`:
+cells above the model's calibrated occupancy threshold, as unit vectors).
+S2ONet methods are scored on their raw output. Figures are from
 :mod:`hairsketch.training.metrics`, averaged per sample.
 """
 
@@ -16,12 +19,20 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from hairsketch.models.inference import orientation_to_field
 from hairsketch.models.laplace import diffuse_strokes
 from hairsketch.progress import Progress
 from hairsketch.training.data import load_split
 from hairsketch.training.metrics import field_metrics, map_metrics
 
-__all__ = ["evaluate_s2o", "evaluate_o2v", "inference_time", "format_models_table", "PAPER_TABLE3"]
+__all__ = [
+    "PAPER_TABLE3",
+    "calibrate_occupancy",
+    "evaluate_o2v",
+    "evaluate_s2o",
+    "format_models_table",
+    "inference_time",
+]
 
 #: The paper's Table 3 (MSE of the 2D orientation maps).
 PAPER_TABLE3 = {"Laplacian diffusion": 6.98, "random selection": 6.60, "S2ONet": 4.01}
@@ -75,13 +86,14 @@ def evaluate_o2v(
     test = load_split(data, "test", ("orientation", "depth", "field"), limit)
     n = len(test["style"])
     rows: dict[str, list] = {k: [] for k in models}
-    runs = {k: _net(m) for k, m in models.items()}
     bar = None if quiet else Progress(n, "samples", "eval O2VNet", every=1.0)
     for i in range(n):
-        x = np.concatenate([test["orientation"][i], test["depth"][i][None]]).astype(np.float32)[None]
         true = test["field"][i].astype(np.float32)[None]
-        for k, run in runs.items():
-            rows[k].append(field_metrics(run(x), true))
+        for k, model in models.items():
+            pred = orientation_to_field(
+                model, test["orientation"][i].astype(np.float32), test["depth"][i].astype(np.float32)
+            )
+            rows[k].append(field_metrics(pred[None], true))
         if bar:
             bar.update(1)
     if bar:
@@ -89,6 +101,48 @@ def evaluate_o2v(
     out = {k: _mean(v) for k, v in rows.items()}
     out["_samples"] = {"samples": n, "styles": len(set(test["style"].tolist()))}
     return out
+
+
+def calibrate_occupancy(
+    model: torch.nn.Module, data: str | os.PathLike, limit: int = 48, thresholds=None
+) -> tuple[float, dict[float, float]]:
+    """The occupancy threshold on ``|v|^2`` that maximizes the mean occupancy IoU on the
+    ``val`` split (never the test split); returns it and the IoU per threshold."""
+    from hairsketch.training.metrics import occupied
+
+    val = load_split(data, "val", ("orientation", "depth", "field"), limit)
+    grid = thresholds if thresholds is not None else [round(0.05 * k, 2) for k in range(1, 11)]
+    run = _net(model)
+    iou = {t: [] for t in grid}
+    for i in range(len(val["style"])):
+        x = np.concatenate([val["orientation"][i], val["depth"][i][None]]).astype(np.float32)[None]
+        pred2 = (run(x)[0] ** 2).sum(0)
+        true = occupied(val["field"][i])
+        for t in grid:
+            p = pred2 >= t
+            union = (p | true).sum()
+            iou[t].append((p & true).sum() / union if union else 1.0)
+    mean = {t: float(np.mean(v)) for t, v in iou.items()}
+    return max(mean, key=mean.get), mean
+
+
+def calibrate_weights(path: str | os.PathLike, data: str | os.PathLike) -> float:
+    """Calibrate an O2VNet weights file's occupancy threshold on ``data``'s val split and
+    store it in its sidecar (``"calibration"``); returns the threshold."""
+    import json
+    from pathlib import Path
+
+    from hairsketch.fileio import atomic_write
+    from hairsketch.models.inference import _build, weights_info
+    from hairsketch.models.s2onet import load_weights
+
+    info = weights_info(path)
+    cfg = info["train_config"]
+    model = load_weights(_build(cfg["network"], cfg["preset"], cfg["variant"]), path).eval()
+    t, table = calibrate_occupancy(model, data)
+    info["calibration"] = {"occupancy": t, "split": "val", "val_iou": {str(k): v for k, v in table.items()}}
+    atomic_write(Path(path).with_suffix(".json"), json.dumps(info, indent=1).encode())
+    return t
 
 
 def inference_time(model: torch.nn.Module, runs: int = 7) -> float:

@@ -1,0 +1,89 @@
+"""Inference time of the networks, batch 1, at every preset, and of the whole single-view build.
+
+    .venv/bin/python benchmarks/bench_models.py [--runs 9] [--threads 2]
+
+For S2ONet, O2VNet (and the O2VNet ablations) at the ``cpu`` (shipped) and
+``paper`` presets, with random weights (time does not depend on them), it
+prints the median and minimum of ``--runs`` forward passes after one
+warm-up, as one markdown table. With the shipped weights present it also
+times ``build_single_view`` on samples/sketches/front_bob.json, per stage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+
+from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
+from hairsketch.models.s2onet import S2OConfig, S2OGenerator
+
+SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "sketches" / "front_bob.json"
+
+
+def _times(model, runs: int) -> list[float]:
+    cfg = model.config
+    x = torch.zeros(1, cfg.in_channels, cfg.image_size, cfg.image_size)
+    out = []
+    with torch.inference_mode():
+        model(x)
+        for _ in range(runs):
+            t = time.perf_counter()
+            model(x)
+            out.append(time.perf_counter() - t)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=9)
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    print(
+        f"machine: {platform.platform()}, {os.cpu_count()} cpus, torch {torch.__version__}, "
+        f"{torch.get_num_threads()} threads, batch 1"
+    )
+    nets = [
+        ("S2ONet", "cpu (shipped)", S2OGenerator(S2OConfig.cpu())),
+        ("S2ONet", "paper", S2OGenerator(S2OConfig.paper())),
+        ("O2VNet", "cpu (shipped)", O2VGenerator(O2VConfig.cpu())),
+        ("O2VNet", "paper", O2VGenerator(O2VConfig.paper())),
+        ("HairGAN-style 2D only", "cpu", O2VGenerator(replace(O2VConfig.cpu(), unet=False))),
+    ]
+    print("\n| network | preset | output | parameters | median s | min s |\n|---|---|---|---|---|---|")
+    for name, preset, net in nets:
+        net.eval()
+        t = _times(net, args.runs)
+        c = net.config
+        shape = "2 x 128 x 128" if name == "S2ONet" else f"3 x {c.depth} x {c.volume_size} x {c.volume_size}"
+        params = sum(p.numel() for p in net.parameters())
+        med = statistics.median(t)
+        print(f"| {name} | {preset} | {shape} | {params / 1e6:.2f} M | {med:.4f} | {min(t):.4f} |")
+
+    from hairsketch.core.sketch import Sketch
+    from hairsketch.models.inference import WEIGHTS_DIR
+    from hairsketch.pipeline import build_single_view
+
+    if not (WEIGHTS_DIR / "s2o.pt").is_file() or not SAMPLE.is_file():
+        print("\n(no shipped weights or sample sketch: pipeline not timed)")
+        return
+    sketch = Sketch.load(SAMPLE)
+    build_single_view(sketch)
+    rows = [build_single_view(sketch).timings for _ in range(3)]
+    print(f"\nsingle-view build of {SAMPLE.name}, 10,000 roots, median of 3 runs (s):\n")
+    print("| stage | median s |\n|---|---|")
+    for k in rows[0]:
+        print(f"| {k} | {statistics.median(r[k] for r in rows):.3f} |")
+    total = [sum(r.values()) for r in rows]
+    print(f"| total | {statistics.median(total):.3f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,174 @@
+"""Session operations as plain data, and how each one changes the state.
+
+An operation is ``{"kind": str, "params": plain, "outputs": plain}``
+(plain: numbers, strings, lists, dicts and numpy arrays; see
+``fileformat.py``). ``params`` is what the user did, ``outputs`` what came
+out. Each kind has two pure functions:
+
+* ``compute(state, params) -> outputs``: do the work (the networks, growth);
+  used when the user acts and when a session is replayed;
+* ``apply(state, params, outputs) -> state``: the new state from recorded
+  outputs, with no recomputation (undo, redo and loading use only this).
+
+Kinds: ``view`` (turn the bust), ``sketch`` (the sketch of the current
+view), ``clear`` (drop the current view's sketch), ``build`` (the
+single-view pipeline on the current sketch). Later issues add ``edit``
+(V2VNet) and the tools.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from hairsketch.core.frame import View
+from hairsketch.core.sketch import Sketch
+from hairsketch.strands.strands import Strands
+
+__all__ = ["KINDS", "OpKind", "OperationError", "State", "make_op", "strands_outputs", "strands_from"]
+
+
+class OperationError(ValueError):
+    """An operation that cannot be done in the current state, or malformed operation data."""
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """What the user sees: the view, the sketch per view, and the current hair.
+
+    sketches : ((view dict items), Sketch) pairs, one per view sketched in
+    orientation : (2, 128, 128) float32 S2ONet map of the last build, or None
+    field : (3, D, H, W) float32 field of the last build, in ``field_view``
+    strands : the current hair in the world frame, or None
+    """
+
+    view: View = View()
+    sketches: tuple[tuple[View, Sketch], ...] = ()
+    orientation: np.ndarray | None = None
+    field: np.ndarray | None = None
+    field_view: View = View()
+    strands: Strands | None = None
+
+    @property
+    def sketch(self) -> Sketch | None:
+        """The sketch of the current view, or None."""
+        return next((s for v, s in self.sketches if v == self.view), None)
+
+    def with_sketch(self, sketch: Sketch) -> State:
+        """This state with ``sketch`` as the sketch of its view (replacing any)."""
+        rest = tuple((v, s) for v, s in self.sketches if v != sketch.view)
+        return replace(self, sketches=(*rest, (sketch.view, sketch)))
+
+
+def strands_outputs(strands: Strands) -> dict:
+    """A Strands as plain arrays for an operation's outputs."""
+    return {
+        "points": np.asarray(strands.points),
+        "offsets": np.asarray(strands.offsets),
+        "colors": np.asarray(strands.colors),
+        "widths": np.asarray(strands.widths),
+    }
+
+
+def strands_from(outputs: dict) -> Strands:
+    try:
+        return Strands(outputs["points"], outputs["offsets"], outputs["colors"], outputs["widths"])
+    except (KeyError, ValueError, TypeError) as e:
+        raise OperationError(f"the recorded strands are malformed ({e})") from None
+
+
+def _view_params(params) -> View:
+    try:
+        return View.from_dict(params)
+    except (ValueError, TypeError, AttributeError) as e:
+        raise OperationError(f"view: {e}") from None
+
+
+# -- view ------------------------------------------------------------------------
+def _view_apply(state: State, params: dict, outputs: dict) -> State:
+    return replace(state, view=_view_params(params))
+
+
+# -- sketch ------------------------------------------------------------------------
+def _sketch_of(params: dict) -> Sketch:
+    if not isinstance(params, dict) or "sketch" not in params:
+        raise OperationError("sketch: params need a 'sketch' mapping")
+    return Sketch.from_dict(params["sketch"], "sketch operation")
+
+
+def _sketch_apply(state: State, params: dict, outputs: dict) -> State:
+    sketch = _sketch_of(params)
+    return replace(state, view=sketch.view).with_sketch(sketch)
+
+
+def _clear_apply(state: State, params: dict, outputs: dict) -> State:
+    return replace(state, sketches=tuple((v, s) for v, s in state.sketches if v != state.view))
+
+
+# -- build ---------------------------------------------------------------------------
+def _build_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.pipeline import build_single_view
+    from hairsketch.strands.growth import GrowthConfig
+
+    sketch = state.sketch
+    if sketch is None:
+        raise OperationError("build: there is no sketch in this view; draw the hair contour first")
+    growth = GrowthConfig(n_roots=int(params.get("roots", 10000)), seed=int(params.get("seed", 0)))
+    res = build_single_view(
+        sketch, s2o=params.get("s2o", "s2o"), o2v=params.get("o2v", "o2v"), growth=growth, progress=progress
+    )
+    return {
+        "orientation": res.orientation.astype(np.float32),
+        "field": res.field.astype(np.float32),
+        "field_view": res.view.to_dict(),
+        **strands_outputs(res.strands),
+        "timings": dict(res.timings),
+    }
+
+
+def _build_apply(state: State, params: dict, outputs: dict) -> State:
+    try:
+        return replace(
+            state,
+            orientation=np.asarray(outputs["orientation"]),
+            field=np.asarray(outputs["field"]),
+            field_view=_view_params(outputs["field_view"]),
+            strands=strands_from(outputs),
+        )
+    except KeyError as e:
+        raise OperationError(f"build: the recorded outputs lack {e}") from None
+
+
+def _nothing(state: State, params: dict, progress=None) -> dict:
+    return {}
+
+
+@dataclass(frozen=True)
+class OpKind:
+    """One kind of operation: its pure ``compute`` and ``apply`` (see the module doc)."""
+
+    name: str
+    apply: Callable[[State, dict, dict], State]
+    compute: Callable[..., dict] = _nothing
+    heavy: bool = False
+    """Whether ``compute`` runs the networks or growth (the app runs it off the UI thread)."""
+
+
+KINDS: dict[str, OpKind] = {
+    k.name: k
+    for k in (
+        OpKind("view", _view_apply),
+        OpKind("sketch", _sketch_apply),
+        OpKind("clear", _clear_apply),
+        OpKind("build", _build_apply, _build_compute, heavy=True),
+    )
+}
+
+
+def make_op(kind: str, params: dict | None = None, outputs: dict | None = None) -> dict:
+    """A plain operation record; ``kind`` must be registered."""
+    if kind not in KINDS:
+        raise OperationError(f"unknown operation {kind!r}; known: {', '.join(KINDS)}")
+    return {"kind": kind, "params": params or {}, "outputs": outputs or {}}

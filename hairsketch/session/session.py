@@ -1,0 +1,143 @@
+"""The session: an operation log with a cursor, undo and redo, saving and an autosave journal.
+
+The state is the fold of ``operations[:cursor]`` (``KINDS[kind].apply``).
+Every state along the log is kept (states share the recorded arrays, so a
+state costs a few object references, not copies): undo and redo only move
+the cursor. A new operation after an undo drops the redo branch. Memory is
+the recorded outputs themselves; see docs/BENCHMARKS.md for a 50-step
+session.
+
+With a journal (``Session(journal=path)``), every new operation and every
+cursor move is appended to it as it happens, so a crash loses at most the
+step in progress; :meth:`Session.recover` rebuilds the session from it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+
+from hairsketch.session.operations import KINDS, OperationError, State, make_op
+
+__all__ = ["Session"]
+
+
+class Session:
+    """An undoable log of operations (plain dicts, see ``operations.py``)."""
+
+    def __init__(self, meta: dict | None = None, journal: str | os.PathLike | None = None):
+        self.meta = dict(meta or {})
+        self.operations: list[dict] = []
+        self._states: list[State] = [State()]
+        self.cursor = 0
+        self._journal = None
+        if journal is not None:
+            from hairsketch.session.fileformat import Journal
+
+            self._journal = Journal.create(journal, self.meta)
+
+    # -- the state ------------------------------------------------------------------
+    @property
+    def state(self) -> State:
+        return self._states[self.cursor]
+
+    @property
+    def can_undo(self) -> bool:
+        return self.cursor > 0
+
+    @property
+    def can_redo(self) -> bool:
+        return self.cursor < len(self.operations)
+
+    def __len__(self) -> int:
+        return len(self.operations)
+
+    # -- acting ---------------------------------------------------------------------
+    def do(self, kind: str, params: dict | None = None, progress: Callable | None = None) -> State:
+        """Compute ``kind`` on the current state and record it; returns the new state."""
+        op = make_op(kind, params)
+        op["outputs"] = KINDS[kind].compute(self.state, op["params"], progress)
+        return self.record(op)
+
+    def record(self, op: dict) -> State:
+        """Append an operation whose outputs are known (drops any redo branch)."""
+        kind = KINDS.get(op.get("kind"))
+        if kind is None:
+            raise OperationError(f"unknown operation {op.get('kind')!r}")
+        new = kind.apply(self.state, op["params"], op["outputs"])
+        del self.operations[self.cursor :]
+        del self._states[self.cursor + 1 :]
+        self.operations.append(op)
+        self._states.append(new)
+        self.cursor += 1
+        if self._journal is not None:
+            self._journal.append(op)
+            self._journal.set_cursor(self.cursor)
+        return new
+
+    def undo(self) -> State:
+        if not self.can_undo:
+            raise OperationError("nothing to undo")
+        return self._move(self.cursor - 1)
+
+    def redo(self) -> State:
+        if not self.can_redo:
+            raise OperationError("nothing to redo")
+        return self._move(self.cursor + 1)
+
+    def _move(self, cursor: int) -> State:
+        self.cursor = cursor
+        if self._journal is not None:
+            self._journal.set_cursor(cursor)
+        return self.state
+
+    # -- documents and files ------------------------------------------------------
+    def to_doc(self) -> dict:
+        """The plain document that ``fileformat.save_session`` writes."""
+        return {"meta": dict(self.meta), "cursor": self.cursor, "operations": list(self.operations)}
+
+    @classmethod
+    def from_doc(cls, doc: dict, journal: str | os.PathLike | None = None) -> Session:
+        """Fold a document's operations (no recomputation)."""
+        s = cls(doc.get("meta"))
+        for i, op in enumerate(doc["operations"]):
+            kind = KINDS.get(op["kind"])
+            if kind is None:
+                raise OperationError(f"operation {i}: unknown kind {op['kind']!r}")
+            try:
+                s._states.append(kind.apply(s._states[-1], op["params"], op["outputs"]))
+            except (OperationError, ValueError) as e:
+                raise OperationError(f"operation {i} ({op['kind']}): {e}") from None
+            s.operations.append(op)
+        s.cursor = int(doc["cursor"])
+        if journal is not None:
+            from hairsketch.session.fileformat import Journal
+
+            s._journal = Journal.create(journal, s.meta)
+            for op in s.operations:
+                s._journal.append(op)
+            s._journal.set_cursor(s.cursor)
+        return s
+
+    def save(self, path: str | os.PathLike) -> None:
+        from hairsketch.session.fileformat import save_session
+
+        save_session(path, self.to_doc())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Session:
+        from hairsketch.session.fileformat import load_session
+
+        return cls.from_doc(load_session(path))
+
+    @classmethod
+    def recover(cls, journal: str | os.PathLike) -> Session:
+        """The session rebuilt from an autosave journal left by a crash."""
+        from hairsketch.session.fileformat import recover_journal
+
+        return cls.from_doc(recover_journal(journal))
+
+    def close(self) -> None:
+        if self._journal is not None:
+            self._journal.close()
+            self._journal = None

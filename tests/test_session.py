@@ -1,0 +1,110 @@
+import numpy as np
+import pytest
+
+from hairsketch.core.frame import View
+from hairsketch.core.sketch import Sketch
+from hairsketch.session.operations import OperationError, State, make_op, strands_outputs
+from hairsketch.session.replay import Tolerances, compare_outputs, strand_distance
+from hairsketch.session.session import Session
+from hairsketch.strands.strands import Strands
+
+
+def _sketch(view=View(), shift=0.0):
+    mask = (np.array([[30.0, 20], [100, 20], [100, 90], [30, 90]]) + shift,)
+    strokes = (np.array([[60.0, 25], [62, 60], [58, 85]]) + shift,)
+    return Sketch((128, 128), view, mask, strokes)
+
+
+def _fake_build(seed=0):
+    rng = np.random.default_rng(seed)
+    s = Strands.from_array(rng.normal(size=(5, 4, 3)).astype(np.float32))
+    return make_op(
+        "build",
+        {"roots": 5},
+        {
+            "orientation": rng.normal(size=(2, 8, 8)).astype(np.float32),
+            "field": rng.normal(size=(3, 4, 4, 4)).astype(np.float32),
+            "field_view": View().to_dict(),
+            **strands_outputs(s),
+        },
+    )
+
+
+def _session():
+    s = Session()
+    s.do("sketch", {"sketch": _sketch().to_dict()})
+    s.record(_fake_build())
+    s.do("view", View(90, 0, 0).to_dict())
+    s.do("sketch", {"sketch": _sketch(View(90, 0, 0), 3.0).to_dict()})
+    return s
+
+
+def test_states_fold_the_operations():
+    s = _session()
+    st = s.state
+    assert st.view == View(90, 0, 0) and len(st.sketches) == 2
+    assert st.sketch.equals(_sketch(View(90, 0, 0), 3.0))
+    assert len(st.strands) == 5 and st.field.shape == (3, 4, 4, 4)
+
+
+def test_undo_then_redo_is_the_identity_and_costs_no_recompute():
+    s = _session()
+    states = [s.state]
+    for _ in range(len(s)):
+        states.append(s.undo())
+    assert states[-1].strands is None and not s.can_undo
+    with pytest.raises(OperationError, match="nothing to undo"):
+        s.undo()
+    for k in range(len(s)):
+        assert s.redo() is states[-2 - k]  # the very same state object
+    assert not s.can_redo
+    with pytest.raises(OperationError, match="nothing to redo"):
+        s.redo()
+
+
+def test_a_new_operation_after_undo_clears_redo():
+    s = _session()
+    s.undo()
+    s.undo()
+    assert s.can_redo and len(s) == 4
+    s.do("view", View(0, 20, 0).to_dict())
+    assert not s.can_redo and len(s) == 3 and s.cursor == 3
+    assert s.state.view == View(0, 20, 0) and s.state.strands is not None
+
+
+def test_from_doc_refolds_the_same_state():
+    s = _session()
+    s.undo()
+    t = Session.from_doc(s.to_doc())
+    assert t.cursor == s.cursor and len(t) == len(s)
+    assert t.state.view == s.state.view and t.state.strands.equals(s.state.strands)
+    t.redo()
+    assert t.state.sketch.equals(_sketch(View(90, 0, 0), 3.0))
+
+
+def test_bad_operations_are_refused_clearly():
+    s = Session()
+    with pytest.raises(OperationError, match="unknown operation 'paint'"):
+        s.do("paint")
+    with pytest.raises(OperationError, match="no sketch in this view"):
+        s.do("build")
+    with pytest.raises(OperationError, match="view"):
+        s.do("view", {"yaw": "left"})
+    doc = _session().to_doc()
+    del doc["operations"][1]["outputs"]["field"]
+    with pytest.raises(OperationError, match=r"operation 1 \(build\).*field"):
+        Session.from_doc(doc)
+
+
+def test_compare_outputs_names_what_moved():
+    a = _fake_build(0)["outputs"]
+    assert all(f.ok for f in compare_outputs(a, a))
+    b = {**a, "field": a["field"] + 0.01}
+    moved = [f.name for f in compare_outputs(a, b) if not f.ok]
+    assert moved == ["field max error"]
+    s = Strands(a["points"], a["offsets"])
+    c = {**a, "points": a["points"] + np.float32(0.01)}
+    figs = {f.name: f for f in compare_outputs(a, c, Tolerances(points=1e-3))}
+    assert not figs["strand distance"].ok and figs["strand count"].ok
+    assert strand_distance(s, s) == 0.0
+    assert State().sketch is None
