@@ -312,12 +312,12 @@ def test_missing_file_folder_and_unknown_extension(tmp_path):
     folder.mkdir()
     with raises(folder, "folder"):
         load_strands(folder)
-    weird = tmp_path / "hair.abc"
+    weird = tmp_path / "hair.xyz"
     with raises(weird, "unknown", r"\.data", r"\.hair", r"\.obj"):
         load_strands(weird)
     with raises(weird, "unknown"):
         save_strands(weird, sample())
-    assert set(supported_extensions()) == {".data", ".hair", ".obj"}
+    assert set(supported_extensions()) == {".data", ".hair", ".obj", ".abc", ".usda", ".usdc", ".usd"}
 
 
 def test_write_errors(tmp_path):

@@ -6,7 +6,16 @@ extension  format                      what it stores
 ``.data``  USC-HairSalon               positions
 ``.hair``  cyHair                      positions, widths, colors
 ``.obj``   OBJ polylines (``v``/``l``)  positions, colors
+``.abc``   Alembic curves (Unreal      positions, widths, colors
+           groom attributes)
+``.usda``  USD BasisCurves (text;      positions, widths, colors
+``.usdc``  ``.usdc`` and ``.usd``
+``.usd``   binary)
 =========  ==========================  ====================================
+
+``.abc`` needs the optional package ``alembic3d`` (``hairsketch[abc]``), the
+USD types ``usd-core`` (``hairsketch[usd]``); both are imported on use, and
+using one that is missing raises :class:`StrandFileError` naming the package.
 
 Extensions match case-insensitively. What a format does not store reads back
 as the :class:`Strands` defaults. Every problem with a file (missing,
@@ -36,6 +45,8 @@ from hairsketch.strands.formats import (
     write_hair,
     write_obj,
 )
+from hairsketch.strands.formats.alembic import read_abc, write_abc
+from hairsketch.strands.formats.usd import read_usd, write_usd
 from hairsketch.strands.strands import Strands
 
 __all__ = [
@@ -57,6 +68,10 @@ __all__ = [
     "encode_obj",
     "read_obj",
     "write_obj",
+    "read_abc",
+    "write_abc",
+    "read_usd",
+    "write_usd",
 ]
 
 
@@ -75,6 +90,10 @@ FORMATS: dict[str, StrandFormat] = {
     ".data": StrandFormat("USC-HairSalon", read_data, write_data, read_options=("min_vertices",)),
     ".hair": StrandFormat("cyHair", read_hair, write_hair),
     ".obj": StrandFormat("OBJ polylines", read_obj, write_obj, write_options=("colors",)),
+    ".abc": StrandFormat("Alembic curves", read_abc, write_abc),
+    ".usda": StrandFormat("USD BasisCurves", read_usd, write_usd),
+    ".usdc": StrandFormat("USD BasisCurves", read_usd, write_usd),
+    ".usd": StrandFormat("USD BasisCurves", read_usd, write_usd),
 }
 
 
