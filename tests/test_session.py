@@ -108,3 +108,24 @@ def test_compare_outputs_names_what_moved():
     assert not figs["strand distance"].ok and figs["strand count"].ok
     assert strand_distance(s, s) == 0.0
     assert State().sketch is None
+
+
+def test_save_load_round_trip_and_journal_recovery(tmp_path):
+    s = Session({"title": "t"}, journal=tmp_path / "auto.journal")
+    s.do("sketch", {"sketch": _sketch().to_dict()})
+    s.record(_fake_build())
+    s.do("view", View(45, 0, 0).to_dict())
+    s.undo()
+    s.save(tmp_path / "a.hairsession")
+    t = Session.load(tmp_path / "a.hairsession")
+    assert t.cursor == 2 and len(t) == 3 and t.meta == {"title": "t"}
+    for a, b in zip(s.operations, t.operations, strict=True):
+        assert a["kind"] == b["kind"]
+        for k, v in a["outputs"].items():
+            w = b["outputs"][k]
+            assert (np.array_equal(v, w) and v.dtype == w.dtype) if isinstance(v, np.ndarray) else v == w
+    # a crash: the journal alone brings back every step and the cursor
+    r = Session.recover(tmp_path / "auto.journal")
+    assert r.cursor == 2 and len(r) == 3 and r.state.strands.equals(s.state.strands)
+    with pytest.raises(ValueError, match="exists"):
+        Session(journal=tmp_path / "auto.journal")

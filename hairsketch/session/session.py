@@ -25,7 +25,11 @@ __all__ = ["Session"]
 class Session:
     """An undoable log of operations (plain dicts, see ``operations.py``)."""
 
-    def __init__(self, meta: dict | None = None, journal: str | os.PathLike | None = None):
+    def __init__(
+        self, meta: dict | None = None, journal: str | os.PathLike | None = None, overwrite: bool = False
+    ):
+        """``journal``: autosave every step to this file (an existing one is refused
+        unless ``overwrite``: recover it first, see :meth:`recover`)."""
         self.meta = dict(meta or {})
         self.operations: list[dict] = []
         self._states: list[State] = [State()]
@@ -34,7 +38,7 @@ class Session:
         if journal is not None:
             from hairsketch.session.fileformat import Journal
 
-            self._journal = Journal.create(journal, self.meta)
+            self._journal = Journal.create(journal, self.meta, overwrite=overwrite)
 
     # -- the state ------------------------------------------------------------------
     @property
@@ -71,8 +75,7 @@ class Session:
         self._states.append(new)
         self.cursor += 1
         if self._journal is not None:
-            self._journal.append(op)
-            self._journal.set_cursor(self.cursor)
+            self._journal.append(op)  # also moves the journal's cursor past it
         return new
 
     def undo(self) -> State:
@@ -97,7 +100,9 @@ class Session:
         return {"meta": dict(self.meta), "cursor": self.cursor, "operations": list(self.operations)}
 
     @classmethod
-    def from_doc(cls, doc: dict, journal: str | os.PathLike | None = None) -> Session:
+    def from_doc(
+        cls, doc: dict, journal: str | os.PathLike | None = None, overwrite: bool = False
+    ) -> Session:
         """Fold a document's operations (no recomputation)."""
         s = cls(doc.get("meta"))
         for i, op in enumerate(doc["operations"]):
@@ -113,10 +118,7 @@ class Session:
         if journal is not None:
             from hairsketch.session.fileformat import Journal
 
-            s._journal = Journal.create(journal, s.meta)
-            for op in s.operations:
-                s._journal.append(op)
-            s._journal.set_cursor(s.cursor)
+            s._journal = Journal.from_document(journal, s.to_doc(), overwrite=overwrite)
         return s
 
     def save(self, path: str | os.PathLike) -> None:

@@ -1,0 +1,1 @@
+"""Sessions: operations, the undoable log, `.hairsession` files and the autosave journal."""
