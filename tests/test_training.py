@@ -151,3 +151,20 @@ def test_train_command(train_data, tmp_path, capsys):
     assert main([*args, "--weight", "alpha"]) == 2
     assert "expected NAME=NUMBER" in capsys.readouterr().err
     assert main(["train", "s2o", "--data", str(tmp_path / "nowhere"), "--preset", "tiny"]) == 2
+
+
+def test_eval_tables_score_every_method(train_data):
+    from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
+    from hairsketch.models.s2onet import S2OConfig, S2OGenerator
+    from hairsketch.training.evaluate import evaluate_o2v, evaluate_s2o, format_models_table
+
+    # the networks at the data's real sizes (cpu preset), random weights: the numbers are poor, the table real
+    torch.manual_seed(0)
+    s2o = evaluate_s2o(train_data, {"S2ONet": S2OGenerator(S2OConfig.cpu()).eval()}, split="val", quiet=True)
+    assert s2o["_samples"] == {"samples": 2, "styles": 1}
+    lap = s2o["Laplacian diffusion"]
+    assert 0 < lap["mse"] < s2o["S2ONet"]["mse"] and lap["angle"] < 45
+    o2v = evaluate_o2v(train_data, {"O2VNet": O2VGenerator(O2VConfig.cpu()).eval()}, split="val", quiet=True)
+    assert 0 <= o2v["O2VNet"]["iou"] <= 1 and o2v["O2VNet"]["angle"] > 0
+    table = format_models_table(s2o, o2v, {"S2ONet": 0.01, "O2VNet": 0.1})
+    assert "Laplacian diffusion" in table and "MSE/Lap" in table and "IoU" in table and "10.0 ms" in table

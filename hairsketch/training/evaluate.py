@@ -53,37 +53,61 @@ def _net(model) -> Callable[[np.ndarray], np.ndarray]:
 
 
 def evaluate_s2o(
-    data: str | os.PathLike, models: dict[str, torch.nn.Module], limit: int | None = None, quiet: bool = False
+    data: str | os.PathLike,
+    models: dict[str, torch.nn.Module],
+    limit: int | None = None,
+    quiet: bool = False,
+    split: str = "test",
 ) -> dict[str, dict]:
-    """{method: {"mse", "angle"}} for Laplacian diffusion and each model in ``models``."""
-    test = load_split(data, "test", ("sketch", "mask", "orientation"), limit)
+    """{method: {"mse", "mse_per_sample", "angle"}} for Laplacian diffusion and each model.
+
+    ``mse`` pools every mask pixel of the test set; ``mse_per_sample`` is the mean of
+    the per-sample MSEs (small masks weigh as much as large ones); ``angle`` is per pixel.
+    """
+    test = load_split(data, split, ("sketch", "mask", "orientation"), limit)
     n = len(test["style"])
-    rows: dict[str, list] = {"Laplacian diffusion": [], **{k: [] for k in models}}
+    names = ["Laplacian diffusion", *models]
+    sq = {k: 0.0 for k in names}
+    ang = {k: 0.0 for k in names}
+    per = {k: [] for k in names}
+    pixels = 0
     runs = {k: _net(m) for k, m in models.items()}
     bar = None if quiet else Progress(n, "samples", "eval S2ONet", every=1.0)
     for i in range(n):
         sketch = test["sketch"][i].astype(np.float32)
         mask = test["mask"][i]
         true = test["orientation"][i].astype(np.float32) * mask
-        lap = diffuse_strokes(sketch, mask)
-        rows["Laplacian diffusion"].append(map_metrics(lap[None], true[None], mask[None]))
         x = np.concatenate([sketch, mask[None].astype(np.float32)])[None]
-        for k, run in runs.items():
-            rows[k].append(map_metrics(run(x), true[None], mask[None]))
+        preds = {"Laplacian diffusion": diffuse_strokes(sketch, mask)}
+        preds.update({k: run(x)[0] for k, run in runs.items()})
+        m = int(mask.sum())
+        pixels += m
+        for k, p in preds.items():
+            fig = map_metrics(p[None], true[None], mask[None])
+            sq[k] += fig["mse"] * m
+            ang[k] += fig["angle"] * m
+            per[k].append(fig["mse"])
         if bar:
             bar.update(1)
     if bar:
         bar.__exit__(None, None, None)
-    out = {k: _mean(v) for k, v in rows.items()}
+    out = {
+        k: {"mse": sq[k] / pixels, "mse_per_sample": float(np.mean(per[k])), "angle": ang[k] / pixels}
+        for k in names
+    }
     out["_samples"] = {"samples": n, "styles": len(set(test["style"].tolist()))}
     return out
 
 
 def evaluate_o2v(
-    data: str | os.PathLike, models: dict[str, torch.nn.Module], limit: int | None = None, quiet: bool = False
+    data: str | os.PathLike,
+    models: dict[str, torch.nn.Module],
+    limit: int | None = None,
+    quiet: bool = False,
+    split: str = "test",
 ) -> dict[str, dict]:
     """{method: {"mse", "angle", "iou"}} for each model in ``models``."""
-    test = load_split(data, "test", ("orientation", "depth", "field"), limit)
+    test = load_split(data, split, ("orientation", "depth", "field"), limit)
     n = len(test["style"])
     rows: dict[str, list] = {k: [] for k in models}
     bar = None if quiet else Progress(n, "samples", "eval O2VNet", every=1.0)
@@ -164,9 +188,11 @@ def format_models_table(s2o: dict | None, o2v: dict | None, times: dict[str, flo
     if s2o:
         meta = s2o["_samples"]
         base = s2o["Laplacian diffusion"]["mse"]
+        base_ps = s2o["Laplacian diffusion"]["mse_per_sample"]
         lines += [
             f"S2ONet: {meta['samples']} test samples of {meta['styles']} held-out styles (traced sketches)",
-            f"{'method':<34}{'MSE':>9}{'angle':>9}{'MSE/Lap':>9}{'paper':>8}{'time':>10}",
+            f"{'method':<34}{'MSE':>9}{'MSE/Lap':>9}{'paper':>7}{'per-sample':>11}{'/Lap':>6}"
+            f"{'angle':>9}{'time':>10}",
         ]
         paper_base = PAPER_TABLE3["Laplacian diffusion"]
         for k, v in s2o.items():
@@ -176,7 +202,8 @@ def format_models_table(s2o: dict | None, o2v: dict | None, times: dict[str, flo
             paper = f"{PAPER_TABLE3[paper_key] / paper_base:.2f}" if paper_key else ""
             t = f"{times[k] * 1000:.1f} ms" if k in times else ""
             lines.append(
-                f"{k:<34}{v['mse']:>9.4f}{v['angle']:>8.2f}°{v['mse'] / base:>9.2f}{paper:>8}{t:>10}"
+                f"{k:<34}{v['mse']:>9.4f}{v['mse'] / base:>9.2f}{paper:>7}{v['mse_per_sample']:>11.4f}"
+                f"{v['mse_per_sample'] / base_ps:>6.2f}{v['angle']:>8.2f}°{t:>10}"
             )
         lines.append("")
     if o2v:
