@@ -582,6 +582,26 @@ def _export(args):
     print(f"wrote {args.out}: {len(strands)} strands, {strands.n_points} points")
 
 
+def _configure_view(p):
+    p.add_argument("file", help="a strands file (.obj .data .hair ...) or a .hairsession")
+    p.add_argument("--size", default="1280x800", help="window size WIDTHxHEIGHT (default 1280x800)")
+    p.add_argument("--samples", type=int, default=4, help="MSAA samples (default 4, 0 for none)")
+
+
+@command("view", "open a window on strands: drag orbits, right-drag pans, wheel zooms", _configure_view)
+def _view_window(args):
+    from hairsketch.app.viewer import run_viewer
+
+    parts = args.size.lower().split("x")
+    if len(parts) != 2 or not all(v.isdigit() and int(v) >= 16 for v in parts):
+        raise ValueError(f"--size must look like 1280x800 (each side >= 16), got {args.size!r}")
+    size = (int(parts[0]), int(parts[1]))
+    try:
+        run_viewer(args.file, size=size, samples=args.samples)
+    except RuntimeError as e:
+        raise ValueError(str(e)) from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hairsketch", description="Strand-level 3D hair from 2D sketches (DeepSketchHair)."

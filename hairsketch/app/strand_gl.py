@@ -1,0 +1,318 @@
+"""The GPU strand view: camera-facing ribbons with Kajiya-Kay shading, and a shaded bust.
+
+``StrandRenderer`` draws into its own multisampled framebuffer and resolves
+it into a plain one that :meth:`StrandRenderer.read` reads back or
+:meth:`StrandRenderer.blit` copies to a window. Strands are uploaded once
+(four float textures and one strip index buffer, see shaders.py) and drawn
+in one call; a frame only sets uniforms. GL only draws here: nothing
+it produces feeds the pipeline.
+
+Output pixels are sRGB (the shaders shade in linear RGB, as ``Strands.colors``
+are, and apply a 1 / 2.2 gamma).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from hairsketch.app.camera import OrbitCamera, gl_bytes
+from hairsketch.app.shaders import BUST_FS, BUST_VS, STRAND_FS, STRAND_VS, TEX_WIDTH
+from hairsketch.strands.strands import Strands
+
+__all__ = ["StrandStyle", "StrandRenderer", "bust_occlusion", "create_context", "strip_indices"]
+
+_MISSING = (
+    "no OpenGL 3.3 context could be created ({why}); headless rendering needs EGL and Mesa: "
+    "apt-get install libegl1 libgl1-mesa-dri (and libglfw3 xvfb for the window)"
+)
+
+
+def create_context() -> moderngl.Context:
+    """A standalone (offscreen) GL 3.3+ context: EGL first (headless), then the platform default.
+
+    Raises RuntimeError naming the system packages when neither works.
+    """
+    errors = []
+    for kwargs in ({"backend": "egl"}, {}):
+        try:
+            ctx = moderngl.create_standalone_context(require=330, **kwargs)
+        except Exception as e:  # moderngl raises plain Exception subclasses per backend
+            errors.append(f"{kwargs.get('backend', 'default')}: {e}")
+            continue
+        return ctx
+    raise RuntimeError(_MISSING.format(why="; ".join(errors)))
+
+
+@dataclass(frozen=True)
+class StrandStyle:
+    """How strands and bust look; every field has a sensible default."""
+
+    min_px_width: float = 1.4
+    """Narrowest ribbon on screen in pixels: thin hair stays visible (MSAA softens it)."""
+    taper: float = 0.5
+    """Fraction of the width lost at the tip (width * (1 - taper * u^2), u = 0 root .. 1 tip)."""
+    jitter: float = 0.12
+    """Per-strand random brightness / hue variation (hash of the strand index)."""
+    root_darkness: float = 0.45
+    """How much darker the root is than the tip (0 = no gradient)."""
+    ambient: float = 0.25
+    """Ambient term of the strand shading."""
+    specular: tuple = (0.2, 80.0, 0.6, 20.0)
+    """Primary lobe (white) strength, exponent; secondary lobe strength (times the hair colour), exponent."""
+    shift: tuple = (-0.08, 0.12)
+    """Tangent shifts of the primary and secondary lobes along the fibre normal."""
+    light: tuple = (-0.45, 0.6, 0.66)
+    """Key light direction in eye space (toward the light), normalized on use."""
+    fill: tuple = (0.6, -0.2, 0.4)
+    """Fill light direction in eye space."""
+    bust_color: tuple = (0.2, 0.19, 0.185)
+    """Linear RGB of the bust."""
+    background: tuple = (0.16, 0.16, 0.17)
+    """sRGB clear colour (dark grey)."""
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, np.float32)
+    return v / np.linalg.norm(v)
+
+
+def _texture_rows(data: np.ndarray) -> np.ndarray:
+    """(n, 4) float32 -> (rows, TEX_WIDTH, 4) float32, zero padded."""
+    rows = max(1, -(-len(data) // TEX_WIDTH))
+    out = np.zeros((rows * TEX_WIDTH, 4), np.float32)
+    out[: len(data)] = data
+    return out.reshape(rows, TEX_WIDTH, 4)
+
+
+def strand_textures(strands: Strands, occlusion: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+    """The four texture arrays of ``strands`` (layout in shaders.py).
+
+    occlusion : (N,) float in [0, 1] per vertex, 1 = unoccluded (all ones when None)
+    returns : points, tangents, occlusion (R, TEX_WIDTH, 4) and per strand (R', TEX_WIDTH, 4), float32,
+        in the order points, tangents, per strand, occlusion
+    """
+    n = strands.n_points
+    lengths = np.repeat(strands.lengths, strands.counts)
+    u = np.where(lengths > 0, strands.arclength / np.where(lengths > 0, lengths, 1.0), 0.0)
+    occ = np.ones(n) if occlusion is None else np.asarray(occlusion, np.float64).reshape(-1)
+    if occ.shape != (n,):
+        raise ValueError(f"occlusion needs one value per vertex ({n}), got {occ.shape}")
+    points = np.column_stack([strands.points, u]).astype(np.float32)
+    tangents = np.column_stack([strands.tangents, strands.strand_index]).astype(np.float32)
+    per_strand = np.column_stack([strands.colors, strands.widths]).astype(np.float32)
+    shade = np.zeros((n, 4), np.float32)
+    shade[:, 0] = np.clip(occ, 0.0, 1.0)
+    return tuple(_texture_rows(a) for a in (points, tangents, per_strand, shade))
+
+
+def bust_occlusion(points: np.ndarray, bust, reach: float = 0.035, floor: float = 0.35) -> np.ndarray:
+    """(N,) float32 fake self-shadowing of hair vertices ``points`` ((N, 3)) from their bust distance.
+
+    Hair close to the scalp and body lies under other hair: it darkens to
+    ``floor`` on the surface and reaches 1 at ``reach`` world units out
+    (smoothstep). ``bust`` is a :class:`hairsketch.core.bust.Bust`.
+    """
+    d = np.clip(bust.sdf(np.asarray(points, np.float64)) / reach, 0.0, 1.0)
+    return (floor + (1.0 - floor) * d * d * (3 - 2 * d)).astype(np.float32)
+
+
+def strip_indices(offsets: np.ndarray) -> np.ndarray:
+    """(K,) uint32 triangle-strip indices drawing every strand of ``offsets`` ((S + 1,) int64) as a ribbon.
+
+    Strand vertex ``i`` is GL vertices ``2i`` (left) and ``2i + 1`` (right). A
+    strand of n >= 2 vertices gives ``2i0, 2i0, 2i0 + 1, ..., 2(i0 + n) - 1,
+    2(i0 + n) - 1``: the repeated first and last indices join consecutive
+    strands by degenerate triangles and keep the strip's parity (2n + 2 is even).
+    Strands of fewer than 2 vertices are skipped.
+    """
+    offsets = np.asarray(offsets, np.int64)
+    counts = np.diff(offsets)
+    keep = counts >= 2
+    first, n = offsets[:-1][keep], counts[keep]
+    lens = 2 * n + 2
+    if len(lens) == 0:
+        return np.zeros(0, np.uint32)
+    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    k = np.arange(int(lens.sum())) - np.repeat(starts, lens)
+    local = np.clip(k - 1, 0, np.repeat(2 * n - 1, lens))
+    return (np.repeat(2 * first, lens) + local).astype(np.uint32)
+
+
+class StrandRenderer:
+    """Offscreen strand and bust renderer on a moderngl context.
+
+    ctx : a moderngl context (``create_context()`` or a window's)
+    size : (width, height) pixels of the framebuffers
+    samples : MSAA samples (0 or 1 for none), clamped to what the driver allows
+    """
+
+    def __init__(
+        self, ctx: moderngl.Context, size=(800, 600), samples: int = 4, style: StrandStyle = StrandStyle()
+    ):
+        self.ctx = ctx
+        self.style = style
+        self.samples = int(min(max(samples, 0), ctx.max_samples)) if samples > 1 else 0
+        self._strand_prog = ctx.program(vertex_shader=STRAND_VS, fragment_shader=STRAND_FS)
+        self._bust_prog = ctx.program(vertex_shader=BUST_VS, fragment_shader=BUST_FS)
+        self._strand_vao = None
+        self._textures: list[moderngl.Texture] = []
+        self._n_segments = 0
+        self._bust_vao = None
+        self._bust_buffers: list[moderngl.Buffer] = []
+        self._fbos: list = []
+        self.size = (0, 0)
+        self.resize(size)
+
+    # -- framebuffers -----------------------------------------------------------------
+    def resize(self, size) -> None:
+        """Recreate the framebuffers at ``size`` = (width, height) pixels (>= 1 each)."""
+        w, h = (int(v) for v in size)
+        if w < 1 or h < 1:
+            raise ValueError(f"framebuffer size must be at least 1 x 1, got {w} x {h}")
+        if (w, h) == self.size:
+            return
+        for obj in self._fbos:
+            obj.release()
+        ctx = self.ctx
+        self._color = ctx.texture((w, h), 3)
+        depth = ctx.depth_renderbuffer((w, h))
+        self._resolved = ctx.framebuffer(self._color, depth)  # also the target of aliased frames
+        self._fbos = [self._resolved, self._color, depth]
+        self._msaa = self._resolved
+        if self.samples:
+            rb = ctx.renderbuffer((w, h), 3, samples=self.samples)
+            ms_depth = ctx.depth_renderbuffer((w, h), samples=self.samples)
+            self._msaa = ctx.framebuffer(rb, ms_depth)
+            self._fbos += [self._msaa, rb, ms_depth]
+        self.size = (w, h)
+
+    @property
+    def framebuffer(self) -> moderngl.Framebuffer:
+        """The resolved (single-sample) framebuffer holding the last frame."""
+        return self._resolved
+
+    # -- scene ------------------------------------------------------------------------
+    def set_strands(self, strands: Strands | None, occlusion: np.ndarray | None = None) -> None:
+        """Upload ``strands`` (replacing any before); None or empty draws no hair.
+
+        occlusion : optional (N,) per-vertex darkening in [0, 1] (see :func:`bust_occlusion`)
+        """
+        for t in self._textures:
+            t.release()
+        if self._strand_vao is not None:
+            self._strand_vao.release()
+            self._index.release()
+        self._textures, self._n_segments, self._strand_vao = [], 0, None
+        if strands is None or strands.n_points < 2:
+            return
+        index = strip_indices(strands.offsets)
+        if len(index) == 0:
+            return
+        for unit, (name, data) in enumerate(
+            zip(
+                ("u_points", "u_tangents", "u_strands", "u_shade"),
+                strand_textures(strands, occlusion),
+                strict=True,
+            )
+        ):
+            tex = self.ctx.texture((data.shape[1], data.shape[0]), 4, data.tobytes(), dtype="f4")
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._strand_prog[name].value = unit
+            self._textures.append(tex)
+        self._index = self.ctx.buffer(index.tobytes())
+        self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
+        self._n_segments = len(index) - 2
+
+    def set_bust(self, vertices: np.ndarray | None, faces: np.ndarray | None = None, normals=None) -> None:
+        """Upload a triangle mesh: vertices (V, 3), faces (F, 3) int, optional normals (V, 3); None clears."""
+        for b in self._bust_buffers:
+            b.release()
+        self._bust_buffers, self._bust_vao = [], None
+        if vertices is None:
+            return
+        v = np.asarray(vertices, np.float32).reshape(-1, 3)
+        f = np.asarray(faces, np.int64).reshape(-1, 3)
+        if len(f) and (f.min() < 0 or f.max() >= len(v)):
+            raise ValueError(f"bust faces index vertices 0..{len(v) - 1}, got {f.min()}..{f.max()}")
+        n = _vertex_normals(v, f) if normals is None else np.asarray(normals, np.float32).reshape(-1, 3)
+        vbo = self.ctx.buffer(np.column_stack([v, n]).astype(np.float32).tobytes())
+        ibo = self.ctx.buffer(f.astype(np.uint32).tobytes())
+        self._bust_vao = self.ctx.vertex_array(self._bust_prog, [(vbo, "3f 3f", "in_pos", "in_normal")], ibo)
+        self._bust_buffers = [vbo, ibo, self._bust_vao]
+
+    # -- drawing ----------------------------------------------------------------------
+    def render(self, camera: OrbitCamera, antialias: bool = True) -> None:
+        """Draw the scene seen by ``camera`` into :attr:`framebuffer` (MSAA resolved).
+
+        antialias=False skips MSAA for this frame (a fast frame while the user
+        drags, where MSAA is expensive, as on a software renderer).
+        """
+        ctx, st = self.ctx, self.style
+        target = self._msaa if antialias else self._resolved
+        w, h = self.size
+        view = gl_bytes(camera.view_matrix())
+        proj = gl_bytes(camera.projection_matrix(w / h))
+        ortho = 1.0 if camera.fov == 0 else 0.0
+        light, fill = tuple(_unit(st.light)), tuple(_unit(st.fill))
+        target.use()
+        ctx.viewport = (0, 0, w, h)
+        target.clear(*(float(c) for c in st.background), 1.0, depth=1.0)  # sRGB, unshaded
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        if self._bust_vao is not None:
+            p = self._bust_prog
+            p["u_view"].write(view)
+            p["u_proj"].write(proj)
+            p["u_light"].value, p["u_fill"].value = light, fill
+            p["u_color"].value = tuple(st.bust_color)
+            p["u_ortho"].value = ortho
+            self._bust_vao.render(moderngl.TRIANGLES)
+        if self._n_segments:
+            p = self._strand_prog
+            p["u_view"].write(view)
+            p["u_proj"].write(proj)
+            p["u_viewport"].value = (float(w), float(h))
+            p["u_min_px"].value = float(st.min_px_width)
+            p["u_taper"].value = float(st.taper)
+            p["u_jitter"].value = float(st.jitter)
+            p["u_root_dark"].value = float(st.root_darkness)
+            p["u_light"].value, p["u_fill"].value = light, fill
+            p["u_ambient"].value = float(st.ambient)
+            p["u_spec"].value = tuple(float(x) for x in st.specular)
+            p["u_shift"].value = tuple(float(x) for x in st.shift)
+            for unit, tex in enumerate(self._textures):
+                tex.use(unit)
+            self._strand_vao.render(moderngl.TRIANGLE_STRIP)
+        if target is not self._resolved:
+            ctx.copy_framebuffer(self._resolved, target)
+
+    def read(self) -> np.ndarray:
+        """(H, W, 3) uint8 sRGB pixels of the last frame, top row first."""
+        w, h = self.size
+        data = self._resolved.read(components=3, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
+
+    def blit(self, target: moderngl.Framebuffer | None = None) -> None:
+        """Copy the last frame into ``target`` (the context's screen when None), same size."""
+        self.ctx.copy_framebuffer(self.ctx.screen if target is None else target, self._resolved)
+
+    def release(self) -> None:
+        """Free every GL object this renderer made (the context stays)."""
+        self.set_strands(None)
+        self.set_bust(None)
+        for obj in self._fbos + [self._strand_prog, self._bust_prog]:
+            obj.release()
+        self._fbos = []
+
+
+def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(V, 3) float32 area-weighted vertex normals of the mesh (v (V, 3), f (F, 3))."""
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(n, f[:, k], fn)
+    norm = np.linalg.norm(n, axis=1, keepdims=True)
+    return (n / np.where(norm > 0, norm, 1.0)).astype(np.float32)
