@@ -280,6 +280,7 @@ def _configure_train(p):
     )
     p.add_argument("--critic-warmup", type=int, default=0, help="critic-only steps after the warm-up")
     p.add_argument("--gan-lr", type=float, default=1.0, help="generator lr factor after the warm-up")
+    p.add_argument("--cosine", action="store_true", help="decay the learning rates along a half cosine")
     p.add_argument("--critic-steps", type=int, default=1, help="critic updates per generator update")
     p.add_argument("--adversarial", type=float, default=1.0, help="weight of the WGAN term (paper: 1)")
     p.add_argument(
@@ -329,6 +330,7 @@ def _train(args):
         warmup=args.warmup,
         critic_warmup=args.critic_warmup,
         gan_lr=args.gan_lr,
+        cosine=args.cosine,
         late_from=args.late_from,
         adversarial=args.adversarial,
         weights=_weights(args.weight),
@@ -598,6 +600,30 @@ def _view_window(args):
     size = (int(parts[0]), int(parts[1]))
     try:
         run_viewer(args.file, size=size, samples=args.samples)
+    except RuntimeError as e:
+        raise ValueError(str(e)) from None
+
+
+def _configure_app(p):
+    p.add_argument("file", nargs="?", help="a .hairsession to open")
+    p.add_argument("--roots", type=int, default=10000, help="scalp roots a build grows (default 10000)")
+    p.add_argument("--journal", help="autosave journal (default ~/.cache/hairsketch/autosave.journal)")
+
+
+@command("app", "the sketching window: mask and strokes on the left, 3D hair on the right", _configure_app)
+def _app_window(args):
+    from hairsketch.app.main_window import AppConfig, run_app
+
+    if args.roots < 1:
+        raise ValueError(f"--roots must be at least 1, got {args.roots}")
+    config = AppConfig(roots=args.roots)
+    if args.journal:
+        from dataclasses import replace
+        from pathlib import Path
+
+        config = replace(config, journal=Path(args.journal))
+    try:
+        run_app(args.file, config)
     except RuntimeError as e:
         raise ValueError(str(e)) from None
 

@@ -20,6 +20,7 @@ atomically every ``checkpoint_every`` steps and at the end),
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from dataclasses import asdict, dataclass, field
@@ -67,6 +68,8 @@ class TrainConfig:
     generator first meets a critic that has learned something."""
     gan_lr: float = 1.0
     """The generator's learning rate after the warm-up, as a factor of ``lr``."""
+    cosine: bool = False
+    """Decay both learning rates along a half cosine, from ``lr`` at step 0 to 0 at the end."""
     adversarial: float = 1.0
     """Weight of the WGAN term in the generator loss (paper: 1)."""
     flip: bool = True
@@ -273,8 +276,11 @@ def train_models(
             torch.manual_seed(int(rng.integers(2**62)))
             warm = step < warm_step
             critic_only = warm_step <= step < warm_step + config.critic_warmup
+            decay = 0.5 * (1.0 + math.cos(math.pi * step / config.steps)) if config.cosine else 1.0
             for group in opt_g.param_groups:
-                group["lr"] = config.lr * (1.0 if warm else config.gan_lr)
+                group["lr"] = config.lr * decay * (1.0 if warm else config.gan_lr)
+            for group in opt_c.param_groups:
+                group["lr"] = config.lr * decay
             lc = torch.zeros(())
             for _ in range(1 if warm else config.critic_steps):
                 idx = rng.integers(0, n, config.batch_size)

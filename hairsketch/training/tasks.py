@@ -177,6 +177,7 @@ def _scaled(critic, weight: float, x, return_features: bool = False):
 class O2VTask(Task):
     name = "o2v"
     variants = ("full", "no_proj", "2d")
+    select = "angle"
     iota: float = 0.01
     kappa: float = 5.0
     gamma: float = 0.1

@@ -1,0 +1,72 @@
+"""docs/images/curves_s2o.png and curves_o2v.png: training curves of the shipped runs.
+
+    .venv/bin/python benchmarks/figure_curves.py --runs runs
+
+Reads each run's history.json (written by `hairsketch train`): the training
+loss, and the validation figures, per run, one line each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from hairsketch.plot import line_plot
+
+S2O = {
+    "S2ONet": "s2o3-full",
+    "S2ONet, random selection": "s2o3-random",
+    "S2ONet, GAN phase from 2,500": "s2o-full-v2",
+}
+O2V = {
+    "O2VNet": "o2v-full",
+    "without proj. & Lap.": "o2v-no_proj",
+    "HairGAN-style 2D": "o2v3-2d",
+    "2D, GAN phase from 680": "o2v-2d-gan",
+}
+
+
+def _series(runs: Path, table: dict, key: str, where: str = "val", upto: int | None = None):
+    out = {}
+    for label, run in table.items():
+        f = runs / run / "history.json"
+        if not f.is_file():
+            continue
+        rows = [r for r in json.loads(f.read_text())[where] if upto is None or r["step"] <= upto]
+        out[label] = ([r["step"] for r in rows], [r[key] for r in rows])
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", default="runs")
+    parser.add_argument("--out", default="docs/images")
+    args = parser.parse_args()
+    runs, out = Path(args.runs), Path(args.out)
+    line_plot(
+        [
+            (
+                "S2ONet: training loss (L2)",
+                _series(runs, {k: v for k, v in S2O.items() if "GAN" not in k}, "loss_g", "log"),
+            ),
+            ("S2ONet: validation MSE", _series(runs, S2O, "mse")),
+            ("S2ONet: validation angle (deg)", _series(runs, S2O, "angle")),
+        ],
+        out / "curves_s2o.png",
+        size=(460, 280),
+    )
+    line_plot(
+        [
+            ("O2VNet: validation angle (deg)", _series(runs, O2V, "angle", upto=800)),
+            ("O2VNet: validation occupancy IoU", _series(runs, O2V, "iou", upto=800)),
+            ("O2VNet: validation MSE", _series(runs, O2V, "mse", upto=800)),
+        ],
+        out / "curves_o2v.png",
+        size=(460, 280),
+    )
+    print(f"wrote {out / 'curves_s2o.png'} and {out / 'curves_o2v.png'}")
+
+
+if __name__ == "__main__":
+    main()
