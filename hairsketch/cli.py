@@ -418,6 +418,7 @@ def _configure_eval_models(p):
     p.add_argument("--data", required=True, help="dataset folder with a test split")
     p.add_argument("--limit", type=int, help="use only the first N test samples")
     p.add_argument("--weights", default=None, help="folder of weights files (default: the shipped ones)")
+    p.add_argument("--only", choices=["s2o", "o2v"], help="evaluate one network only")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -450,10 +451,11 @@ def _eval_models(args):
     nets = {
         kind: {label: load_generator(_weights_path(args.weights, name)) for label, name in rows}
         for kind, rows in _ABLATIONS.items()
+        if args.only in (None, kind)
     }
     times = {label: inference_time(m) for group in nets.values() for label, m in group.items()}
-    s2o = evaluate_s2o(args.data, nets["s2o"], args.limit, args.quiet)
-    o2v = evaluate_o2v(args.data, nets["o2v"], args.limit, args.quiet)
+    s2o = evaluate_s2o(args.data, nets["s2o"], args.limit, args.quiet) if "s2o" in nets else None
+    o2v = evaluate_o2v(args.data, nets["o2v"], args.limit, args.quiet) if "o2v" in nets else None
     print(format_models_table(s2o, o2v, times))
 
 

@@ -172,3 +172,19 @@ def test_gradcheck_projection_and_laplacian():
     assert torch.autograd.gradcheck(lambda p: proj_loss(p, index, valid, target, region), (x,))
     assert torch.autograd.gradcheck(laplacian, (x,))
     assert torch.autograd.gradcheck(lambda p: laplacian_loss(p, real), (x,))
+
+
+def test_normalized_projection_compares_directions_only():
+    from hairsketch.models.o2v_losses import proj_loss, visible_index
+
+    field = torch.zeros(1, 3, 4, 2, 2)
+    field[0, :, 2] = torch.tensor([0.6, 0.0, 0.8]).view(3, 1, 1)  # a tangent tilted toward the camera
+    index, valid = visible_index(field)
+    target = torch.zeros(1, 2, 2, 2)
+    target[0, 0] = 1.0  # the map's unit 2D direction: +x
+    region = torch.ones(1, 2, 2, dtype=torch.bool)
+    assert proj_loss(field, index, valid, target, region) == pytest.approx(0.16, abs=1e-6)  # (0.6 - 1)^2
+    assert proj_loss(field, index, valid, target, region, normalized=True) < 1e-5
+    field.requires_grad_(True)
+    proj_loss(field, index, valid, target * -1, region, normalized=True).backward()
+    assert torch.isfinite(field.grad).all() and field.grad.abs().sum() > 0

@@ -111,12 +111,22 @@ def proj_loss(
     target_map: torch.Tensor,
     region: torch.Tensor,
     reduction: str = "mean",
+    normalized: bool = False,
 ) -> torch.Tensor:
     """Projection loss (module docstring); scalar.
 
     target_map : (B, 2, S, S); region : (B, S, S) bool, S a multiple of H.
+    normalized : compare the *direction* of the projected ``(x, y)``,
+      ``xy / sqrt(|xy|^2 + 1e-6)``, with the map instead of the raw components.
+      An orientation map stores unit 2D directions, while the ``(x, y)`` of a
+      unit 3D tangent is shorter by the cosine of its elevation; the raw form
+      (the paper's equation, the default) pulls every visible voxel toward
+      the image plane.
     """
-    proj = _upsample(projection(pred, index, valid), target_map.shape[-1])
+    proj = projection(pred, index, valid)
+    if normalized:
+        proj = proj * torch.rsqrt(proj.square().sum(1, keepdim=True) + 1e-6)
+    proj = _upsample(proj, target_map.shape[-1])
     if proj.shape != target_map.shape or tuple(region.shape) != (proj.shape[0], *proj.shape[2:]):
         raise ValueError(
             f"proj_loss: target {tuple(target_map.shape)} / region {tuple(region.shape)} do not fit"
@@ -191,6 +201,7 @@ def o2v_generator_loss(
     orientation_region: torch.Tensor | None = None,
     sketch_region: torch.Tensor | None = None,
     with_projection: bool = True,
+    proj_normalized: bool = False,
     iota: float = 0.01,
     kappa: float = 5.0,
     gamma: float = 0.1,
@@ -227,7 +238,7 @@ def o2v_generator_loss(
         sketch_region = sketch.abs().sum(1) > 0
     return (
         loss
-        + gamma * proj_loss(fake, index, valid, orientation, orientation_region)
-        + delta * proj_loss(fake, index, valid, sketch, sketch_region)
+        + gamma * proj_loss(fake, index, valid, orientation, orientation_region, normalized=proj_normalized)
+        + delta * proj_loss(fake, index, valid, sketch, sketch_region, normalized=proj_normalized)
         + epsilon * laplacian_loss(fake, real)
     )

@@ -183,6 +183,8 @@ class O2VTask(Task):
     gamma: float = 0.1
     delta: float = 0.5
     epsilon: float = 2e-5
+    proj_normalized: float = 0.0
+    """1: the projection terms compare directions (``proj_loss(normalized=True)``); 0: the raw form."""
 
     def config(self) -> O2VConfig:
         cfg = getattr(O2VConfig, self.preset)()
@@ -232,18 +234,22 @@ class O2VTask(Task):
             gamma=self.gamma,
             delta=self.delta,
             epsilon=self.epsilon,
+            proj_normalized=bool(self.proj_normalized),
         )
         return loss, fake
 
     def warmup_loss(self, gen, t, late):
         loss, fake = super().warmup_loss(gen, t, late)
         if late and self.variant != "no_proj":
+            norm = bool(self.proj_normalized)
+            ori_region = t["orientation"].abs().sum(1) > 0
+            sketch_region = t["sketch"].abs().sum(1) > 0
             loss = (
                 loss
                 + self.gamma
-                * proj_loss(fake, t["index"], t["valid"], t["orientation"], t["orientation"].abs().sum(1) > 0)
+                * proj_loss(fake, t["index"], t["valid"], t["orientation"], ori_region, normalized=norm)
                 + self.delta
-                * proj_loss(fake, t["index"], t["valid"], t["sketch"], t["sketch"].abs().sum(1) > 0)
+                * proj_loss(fake, t["index"], t["valid"], t["sketch"], sketch_region, normalized=norm)
                 + self.epsilon * laplacian_loss(fake, t["real"])
             )
         return loss, fake
