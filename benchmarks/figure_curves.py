@@ -20,10 +20,11 @@ S2O = {
     "S2ONet, GAN phase from 2,500": "s2o-full-v2",
 }
 O2V = {
-    "O2VNet": "o2v-full",
+    "O2VNet": "o2v4-full",
     "without proj. & Lap.": "o2v-no_proj",
-    "HairGAN-style 2D": "o2v3-2d",
-    "2D, GAN phase from 680": "o2v-2d-gan",
+    "HairGAN-style 2D": "o2v4-2d",
+    "paper's raw projection": "o2v-full",
+    "2D raw proj., GAN from 680": "o2v-2d-gan",
 }
 
 

@@ -427,7 +427,8 @@ _ABLATIONS = {
     "o2v": [
         ("HairGAN-style 2D only", "o2v_2d"),
         ("O2VNet without proj. & Lap.", "o2v_no_proj"),
-        ("O2VNet", "o2v"),
+        ("O2VNet, paper's raw projection", "o2v_rawproj"),
+        ("O2VNet", "o2v_full"),
     ],
 }
 

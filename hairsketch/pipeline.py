@@ -60,7 +60,7 @@ class ViewedBust:
 
 
 def _bust_in(bust: Bust, view: View):
-    return bust if view.is_identity() else ViewedBust(bust, view)
+    return bust if view.is_identity else ViewedBust(bust, view)
 
 
 @dataclass
@@ -133,7 +133,7 @@ def build_from_maps(
     say("growth")
     t0 = time.perf_counter()
     strands = grow_strands(fld, _bust_in(bust, view), growth or GrowthConfig())
-    if not view.is_identity():
+    if not view.is_identity:
         strands = strands.with_points(view.unapply(strands.points, FULL))
     t["growth"] = time.perf_counter() - t0
     return SingleView(view, sketch_map, mask, orientation, depth, fld, strands, t)

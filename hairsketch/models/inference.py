@@ -34,12 +34,16 @@ __all__ = [
 
 WEIGHTS_DIR = Path(__file__).with_name("weights")
 
+#: What the pipeline runs when asked for "s2o" or "o2v": the trained variant with
+#: the best validation figure (see docs/MODELS.md for the table and the choice).
+DEFAULTS = {"s2o": "s2o", "o2v": "o2v_no_proj"}
+
 
 def _path(name_or_path: str | os.PathLike) -> Path:
     p = Path(name_or_path)
     if p.suffix == ".pt" or p.parent != Path("."):
         return p
-    return WEIGHTS_DIR / f"{name_or_path}.pt"
+    return WEIGHTS_DIR / f"{DEFAULTS.get(str(name_or_path), name_or_path)}.pt"
 
 
 def weights_info(name_or_path: str | os.PathLike) -> dict:

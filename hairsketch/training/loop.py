@@ -222,7 +222,7 @@ def train_models(
     ckpt_path = out / "checkpoint.pt"
     if resume and ckpt_path.exists():
         ck = read_checkpoint(ckpt_path)
-        if ck.get("config") != _plain(config):
+        if _identity(ck.get("config")) != _identity(_plain(config)):
             raise TrainError(
                 f"{ckpt_path}: checkpoint of a different run ({ck.get('config')}); "
                 "use another --out or start fresh with --restart"
@@ -335,6 +335,14 @@ def train_models(
         if bar:
             bar.__exit__(None, None, None)
     return history, gen, critic
+
+
+#: Settings that do not change what a run computes: a run may resume with others.
+_NOT_IDENTITY = ("threads", "device")
+
+
+def _identity(config: dict | None) -> dict | None:
+    return None if config is None else {k: v for k, v in config.items() if k not in _NOT_IDENTITY}
 
 
 def _plain(config: TrainConfig) -> dict:

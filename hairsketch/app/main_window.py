@@ -1,0 +1,382 @@
+"""The hairsketch window: menus, toolbar, sketch panel (left), GPU strand view (right), status bar.
+
+Everything the user does becomes a session operation (``view``,
+``sketch``, ``clear``, ``build``); undo, redo, saving and the autosave
+journal are the session's. Builds run on a :class:`Worker`; the UI thread
+records the finished operation. Every error a user can cause is shown in a
+message box and the status bar, never raised.
+
+:class:`App` has one method per user action (``build``, ``undo``,
+``open_path``, ``sketch_event`` ...), which the widgets call and tests call
+directly; :meth:`App.frame` runs one UI frame.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import dearpygui.dearpygui as dpg
+import numpy as np
+
+from hairsketch.app import layout
+from hairsketch.app.camera import OrbitCamera
+from hairsketch.app.documents import DocumentActions
+from hairsketch.app.recent import RecentFiles
+from hairsketch.app.worker import Worker, format_timings
+from hairsketch.core.bust import Bust
+from hairsketch.core.frame import View
+from hairsketch.session.session import Session
+
+__all__ = ["App", "AppConfig", "UPDATE_NEEDS_V2V", "run_app", "view_from_camera"]
+
+UPDATE_NEEDS_V2V = (
+    "Multi-view update needs V2VNet (not yet shipped): the hair cannot yet be refined from a "
+    "second view. You can rebuild the hair from this view's sketch alone (replacing it), "
+    "or turn back to the view it was built in."
+)
+STAGES = {"S2ONet": 0.2, "O2VNet": 0.45, "growth": 0.7}
+
+
+def _env_path(var: str, default: str) -> Path:
+    return Path(os.environ.get(var) or os.path.expanduser(default))
+
+
+@dataclass(frozen=True)
+class AppConfig:
+    """How the window starts."""
+
+    size: tuple = (1280, 800)
+    """Viewport width, height in pixels."""
+    journal: Path = field(
+        default_factory=lambda: _env_path("HAIRSKETCH_JOURNAL", "~/.cache/hairsketch/autosave.journal")
+    )
+    """The autosave journal (env HAIRSKETCH_JOURNAL); left from a crash, recovery is offered."""
+    config_dir: Path = field(
+        default_factory=lambda: _env_path("HAIRSKETCH_CONFIG_DIR", "~/.config/hairsketch")
+    )
+    """Where recent.json lives (env HAIRSKETCH_CONFIG_DIR)."""
+    roots: int = 10000
+    """Scalp roots a build grows."""
+    s2o: str = "s2o"
+    """S2ONet weights: a shipped name or a path (recorded in each build operation)."""
+    o2v: str = "o2v"
+    """O2VNet weights: a shipped name or a path."""
+    samples: int = 4
+    """MSAA samples of the strand view."""
+    vsync: bool = True
+    """Cap the frame rate at the display's (off in tests)."""
+
+
+def view_from_camera(camera: OrbitCamera) -> View:
+    """The sketch view that shows the bust as the orbit ``camera`` sees it (no roll).
+
+    A view rotates the bust in front of a fixed camera: the camera's eye
+    direction maps to +z under ``View(-yaw, pitch)``.
+    """
+    return View(yaw=round(-camera.yaw, 1), pitch=round(camera.pitch, 1), roll=0.0)
+
+
+class App(DocumentActions):
+    """The window and its session; build it after ``dpg.create_context()`` (``run_app`` does)."""
+
+    def __init__(self, config: AppConfig = AppConfig(), path=None):
+        self.config = config
+        self.bust = Bust.default()
+        self.worker = Worker()
+        self.recent = RecentFiles(Path(config.config_dir) / "recent.json")
+        self.messages: list[tuple[str, str]] = []
+        self.path: Path | None = None
+        self.show_orientation = False
+        self.recovery_pending = False
+        self._saved_at: tuple | None = None
+        self._pending_view: View | None = None
+        self._build_from = None
+        self._build_button = None
+        self._laid_out = tuple(config.size)
+        self.session = Session()
+        self._make_ui()
+        self.check_autosave()
+        if path is not None:
+            self.open_path(path)
+        self._refresh()
+
+    def _do(self, kind: str, params: dict | None = None) -> bool:
+        try:
+            self.session.do(kind, params)
+        except ValueError as e:
+            self.error(str(e))
+            return False
+        self._refresh()
+        return True
+
+    # -- user actions -------------------------------------------------------------------------
+    def undo(self) -> None:
+        if self.session.can_undo:
+            self.session.undo()
+            self._refresh()
+        else:
+            self.status("nothing to undo")
+
+    def redo(self) -> None:
+        if self.session.can_redo:
+            self.session.redo()
+            self._refresh()
+        else:
+            self.status("nothing to redo")
+
+    def clear(self) -> None:
+        if self.session.state.sketch is None:
+            self.status("nothing to clear in this view")
+            return
+        self._do("clear")
+
+    def set_tool(self, name: str) -> None:
+        self.sketch_panel.tools.set_tool(name)
+        label = next(k for k, v in layout.TOOLS.items() if v == name)
+        dpg.set_value(self._tool_radio, label)
+        dpg.set_value(self._hint, layout.HINTS[name])
+        self.sketch_panel.redraw()
+
+    def set_view(self, view: View) -> None:
+        self._pending_view = None
+        if view != self.session.state.view:
+            self._do("view", view.to_dict())
+        else:
+            self._refresh()
+
+    def sketch_from_viewer(self) -> None:
+        self.set_view(view_from_camera(self.strand_panel.control.camera))
+
+    def set_show_orientation(self, on: bool) -> None:
+        self.show_orientation = bool(on)
+        dpg.set_value(self._orient_box, self.show_orientation)
+        self._refresh()
+
+    def sketch_event(self, what: str, x: float, y: float) -> None:
+        """One tool event in sketch-panel pixels (``press``, ``drag``, ``release``)."""
+        new = self.sketch_panel.event(what, x, y)
+        if new is not None:
+            self._do("sketch", {"sketch": new.to_dict()})
+
+    def build(self) -> None:
+        st = self.session.state
+        if self.worker.busy:
+            self.status("a build is already running (Cancel stops it)")
+            return
+        if st.strands is not None and st.view != st.field_view and st.sketch is not None:
+            self.messages.append(("error", UPDATE_NEEDS_V2V))
+            dpg.set_value(self._status, "multi-view update needs V2VNet (not yet shipped)")
+            self._ask(UPDATE_NEEDS_V2V, [("Rebuild from this view", self.build_single), ("Cancel", None)])
+            return
+        self.build_single()
+
+    def build_single(self) -> None:
+        """Build the hair from the current view's sketch alone (the ``build`` operation)."""
+        st = self.session.state
+        if self.worker.busy:
+            return
+        self._build_from = st
+        params = {"roots": int(self.config.roots), "seed": 0}
+        if (self.config.s2o, self.config.o2v) != ("s2o", "o2v"):
+            params.update(s2o=str(self.config.s2o), o2v=str(self.config.o2v))
+        self.worker.start("build", st, params)
+        dpg.configure_item(self._build_button, label="Building...")
+        dpg.set_value(self._progress, 0.05)
+        dpg.configure_item(self._progress, overlay="starting")
+        self.status("building...")
+
+    def cancel(self) -> None:
+        if self.worker.cancel():
+            self.status("cancelling after the current stage...")
+
+    # -- messages ----------------------------------------------------------------------------
+    def status(self, text: str) -> None:
+        self.messages.append(("info", text))
+        dpg.set_value(self._status, text)
+        dpg.configure_item(self._status, color=(200, 200, 200))
+
+    def error(self, text: str) -> None:
+        """Show a problem the user can fix: status bar in red and a message box."""
+        self.messages.append(("error", text))
+        dpg.set_value(self._status, text.splitlines()[0][:160])
+        dpg.configure_item(self._status, color=(255, 110, 100))
+        self._ask(text, [("OK", None)])
+
+    @property
+    def errors(self) -> list[str]:
+        return [t for k, t in self.messages if k == "error"]
+
+    def _ask(self, text: str, buttons) -> None:
+        dpg.set_value(self._modal_text, text)
+        dpg.delete_item(self._modal_buttons, children_only=True)
+        for label, action in buttons:
+            dpg.add_button(
+                label=label,
+                width=100,
+                callback=self._modal_click,
+                user_data=action,
+                parent=self._modal_buttons,
+            )
+        w, h = dpg.get_viewport_client_width() or 1280, dpg.get_viewport_client_height() or 800
+        dpg.configure_item(self._modal, show=True, pos=(w // 2 - 230, h // 2 - 80))
+
+    def _modal_click(self, sender, app_data, action) -> None:
+        dpg.configure_item(self._modal, show=False)
+        if action is not None:
+            action()
+
+    def close_message(self) -> None:
+        dpg.configure_item(self._modal, show=False)
+
+    @property
+    def message_shown(self) -> bool:
+        return bool(dpg.is_item_shown(self._modal))
+
+    # -- per frame --------------------------------------------------------------------------------
+    def frame(self) -> None:
+        """One UI frame: worker events, mouse, pending view, strand view, dearpygui's frame, callbacks.
+
+        Widget callbacks run here, on the UI thread (manual callback
+        management), where the GL context is current; one that fails shows
+        its error instead of ending the loop.
+        """
+        self.tick()
+        dpg.render_dearpygui_frame()
+        for job in dpg.get_callback_queue() or ():
+            try:
+                dpg.run_callbacks([job])
+            except Exception as e:
+                self.error(f"internal error ({type(e).__name__}: {e})")
+
+    def tick(self) -> None:
+        size = (dpg.get_viewport_client_width(), dpg.get_viewport_client_height())
+        if size != self._laid_out and min(size) > 0:
+            self._laid_out = size
+            layout.relayout(self)
+        for ev in self.worker.poll():
+            self._on_worker(ev)
+        self.sketch_panel.poll()
+        if self.worker.busy:
+            stage = self.worker.stage
+            dpg.set_value(self._progress, STAGES.get(stage, 0.05))
+            dpg.configure_item(
+                self._progress, overlay=f"{stage} {time.perf_counter() - self.worker.started:.1f} s"
+            )
+        if not self.message_shown and not any(dpg.is_item_shown(d) for d in self._dialogs.values()):
+            new = self.sketch_panel.poll_mouse()
+            if new is not None:
+                self._do("sketch", {"sketch": new.to_dict()})
+            self.strand_panel.poll_mouse()
+        if self._pending_view is not None and not dpg.is_mouse_button_down(dpg.mvMouseButton_Left):
+            self.set_view(self._pending_view)
+        if self.strand_panel.draw():
+            fps = self.strand_panel.fps
+            dpg.set_value(self._fps, f"strand view {fps:.0f} fps ({self.strand_panel.frame_ms:.1f} ms)")
+
+    def _on_worker(self, ev) -> None:
+        if ev.type == "stage":
+            return
+        dpg.set_value(self._progress, 1.0 if ev.type == "done" else 0.0)
+        dpg.configure_item(self._progress, overlay={"done": "done", "error": "failed"}.get(ev.type, ""))
+        dpg.set_value(self._timings, format_timings(ev.timings))
+        self._build_label(busy=False)
+        if ev.type == "cancelled":
+            self.status("build cancelled")
+        elif ev.type == "error":
+            e = ev.error
+            text = str(e) if isinstance(e, ValueError) else f"internal error ({type(e).__name__}: {e})"
+            self.error(f"Build failed: {text}")
+        elif self.session.state is not self._build_from:
+            self.status("the sketch changed during the build; build again to use it")
+        else:
+            self.session.record(ev.op)
+            n = len(self.session.state.strands)
+            self.status(f"built {n:,} strands in {ev.elapsed:.1f} s")
+            self._refresh()
+            self._build_label(busy=False)
+
+    def _refresh(self) -> None:
+        """Make every view show the session's state (after any operation, undo, open ...)."""
+        st = self.session.state
+        orient = None
+        if self.show_orientation and st.orientation is not None and st.field_view == st.view:
+            orient = st.orientation
+        self.sketch_panel.show(st.sketch, st.view, orient, st.strands)
+        self.strand_panel.set_strands(st.strands)
+        for tag, v in zip(self._sliders, (st.view.yaw, st.view.pitch, st.view.roll), strict=True):
+            dpg.set_value(tag, v)
+        self._build_label()
+        name = self.path.name if self.path else "untitled"
+        dirty = "*" if self.dirty else ""
+        dpg.set_viewport_title(f"hairsketch - {name}{dirty}")
+
+    def _build_label(self, busy: bool | None = None) -> None:
+        st = self.session.state
+        update = st.strands is not None and st.view != st.field_view
+        busy = self.worker.busy if busy is None else busy
+        label = "Building..." if busy else "Update" if update else "Build"
+        dpg.configure_item(self._build_button, label=label)
+
+    def screenshot(self) -> np.ndarray:
+        """(H, W, 3) uint8 of the whole window as drawn now.
+
+        dearpygui writes its frame buffer to a PNG file (its Python-callback
+        variant calls back without the GIL while other threads run).
+        """
+        import tempfile
+
+        from hairsketch.core.images import load_rgb
+
+        for _ in range(2):  # a texture set in a frame shows from the next one on
+            self.frame()
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "frame.png"
+            dpg.output_frame_buffer(file=str(path))
+            for _ in range(20):
+                self.frame()
+                if path.exists() and path.stat().st_size > 0:
+                    break
+            time.sleep(0.05)
+            return load_rgb(path)
+
+    def shutdown(self) -> None:
+        """Exit: stop the worker and close the journal; remove it unless work is unsaved.
+
+        Closing the window on unsaved changes keeps the journal, so the next
+        start offers to recover them.
+        """
+        self.worker.cancel()
+        self.worker.wait(5.0)
+        self.close_session()
+        self.strand_panel.release()
+
+    # -- widgets (built in layout.py) -------------------------------------------------------
+    def _make_ui(self) -> None:
+        layout.make_ui(self)
+
+    def _fill_recent(self) -> None:
+        layout.fill_recent(self)
+
+
+def run_app(path=None, config: AppConfig = AppConfig(), max_frames: int | None = None) -> int:
+    """Open the window (on ``path``, a .hairsession, when given) and run until it closes.
+
+    returns : the number of frames drawn. Raises RuntimeError when no window
+    can be opened (no display).
+    """
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        raise RuntimeError("cannot open a window: no display (run on a desktop, or under xvfb-run)")
+    dpg.create_context()
+    try:
+        app = App(config, path)
+        frames = 0
+        while dpg.is_dearpygui_running() and (max_frames is None or frames < max_frames):
+            app.frame()
+            frames += 1
+        app.shutdown()
+        return frames
+    finally:
+        dpg.destroy_context()

@@ -1,0 +1,200 @@
+"""The strand view panel: the offscreen GPU renderer shown in a dearpygui raw texture.
+
+Left drag orbits, right or middle drag pans, the wheel zooms
+(:class:`~hairsketch.app.viewer.OrbitControl`); F frames the hair, R resets.
+A frame is drawn only when the camera, the size or the hair changed; the
+panel measures each frame (render, read back, upload) for the FPS figure.
+The hair's fake self-shadowing (:func:`bust_occlusion`, a CPU pass over all
+vertices) runs on a thread: the hair appears unshaded at once and shaded
+a moment later.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import dearpygui.dearpygui as dpg
+import numpy as np
+
+from hairsketch.app.camera import OrbitCamera
+from hairsketch.app.viewer import SLOW_FRAME_MS, OrbitControl
+from hairsketch.strands.strands import Strands
+
+__all__ = ["StrandPanel"]
+
+
+class StrandPanel:
+    """``size`` = (width, height) screen pixels; ``samples`` MSAA samples."""
+
+    def __init__(self, parent, bust, size=(720, 640), samples: int = 4):
+        self.bust = bust
+        self.size = (int(size[0]), int(size[1]))
+        home = OrbitCamera()
+        self.control = OrbitControl(home, home)
+        self.strands: Strands | None = None
+        self.error: str | None = None
+        self.frame_ms = 0.0
+        """Smoothed milliseconds of a full (MSAA) frame: render, read back, upload."""
+        self.fast_ms = 0.0
+        """Milliseconds of the last aliased frame drawn while dragging."""
+        self.frames = 0
+        self._dirty = True
+        self._down: int | None = None
+        self._occlusion: dict = {}
+        self._pending: threading.Thread | None = None
+        self.renderer = None
+        self._samples = samples
+        self.group = dpg.add_group(parent=parent)
+        self._make_texture()
+
+    def _start_gl(self) -> bool:
+        """Create the renderer on dearpygui's own GL context (current once the viewport is shown).
+
+        Sharing that context (rather than a second, standalone one) keeps a
+        single context current on the UI thread; after each frame the default
+        framebuffer is bound again for dearpygui.
+        """
+        if self.renderer is not None or self.error is not None:
+            return self.renderer is not None
+        try:
+            import moderngl
+
+            from hairsketch.app.strand_gl import StrandRenderer
+
+            self.ctx = moderngl.create_context(require=330)
+            self.renderer = StrandRenderer(self.ctx, self.size, samples=self._samples)
+            self.renderer.set_bust(self.bust.vertices, self.bust.faces, self.bust.vertex_normals)
+            self.ctx.screen.use()
+            strands, self.strands = self.strands, None
+            self.set_strands(strands)
+        except Exception as e:  # no GL 3.3: the app still sketches and builds
+            self.error = f"GPU strand view unavailable: {e}"
+            dpg.add_text(self.error, parent=self.group, color=(255, 120, 120), wrap=self.size[0])
+        return self.renderer is not None
+
+    def _make_texture(self) -> None:
+        w, h = self.size
+        old = getattr(self, "texture", None)
+        # a raw texture reads this buffer when it draws: keep it alive, fill it in place
+        self._buffer = np.zeros(w * h * 3, np.float32)
+        with dpg.texture_registry():
+            self.texture = dpg.add_raw_texture(w, h, self._buffer, format=dpg.mvFormat_Float_rgb)
+        if getattr(self, "image", None) is None:
+            self.image = dpg.add_image(self.texture, parent=self.group, width=w, height=h)
+        else:
+            dpg.configure_item(self.image, texture_tag=self.texture, width=w, height=h)
+        if old is not None:
+            dpg.delete_item(old)
+        self._dirty = True
+
+    # -- content --------------------------------------------------------------------------
+    def set_strands(self, strands: Strands | None) -> None:
+        """Show ``strands`` (None: the bust alone); shading follows from a thread."""
+        if strands is self.strands:
+            return
+        self.strands = strands
+        if self.renderer is None:
+            return
+        occ = self._occlusion.get(id(strands)) if strands is not None else None
+        self.renderer.set_strands(strands, None if occ is None else occ[1])
+        self._dirty = True
+        if strands is not None and occ is None and len(strands):
+            self.control.bounds = strands.bounds
+            t = threading.Thread(target=self._shade, args=(strands,), daemon=True)
+            t.start()
+            self._pending = t
+
+    def _shade(self, strands: Strands) -> None:
+        from hairsketch.app.strand_gl import bust_occlusion
+
+        occ = bust_occlusion(strands.points, self.bust)
+        if len(self._occlusion) > 6:
+            self._occlusion.pop(next(iter(self._occlusion)))
+        self._occlusion[id(strands)] = (strands, occ)  # keeps strands alive, so the id stays unique
+
+    def wait_shading(self, timeout: float = 30.0) -> None:
+        """Block until the shading thread is done (tests and screenshots)."""
+        if self._pending is not None:
+            self._pending.join(timeout)
+
+    def set_camera(self, camera: OrbitCamera) -> None:
+        self.control.camera = camera
+        self._dirty = True
+
+    def resize(self, size) -> None:
+        size = (max(int(size[0]), 32), max(int(size[1]), 32))
+        if size == self.size:
+            return
+        self.size = size
+        if self.renderer is not None:
+            self.renderer.resize(size)
+        self._make_texture()
+
+    # -- per frame ---------------------------------------------------------------------------
+    def poll_mouse(self) -> None:
+        if self.renderer is None:
+            return
+        x0, y0 = dpg.get_item_rect_min(self.image)
+        mx, my = dpg.get_mouse_pos(local=False)
+        x, y = mx - x0, my - y0
+        buttons = (dpg.mvMouseButton_Left, dpg.mvMouseButton_Right, dpg.mvMouseButton_Middle)
+        down = next((i for i, b in enumerate(buttons) if dpg.is_mouse_button_down(b)), None)
+        hovered = dpg.is_item_hovered(self.image)
+        if down is not None and self._down is None and hovered:
+            self._down = down
+            self.control.press(down, x, y)
+        elif down is not None and self._down is not None:
+            before = self.control.camera
+            self.control.drag(x, y, self.size[1])
+            self._dirty |= self.control.camera != before
+        elif down is None and self._down is not None:
+            self._down = None
+            self.control.release()
+
+    def scroll(self, steps: float) -> None:
+        if self.renderer is not None and dpg.is_item_hovered(self.image):
+            self.control.scroll(steps)
+            self._dirty = True
+
+    def key(self, name: str) -> None:
+        self.control.key(name)
+        self._dirty = True
+
+    def draw(self, force: bool = False) -> bool:
+        """Render and upload a frame when something changed; True when one was drawn."""
+        if not self._start_gl():
+            return False
+        cached = self._occlusion.get(id(self.strands)) if self.strands is not None else None
+        if cached is not None and self._pending is not None and not self._pending.is_alive():
+            self._pending = None
+            self.renderer.set_strands(self.strands, cached[1])
+            self._dirty = True
+        if not (self._dirty or force):
+            return False
+        # dragging with slow MSAA frames (software GL): aliased frames, one smooth frame on release
+        fast = self.control.dragging and self.frame_ms > SLOW_FRAME_MS
+        t = time.perf_counter()
+        self.renderer.render(self.control.camera, antialias=not fast)
+        pixels = self.renderer.read()
+        self.ctx.screen.use()
+        np.multiply(pixels.reshape(-1), np.float32(1.0 / 255.0), out=self._buffer)
+        dpg.set_value(self.texture, self._buffer)
+        ms = (time.perf_counter() - t) * 1000.0
+        if fast:
+            self.fast_ms = ms
+        else:
+            self.frame_ms = ms if self.frames == 0 else 0.8 * self.frame_ms + 0.2 * ms
+        self.frames += 1
+        self._dirty = fast  # the smooth frame follows once the drag ends
+        return True
+
+    @property
+    def fps(self) -> float:
+        """Frames per second the view can draw (the smoothed cost of one frame)."""
+        return 1000.0 / self.frame_ms if self.frame_ms > 0 else 0.0
+
+    def release(self) -> None:
+        if self.renderer is not None:
+            self.renderer.release()
+            self.renderer = None

@@ -1,0 +1,141 @@
+"""Heavy session operations off the UI thread, with progress, stage timings and cancellation.
+
+``Worker.start(kind, state, params)`` runs ``KINDS[kind].compute(state,
+params, progress)`` on a thread; the UI thread calls :meth:`Worker.poll`
+every frame and gets :class:`WorkerEvent` s back: ``"stage"`` (a stage
+began), ``"done"`` (with the finished operation, which the UI records with
+``session.record(op)``: the worker never touches the session), ``"error"``
+(the exception; user mistakes are ValueErrors with clear messages) and
+``"cancelled"``.
+
+Cancellation is cooperative: :meth:`Worker.cancel` sets a flag that the
+progress callback checks between stages, raising :class:`Cancelled`; a
+result that arrives after a cancel is dropped too. States are immutable,
+so the thread reads the state it was given while the UI goes on.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+
+from hairsketch.session.operations import KINDS, make_op
+
+__all__ = ["Cancelled", "Worker", "WorkerEvent", "format_timings"]
+
+
+class Cancelled(Exception):
+    """Raised inside a computation when the user cancelled it."""
+
+
+@dataclass(frozen=True)
+class WorkerEvent:
+    """What happened on the worker: ``type`` is stage, done, error or cancelled.
+
+    stage : the stage name (``type == "stage"``)
+    op : the finished operation (``"done"``)
+    error : the exception (``"error"``)
+    timings : seconds per finished stage so far, in order
+    elapsed : seconds since the start
+    """
+
+    type: str
+    kind: str
+    stage: str = ""
+    op: dict | None = None
+    error: BaseException | None = None
+    timings: dict = field(default_factory=dict)
+    elapsed: float = 0.0
+
+
+def format_timings(timings: dict) -> str:
+    """``{"S2ONet": 0.21, ...}`` -> ``"S2ONet 0.21 s, ..."``."""
+    return ", ".join(f"{k} {v:.2f} s" for k, v in timings.items())
+
+
+class Worker:
+    """One background computation at a time (see the module doc)."""
+
+    def __init__(self):
+        self._events: queue.Queue[WorkerEvent] = queue.Queue()
+        self._thread: threading.Thread | None = None
+        self._cancel = threading.Event()
+        self.kind: str | None = None
+        self.stage = ""
+        self.started = 0.0
+
+    @property
+    def busy(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def start(self, kind: str, state, params: dict | None = None) -> None:
+        """Compute ``kind`` on ``state`` in the background; raises RuntimeError while busy."""
+        if self.busy:
+            raise RuntimeError(f"a {self.kind} is still running; wait for it or cancel it")
+        op = make_op(kind, params)
+        self._cancel = threading.Event()
+        self.kind, self.stage, self.started = kind, "starting", time.perf_counter()
+        self._thread = threading.Thread(
+            target=self._run, args=(op, state, self._cancel), name=f"hairsketch-{kind}", daemon=True
+        )
+        self._thread.start()
+
+    def cancel(self) -> bool:
+        """Ask the running computation to stop at its next stage; False when idle."""
+        if not self.busy:
+            return False
+        self._cancel.set()
+        return True
+
+    def poll(self) -> list[WorkerEvent]:
+        """Every event since the last poll, in order (call from the UI thread)."""
+        out = []
+        while True:
+            try:
+                ev = self._events.get_nowait()
+            except queue.Empty:
+                return out
+            if ev.type == "stage":
+                self.stage = ev.stage
+            out.append(ev)
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the computation ends (tests, shutdown); True when it has."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return not self.busy
+
+    def _run(self, op: dict, state, cancel: threading.Event) -> None:
+        kind = op["kind"]
+        t0 = time.perf_counter()
+        timings: dict[str, float] = {}
+        current = {"name": "prepare", "t": t0}  # before the first stage: loading weights, rasterizing
+
+        def progress(stage) -> None:
+            now = time.perf_counter()
+            if current["name"] is not None:
+                timings[current["name"]] = now - current["t"]
+            if cancel.is_set():
+                raise Cancelled(kind)
+            current["name"], current["t"] = str(stage), now
+            self._events.put(WorkerEvent("stage", kind, str(stage), timings=dict(timings), elapsed=now - t0))
+
+        try:
+            outputs = KINDS[kind].compute(state, op["params"], progress)
+            now = time.perf_counter()
+            if current["name"] is not None:
+                timings[current["name"]] = now - current["t"]
+            if cancel.is_set():
+                raise Cancelled(kind)
+            op["outputs"] = outputs
+            self._events.put(WorkerEvent("done", kind, op=op, timings=timings, elapsed=now - t0))
+        except Cancelled:
+            self._events.put(
+                WorkerEvent("cancelled", kind, timings=timings, elapsed=time.perf_counter() - t0)
+            )
+        except Exception as e:  # shown in the window, never raised into the UI loop
+            self._events.put(
+                WorkerEvent("error", kind, error=e, timings=timings, elapsed=time.perf_counter() - t0)
+            )

@@ -1,0 +1,557 @@
+"""The desktop app, driven in-process under Xvfb (skipped visibly when no display can be made).
+
+The sketch tools get synthetic events through ``App.sketch_event`` (panel
+pixels), actions are called as the widgets call them, and the window is
+checked on ``dpg.output_frame_buffer`` screenshots. Builds use a fast fake
+``build`` compute (strands standing in front of the mask) except where the
+shipped weights are needed.
+"""
+
+import os
+import shutil
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hairsketch.app.worker import Worker
+from hairsketch.core.frame import FULL, View
+from hairsketch.core.sketch import fill_polygons
+from hairsketch.session import operations
+from hairsketch.session.operations import OpKind, strands_outputs
+from hairsketch.session.session import Session
+from hairsketch.strands.strands import Strands
+
+WEIGHTS = Path(operations.__file__).resolve().parents[1] / "models" / "weights"
+HAIR_Z = 0.2  # the fake hair stands in front of the face
+
+
+def _fake_compute(state, params, progress=None, gate: threading.Event | None = None):
+    """A valid build output: one short strand per 4th mask pixel (128 px), in front of the bust."""
+    say = progress or (lambda stage: None)
+    say("S2ONet")
+    if gate is not None:
+        gate.wait(10)
+    say("O2VNet")
+    sketch = state.sketch
+    if sketch is None:
+        raise operations.OperationError("build: there is no sketch in this view")
+    _, mask = sketch.rasterize(128)
+    if not mask.any():
+        from hairsketch.pipeline import BuildError
+
+        raise BuildError("the sketch has no hair mask: draw the hair contour first")
+    say("growth")
+    rows, cols = np.nonzero(mask)
+    keep = slice(None, None, 4)
+    xy = FULL.pixel_to_world_xy(np.stack([cols[keep] + 0.5, rows[keep] + 0.5], 1), 128)
+    n = len(xy)
+    pts = np.zeros((n, 3, 3), np.float32)
+    pts[:, :, :2] = xy[:, None, :]
+    pts[:, :, 1] -= np.array([0.0, 0.004, 0.008])
+    pts[:, :, 2] = HAIR_Z
+    orientation = np.zeros((2, 128, 128), np.float32)
+    orientation[1][mask] = -1.0
+    return {
+        "orientation": orientation,
+        "field": np.zeros((3, 4, 4, 4), np.float32),
+        "field_view": state.view.to_dict(),
+        **strands_outputs(Strands.from_array(pts)),
+        "timings": {},
+    }
+
+
+@pytest.fixture
+def fake_build(monkeypatch):
+    gate = {"event": None}
+
+    def compute(state, params, progress=None):
+        return _fake_compute(state, params, progress, gate["event"])
+
+    monkeypatch.setitem(
+        operations.KINDS, "build", OpKind("build", operations.KINDS["build"].apply, compute, True)
+    )
+    return gate
+
+
+# -- the worker, no window ------------------------------------------------------------------------
+
+
+def _wait_events(worker, kind, timeout=10.0):
+    events, t = [], time.perf_counter()
+    while time.perf_counter() - t < timeout:
+        events += worker.poll()
+        if any(e.type == kind for e in events):
+            return events
+        time.sleep(0.01)
+    raise AssertionError(f"no {kind} event; got {[e.type for e in events]}")
+
+
+def _sketched_state():
+    s = Session()
+    mask = (np.array([[30.0, 20], [100, 20], [100, 90], [30, 90]]),)
+    from hairsketch.core.sketch import Sketch
+
+    s.do("sketch", {"sketch": Sketch((128, 128), View(), mask).to_dict()})
+    return s
+
+
+def test_worker_computes_off_thread_and_reports_stages(fake_build):
+    s = _sketched_state()
+    w = Worker()
+    w.start("build", s.state, {"roots": 10})
+    events = _wait_events(w, "done")
+    assert [e.stage for e in events if e.type == "stage"] == ["S2ONet", "O2VNet", "growth"]
+    done = events[-1]
+    assert list(done.timings) == ["prepare", "S2ONet", "O2VNet", "growth"] and done.op["kind"] == "build"
+    s.record(done.op)  # the UI thread records it
+    assert len(s.state.strands) > 10 and not w.busy
+
+
+def test_worker_cancels_between_stages_and_reports_errors(fake_build):
+    s = _sketched_state()
+    w = Worker()
+    fake_build["event"] = gate = threading.Event()
+    w.start("build", s.state)
+    with pytest.raises(RuntimeError, match="still running"):
+        w.start("build", s.state)
+    assert w.cancel()
+    gate.set()
+    assert _wait_events(w, "cancelled")[-1].type == "cancelled"
+    assert not w.cancel()  # idle
+    w.start("build", Session().state)  # no sketch: an OperationError comes back, not raised
+    err = _wait_events(w, "error")[-1]
+    assert isinstance(err.error, ValueError) and "no sketch" in str(err.error)
+
+
+# -- the window ------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def display():
+    """An Xvfb display of our own (or the current one when Xvfb is missing)."""
+    pytest.importorskip("dearpygui", reason="dearpygui not installed: pip install dearpygui")
+    if shutil.which("Xvfb") is None:
+        if os.environ.get("DISPLAY"):
+            yield os.environ["DISPLAY"]
+            return
+        pytest.skip("no display and no Xvfb: apt-get install xvfb")
+    n = next(i for i in range(91, 200) if not Path(f"/tmp/.X{i}-lock").exists())
+    proc = subprocess.Popen(
+        ["Xvfb", f":{n}", "-screen", "0", "1400x900x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    for _ in range(100):
+        if Path(f"/tmp/.X11-unix/X{n}").exists():
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        pytest.skip("Xvfb did not start")
+    old = os.environ.get("DISPLAY")
+    os.environ["DISPLAY"] = f":{n}"
+    yield f":{n}"
+    if old is None:
+        os.environ.pop("DISPLAY", None)
+    else:
+        os.environ["DISPLAY"] = old
+    proc.terminate()
+    proc.wait(5)
+
+
+@pytest.fixture(scope="module")
+def _window(display, tmp_path_factory):
+    """One window per test process (dearpygui does not survive a second context in one process)."""
+    import dearpygui.dearpygui as dpg
+
+    from hairsketch.app.main_window import App, AppConfig
+
+    tmp = tmp_path_factory.mktemp("app")
+    dpg.create_context()
+    config = AppConfig(journal=tmp / "first.journal", config_dir=tmp / "config", vsync=False, samples=0)
+    app = App(config)
+    yield app
+    app.shutdown()
+    dpg.destroy_context()
+
+
+@pytest.fixture
+def app(_window, tmp_path):
+    """The window, reset to a new session journaled in this test's folder."""
+    from dataclasses import replace
+
+    from hairsketch.app.camera import OrbitCamera
+
+    a = _window
+    a.worker.cancel()
+    a.worker.wait(30)
+    a.worker.poll()
+    a.close_message()
+    a.config = replace(a.config, journal=tmp_path / "autosave.journal")
+    a.recovery_pending = False
+    a.new()
+    a.messages.clear()
+    a.set_tool("mask_add")
+    a.set_show_orientation(False)
+    a.strand_panel.set_camera(OrbitCamera())
+    for _ in range(3):
+        a.frame()
+    return a
+
+
+def _lasso(app, points):
+    app.sketch_event("press", *points[0])
+    for p in points[1:]:
+        app.sketch_event("drag", *p)
+    app.sketch_event("release", *points[0])
+
+
+def _stroke(app, points):
+    app.sketch_event("press", *points[0])
+    for p in points[1:-1]:
+        app.sketch_event("drag", *p)
+    app.sketch_event("release", *points[-1])
+
+
+def _until_built(app, timeout=60.0):
+    t = time.perf_counter()
+    while app.worker.busy and time.perf_counter() - t < timeout:
+        app.frame()
+    for _ in range(3):
+        app.frame()
+    app.strand_panel.wait_shading()
+    for _ in range(3):
+        app.frame()
+
+
+LASSO = [(180, 90), (330, 90), (360, 200), (300, 300), (200, 300), (150, 200)]
+
+
+def _strand_region(app, img):
+    import dearpygui.dearpygui as dpg
+
+    x0, y0 = (int(v) for v in dpg.get_item_rect_min(app.strand_panel.image))
+    w, h = app.strand_panel.size
+    return img[y0 : y0 + h, x0 : x0 + w].astype(np.int16)
+
+
+def _sketch_region(app, img):
+    import dearpygui.dearpygui as dpg
+
+    x0, y0 = (int(v) for v in dpg.get_item_rect_min(app.sketch_panel.drawlist))
+    n = app.sketch_panel.size
+    return img[y0 : y0 + n, x0 : x0 + n].astype(np.int16)
+
+
+def _projected_mask(app):
+    """(h, w) bool: the lasso seen by the strand camera, at the fake hair's depth, dilated 3 px."""
+    from scipy.ndimage import binary_dilation
+
+    k = 128 / app.sketch_panel.size  # panel px -> 128 px sketch space
+    xy = FULL.pixel_to_world_xy(np.array(LASSO, np.float64) * k, 128)
+    world = np.column_stack([xy, np.full(len(xy), HAIR_Z)])
+    px = app.strand_panel.control.camera.project(world, app.strand_panel.size)[:, :2]
+    w, h = app.strand_panel.size
+    return binary_dilation(fill_polygons([px], (h, w)), iterations=3)
+
+
+def test_sketch_build_undo_redo_save_open(app, fake_build, tmp_path):
+    from hairsketch.app.camera import OrbitCamera
+
+    app.strand_panel.set_camera(OrbitCamera(fov=0.0, target=(0.0, 1.6, 0.0), ortho_height=0.6))
+    app.set_tool("mask_add")
+    _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
+    st = app.session.state
+    assert len(app.session) == 2 and len(st.sketch.mask) == 1 and len(st.sketch.strokes) == 1
+    before = _strand_region(app, app.screenshot())
+
+    t = time.perf_counter()
+    app.build()
+    assert time.perf_counter() - t < 0.5  # returned at once: the UI goes on
+    _until_built(app)
+    assert app.session.state.strands is not None and not app.errors, app.messages
+    after = _strand_region(app, app.screenshot())
+    hair = np.abs(after - before).max(axis=2) > 30
+    inside = _projected_mask(app)
+    assert hair.sum() > 500, "no hair in the strand view"
+    assert (hair & inside).sum() / hair.sum() > 0.97, "hair outside the mask's projection"
+    (hy, hx), (my, mx) = np.nonzero(hair), np.nonzero(inside)
+    assert np.ptp(hx) > 0.8 * np.ptp(mx) and np.ptp(hy) > 0.8 * np.ptp(my), "hair fills the mask"
+
+    app.set_show_orientation(True)  # the build's orientation map under the sketch
+    app.sketch_panel.wait_backdrop()
+    shown = _sketch_region(app, app.screenshot())
+    app.set_show_orientation(False)
+    app.sketch_panel.wait_backdrop()
+    hidden = _sketch_region(app, app.screenshot())
+    changed = np.abs(shown - hidden).max(axis=2) > 40
+    assert changed[200, 250] and not changed[20, 20] and changed.sum() > 10000
+
+    app.undo()
+    for _ in range(3):
+        app.frame()
+    undone = _strand_region(app, app.screenshot())
+    assert app.session.state.strands is None
+    assert (np.abs(undone - before).max(axis=2) > 30).sum() < 20, "hair still shown after undo"
+    app.redo()
+    for _ in range(3):
+        app.frame()
+    assert (np.abs(_strand_region(app, app.screenshot()) - after).max(axis=2) > 30).sum() < 50
+
+    path = tmp_path / "two.hairsession"
+    assert app.save_path(path) and path.exists()
+    saved = app.session.state
+    app.new()
+    assert app.session.state.strands is None
+    assert app.open_path(path)
+    st = app.session.state
+    assert len(app.session) == 3 and st.strands.equals(saved.strands) and st.sketch.equals(saved.sketch)
+    assert str(path.resolve()) in app.recent.path.read_text()
+    obj = tmp_path / "hair.obj"
+    assert app.export_path(obj) and obj.stat().st_size > 100
+    assert not app.errors
+
+
+def test_user_errors_are_shown_not_raised(app, tmp_path):
+    app.build()  # nothing drawn: the session refuses
+    _until_built(app)
+    assert app.message_shown and "no sketch" in app.errors[-1]
+    app.close_message()
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
+    app.build()  # strokes but no mask: the real pipeline's BuildError, before any weights load
+    _until_built(app)
+    assert app.message_shown and "no hair mask" in app.errors[-1]
+    app.close_message()
+    bad = tmp_path / "damaged.hairsession"
+    bad.write_bytes(b"HAIRSESS" + os.urandom(200))
+    n = len(app.session)
+    assert not app.open_path(bad)
+    assert "damaged.hairsession" in app.errors[-1] and len(app.session) == n
+    assert not app.export_path(tmp_path / "x.obj") and "build the hair first" in app.errors[-1]
+    app.frame()
+
+
+def test_cancel_and_update_in_another_view(app, fake_build):
+    _lasso(app, LASSO)
+    fake_build["event"] = gate = threading.Event()
+    app.build()
+    app.cancel()
+    gate.set()
+    _until_built(app)
+    assert app.session.state.strands is None and "cancelled" in app.messages[-1][1]
+    fake_build["event"] = None
+    app.build()
+    _until_built(app)
+    assert app.session.state.strands is not None
+    app.set_view(View(90.0))
+    assert app.session.state.view == View(90.0) and app.session.state.sketch is None
+    app.set_tool("mask_add")
+    _lasso(app, LASSO)
+    app.build()
+    assert "V2VNet" in app.errors[-1] and not app.worker.busy and app.message_shown
+    old = app.session.state.strands
+    app.build_single()  # the message's "Rebuild from this view"
+    _until_built(app)
+    assert app.session.state.strands is not old and app.session.state.field_view == View(90.0)
+
+
+def test_crash_journal_is_offered_for_recovery(app, tmp_path):
+    journal = tmp_path / "crash.journal"
+    s = Session(journal=journal)
+    s.do("view", View(30.0).to_dict())
+    s.do("view", View(60.0).to_dict())
+    s._journal._file.close()  # the process "dies": no clean close
+    from dataclasses import replace
+
+    app.config = replace(app.config, journal=journal)
+    app.check_autosave()  # what a start does
+    assert app.recovery_pending and app.message_shown and "Recover" in _modal_text(app)
+    app.recover_autosave()
+    assert len(app.session) == 2 and app.session.state.view == View(60.0)
+    app.undo()
+    assert app.session.state.view == View(30.0) and app.dirty
+    app.guarded(app.new)  # unsaved work: asks first
+    assert app.message_shown and "unsaved" in _modal_text(app) and len(app.session) == 2
+    app.close_message()
+    assert app.save_path(tmp_path / "saved") and not app.dirty
+    app.close_session()  # what a clean exit does
+    assert not journal.exists()  # nothing to recover next time
+
+
+def _modal_text(app):
+    import dearpygui.dearpygui as dpg
+
+    return dpg.get_value(app._modal_text)
+
+
+def test_sketch_from_viewer_angle_faces_the_camera():
+    pytest.importorskip("dearpygui", reason="dearpygui not installed")
+    from hairsketch.app.camera import OrbitCamera
+    from hairsketch.app.main_window import view_from_camera
+
+    cam = OrbitCamera().orbit(-70, 25)
+    view = view_from_camera(cam)
+    eye_dir = -cam.forward
+    assert np.allclose(view.apply_dirs(eye_dir), [0, 0, 1], atol=0.01)
+
+
+@pytest.mark.skipif(not (WEIGHTS / "s2o.pt").exists(), reason="shipped weights not trained yet")
+def test_real_build(app):
+    from dataclasses import replace
+
+    _lasso(app, [(150, 60), (360, 60), (400, 250), (330, 330), (180, 330), (120, 250)])
+    app.set_tool("stroke")
+    _stroke(app, [(250, 70), (240, 150), (230, 250), (225, 300)])
+    app.config = replace(app.config, roots=1000)
+    app.build()
+    _until_built(app, timeout=120)
+    assert not app.errors, app.errors
+    strands = app.session.state.strands
+    assert strands is not None and len(strands) > 100 and app.session.state.orientation.shape == (2, 128, 128)
+    assert "built" in app.messages[-1][1]
+
+
+class _FakeMouse:
+    """Real pointer events on the X display through the XTest extension (ctypes, no extra package)."""
+
+    def __init__(self, display):
+        import ctypes
+
+        try:
+            self.x11 = ctypes.CDLL("libX11.so.6")
+            self.xtst = ctypes.CDLL("libXtst.so.6")
+        except OSError as e:
+            pytest.skip(f"no XTest library: {e}")
+        self.x11.XOpenDisplay.restype = ctypes.c_void_p
+        self.dpy = ctypes.c_void_p(self.x11.XOpenDisplay(display.encode()))
+        if not self.dpy:
+            pytest.skip(f"cannot open display {display}")
+
+    def move(self, x, y):
+        self.xtst.XTestFakeMotionEvent(self.dpy, -1, int(x), int(y), 0)
+        self.x11.XFlush(self.dpy)
+
+    def key(self, name: str, down: bool):
+        code = self.x11.XKeysymToKeycode(self.dpy, self.x11.XStringToKeysym(name.encode()))
+        self.xtst.XTestFakeKeyEvent(self.dpy, code, bool(down), 0)
+        self.x11.XFlush(self.dpy)
+
+    def button(self, down: bool, button: int = 1):
+        self.xtst.XTestFakeButtonEvent(self.dpy, button, bool(down), 0)
+        self.x11.XFlush(self.dpy)
+
+
+def test_real_mouse_draws_a_stroke_and_orbits_the_view(app, display):
+    import dearpygui.dearpygui as dpg
+
+    mouse = _FakeMouse(display)
+
+    def settle(n=3):
+        for _ in range(n):
+            time.sleep(0.01)
+            app.frame()
+
+    vx, vy = dpg.get_viewport_pos()
+    ox, oy = dpg.get_item_rect_min(app.sketch_panel.drawlist)
+    k = 512 / app.sketch_panel.size
+    app.set_tool("stroke")
+    path = [(200, 100 + 20 * i) for i in range(10)]
+    mouse.move(vx + ox + path[0][0], vy + oy + path[0][1])
+    settle()
+    mouse.button(True)
+    settle()
+    for x, y in path[1:]:
+        mouse.move(vx + ox + x, vy + oy + y)
+        settle(1)
+    mouse.button(False)
+    settle()
+    sketch = app.session.state.sketch
+    assert sketch is not None and len(sketch.strokes) == 1, app.messages
+    s = sketch.strokes[0] / k  # back to panel pixels
+    assert np.allclose(s[0], path[0], atol=3) and np.allclose(s[-1], path[-1], atol=3)
+
+    sx, sy = dpg.get_item_rect_min(app.strand_panel.image)
+    yaw0 = app.strand_panel.control.camera.yaw
+    mouse.move(vx + sx + 200, vy + sy + 200)
+    settle()
+    mouse.button(True)
+    settle()
+    for i in range(1, 6):
+        mouse.move(vx + sx + 200 + 20 * i, vy + sy + 200)
+        settle(1)
+    mouse.button(False)
+    settle()
+    assert app.strand_panel.control.camera.yaw == pytest.approx(yaw0 - 100 * 0.4, abs=5)
+    assert len(app.session) == 1  # orbiting the 3D view records nothing
+
+    def chord(*keys):
+        for k in keys:
+            mouse.key(k, True)
+            settle(1)
+        for k in reversed(keys):
+            mouse.key(k, False)
+        settle(2)
+
+    chord("Control_L", "z")
+    assert app.session.cursor == 0 and app.session.state.sketch is None
+    chord("Control_L", "Shift_L", "z")
+    assert app.session.cursor == 1
+    chord("Control_L", "z")
+    chord("Control_L", "y")
+    assert app.session.cursor == 1 and len(app.session.state.sketch.strokes) == 1
+
+
+def test_view_sliders_eraser_and_clear_are_operations(app):
+    import dearpygui.dearpygui as dpg
+
+    from hairsketch.app import layout
+
+    for tag, v in zip(app._sliders, (45.0, 10.0, 0.0), strict=True):
+        dpg.set_value(tag, v)
+    layout._slid(app)  # what moving a slider calls: a quick preview, no operation yet
+    assert len(app.session) == 0
+    app.frame()  # the mouse is up: the view is committed
+    assert app.session.state.view == View(45.0, 10.0, 0.0) and len(app.session) == 1
+    _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
+    app.set_tool("eraser")
+    _stroke(app, [(246, 170), (244, 190)])
+    assert len(app.session.state.sketch.strokes) == 0 and len(app.session.state.sketch.mask) == 1
+    app.clear()
+    assert app.session.state.sketch is None and len(app.session) == 5
+    app.undo()
+    assert len(app.session.state.sketch.mask) == 1
+    assert dpg.get_viewport_title().endswith("*")  # unsaved
+
+
+def test_a_damaged_journal_is_refused_and_kept(app, tmp_path):
+    from dataclasses import replace
+
+    journal = tmp_path / "bad.journal"
+    journal.write_bytes(b"not a journal at all")
+    app.config = replace(app.config, journal=journal)
+    app.check_autosave()
+    assert app.recovery_pending
+    app.recover_autosave()
+    assert "could not be recovered" in app.errors[-1] and "bad.journal" in app.errors[-1]
+    assert len(app.session) == 0 and (tmp_path / "bad.journal.bak").read_bytes() == b"not a journal at all"
+
+
+def test_app_command_refuses_bad_arguments_in_one_line(capsys, monkeypatch):
+    from hairsketch.cli import main
+
+    assert main(["app", "--roots", "0"]) == 2
+    assert "--roots must be at least 1" in capsys.readouterr().err
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if pytest.importorskip("dearpygui", reason="dearpygui not installed"):
+        assert main(["app"]) == 2
+        assert "no display" in capsys.readouterr().err
