@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -40,3 +42,39 @@ def test_build_command_errors_are_one_line(tmp_path, capsys):
     Sketch((128, 128), View()).save(tmp_path / "empty.json")
     assert main(["build", str(tmp_path / "empty.json"), "-o", str(tmp_path / "h.obj")]) == 2
     assert "no hair mask" in capsys.readouterr().err
+
+
+SAMPLES = Path(__file__).resolve().parents[1] / "samples" / "sketches"
+
+
+def test_shipped_weights_build_hair_inside_the_sketched_mask(tmp_path):
+    from hairsketch.core.raster import hair_maps
+    from hairsketch.pipeline import build_single_view
+    from hairsketch.strands.growth import GrowthConfig
+
+    sketch = Sketch.load(SAMPLES / "front_long_wavy.json")
+    res = build_single_view(sketch, growth=GrowthConfig(n_roots=3000))
+    assert res.field.shape == (3, 48, 64, 64) and res.orientation.shape == (2, 128, 128)
+    assert len(res.strands) > 1000
+    _, mask = sketch.rasterize(128)
+    got = hair_maps(res.strands, size=128, occluder_z=Bust.default().front_z(View(), 128)).mask
+    iou = (got & mask).sum() / (got | mask).sum()
+    assert iou > 0.6, iou  # the eval's target (0.90 over held-out styles) is checked by `eval pipeline`
+    # the orientation map follows the strokes where they are drawn
+    smap, _ = sketch.rasterize(128)
+    on = np.abs(smap).sum(0) > 0
+    cos = (smap[:, on] * res.orientation[:, on]).sum(0)
+    assert np.median(cos) > 0.9
+
+
+def test_build_command_writes_strands_field_and_picture(tmp_path, capsys):
+    out = tmp_path / "hair.obj"
+    args = ["build", str(SAMPLES / "front_bob.json"), "-o", str(out), "--roots", "500"]
+    assert main([*args, "--field", str(tmp_path / "f.npz"), "--maps", str(tmp_path / "m.png")]) == 0
+    assert "strands in" in capsys.readouterr().out
+    from hairsketch.core.field import OrientationField
+    from hairsketch.strands.io import load_strands
+
+    assert len(load_strands(out)) > 100
+    assert OrientationField.load(tmp_path / "f.npz").data.shape == (3, 48, 64, 64)
+    assert (tmp_path / "m.png").stat().st_size > 10000

@@ -44,7 +44,9 @@ def test_an_altered_output_is_named(tmp_path, capsys):
     doc["operations"][i] = {**op, "outputs": {**op["outputs"], "field": field}}
     bad = tmp_path / "bad.hairsession"
     save_session(bad, doc)
-    assert main(["replay", str(bad), "--check"]) == 1
+    with pytest.raises(SystemExit) as exit_:
+        main(["replay", str(bad), "--check"])
+    assert exit_.value.code == 1
     captured = capsys.readouterr()
     assert f"operation {i} (build): field max error" in captured.err
     assert "MOVED" in captured.out

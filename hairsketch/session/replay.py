@@ -8,8 +8,9 @@ compared with the stored one:
 * arrays (maps, fields): the largest absolute difference, within
   ``Tolerances.array``;
 * strands: the strand count, within ``Tolerances.count`` (relative), and
-  the mean distance between matching vertices, strands matched by their
-  nearest root and resampled to 16 vertices, within ``Tolerances.points``
+  the mean distance between matching vertices (strand by strand when the
+  counts agree, else matched by nearest root; resampled to 16 vertices),
+  within ``Tolerances.points``
   (world units; 0.1 cell by default);
 * anything else: exact equality (timings are never compared).
 
@@ -73,11 +74,15 @@ class OpReport:
 
 
 def strand_distance(a, b, n: int = 16) -> float:
-    """Mean distance of matching vertices, strands matched by nearest root (a to b)."""
+    """Mean distance of matching vertices after resampling to ``n``: strand i with
+    strand i when the counts agree (growth is ordered), else by nearest root (a to b)."""
     if len(a) == 0 or len(b) == 0:
         return 0.0 if len(a) == len(b) else float("inf")
     ra, rb = a.resampled(n), b.resampled(n)
-    _, j = cKDTree(rb.roots).query(ra.roots)
+    if len(a) == len(b):
+        j = np.arange(len(b))
+    else:
+        _, j = cKDTree(rb.roots).query(ra.roots)
     pa = ra.points.reshape(-1, n, 3)
     pb = rb.points.reshape(-1, n, 3)[j]
     return float(np.linalg.norm(pa - pb, axis=2).mean())
