@@ -15,7 +15,6 @@ import argparse
 import os
 import platform
 import statistics
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -23,21 +22,9 @@ import torch
 
 from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
 from hairsketch.models.s2onet import S2OConfig, S2OGenerator
+from hairsketch.training.evaluate import forward_times
 
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "sketches" / "front_bob.json"
-
-
-def _times(model, runs: int) -> list[float]:
-    cfg = model.config
-    x = torch.zeros(1, cfg.in_channels, cfg.image_size, cfg.image_size)
-    out = []
-    with torch.inference_mode():
-        model(x)
-        for _ in range(runs):
-            t = time.perf_counter()
-            model(x)
-            out.append(time.perf_counter() - t)
-    return out
 
 
 def main() -> None:
@@ -60,7 +47,7 @@ def main() -> None:
     print("\n| network | preset | output | parameters | median s | min s |\n|---|---|---|---|---|---|")
     for name, preset, net in nets:
         net.eval()
-        t = _times(net, args.runs)
+        t = forward_times(net, args.runs)
         c = net.config
         shape = "2 x 128 x 128" if name == "S2ONet" else f"3 x {c.depth} x {c.volume_size} x {c.volume_size}"
         params = sum(p.numel() for p in net.parameters())

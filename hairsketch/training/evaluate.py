@@ -31,6 +31,7 @@ __all__ = [
     "evaluate_o2v",
     "evaluate_s2o",
     "format_models_table",
+    "forward_times",
     "inference_time",
 ]
 
@@ -169,8 +170,8 @@ def calibrate_weights(path: str | os.PathLike, data: str | os.PathLike) -> float
     return t
 
 
-def inference_time(model: torch.nn.Module, runs: int = 7) -> float:
-    """Median seconds of one forward pass at batch 1 (after one warm-up)."""
+def forward_times(model: torch.nn.Module, runs: int = 7) -> list[float]:
+    """Seconds of ``runs`` forward passes at batch 1 on a zero input, after one warm-up."""
     cfg = model.config
     x = torch.zeros(1, cfg.in_channels, cfg.image_size, cfg.image_size)
     times = []
@@ -180,7 +181,12 @@ def inference_time(model: torch.nn.Module, runs: int = 7) -> float:
             t0 = time.perf_counter()
             model(x)
             times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return times
+
+
+def inference_time(model: torch.nn.Module, runs: int = 7) -> float:
+    """Median seconds of one forward pass at batch 1 (:func:`forward_times`)."""
+    return float(np.median(forward_times(model, runs)))
 
 
 def format_models_table(s2o: dict | None, o2v: dict | None, times: dict[str, float]) -> str:
