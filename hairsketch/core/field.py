@@ -52,6 +52,7 @@ __all__ = [
     "VERSION",
     "FieldFileError",
     "FieldSampler",
+    "OCCUPIED",
     "OrientationField",
     "sample_field",
 ]
@@ -60,6 +61,10 @@ FORMAT = "hairsketch.field"
 VERSION = 1
 #: Points per chunk of the sampler; keeps its temporaries in cache.
 _CHUNK = 16384
+
+
+#: A cell holds hair when ``|v|^2`` reaches this (paper §4.3).
+OCCUPIED = 0.5
 
 
 class FieldFileError(ValueError):
@@ -201,7 +206,7 @@ class OrientationField:
         """(D, H, W) bool: cells holding hair, ``|v|^2 >= 0.5`` (paper §4.3)."""
         occ = self._cache.get("occupancy")
         if occ is None:
-            occ = np.einsum("cdhw,cdhw->dhw", self.data, self.data) >= 0.5
+            occ = np.einsum("cdhw,cdhw->dhw", self.data, self.data) >= OCCUPIED
             occ.flags.writeable = False
             self._cache["occupancy"] = occ
         return occ

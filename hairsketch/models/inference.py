@@ -20,9 +20,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from hairsketch.core.field import OCCUPIED
 from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
 from hairsketch.models.s2onet import S2OConfig, S2OGenerator, WeightsError, load_weights
-from hairsketch.training.metrics import OCCUPIED
 
 __all__ = [
     "WEIGHTS_DIR",

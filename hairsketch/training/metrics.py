@@ -13,10 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["angle_deg", "map_metrics", "field_metrics", "occupied", "OCCUPIED"]
+from hairsketch.core.field import OCCUPIED
 
-OCCUPIED = 0.5
-"""A field cell is occupied when its squared length reaches this."""
+__all__ = ["angle_deg", "map_metrics", "field_metrics", "occupied", "OCCUPIED"]
 
 
 def occupied(field: np.ndarray) -> np.ndarray:
