@@ -317,7 +317,7 @@ def _weights(items: list[str]) -> dict:
     _configure_train,
 )
 def _train(args):
-    from hairsketch.training.loop import TrainConfig, export_weights, train
+    from hairsketch.training.loop import TrainConfig, export_weights, finish_distributed, train
 
     config = TrainConfig(
         network=args.network,
@@ -341,7 +341,10 @@ def _train(args):
         device=args.device,
     )
     out = args.out or os.path.join("runs", f"{args.network}-{args.variant}")
-    history = train(config, args.data, out, resume=not args.restart)
+    try:
+        history = train(config, args.data, out, resume=not args.restart)
+    finally:
+        finish_distributed()
     if int(os.environ.get("RANK", "0")) == 0:
         last = history["val"][-1] if history["val"] else {}
         figures = ", ".join(f"{k} {v:.4g}" for k, v in last.items() if k != "step")

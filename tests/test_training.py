@@ -128,7 +128,8 @@ def test_data_parallel_with_gloo_on_two_processes(train_data, tmp_path):
         "dist.all_gather(gathered, flat)\n"
         "assert all(torch.equal(gathered[0], g) for g in gathered), 'ranks diverged'\n"
         "assert set(seen) == {2}, seen\n"
-        "print('rank', dist.get_rank(), 'ok', len(seen))\n"
+        "print('rank', dist.get_rank(), 'ok', len(seen), flush=True)\n"
+        "loop.finish_distributed()\n"
     )
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2"]

@@ -36,7 +36,15 @@ from hairsketch.progress import Progress
 from hairsketch.training.data import batch, load_split
 from hairsketch.training.tasks import Task, make_task
 
-__all__ = ["TrainConfig", "TrainError", "export_weights", "read_checkpoint", "train", "train_models"]
+__all__ = [
+    "TrainConfig",
+    "TrainError",
+    "export_weights",
+    "finish_distributed",
+    "read_checkpoint",
+    "train",
+    "train_models",
+]
 
 
 class TrainError(ValueError):
@@ -116,6 +124,14 @@ def _distributed(device: torch.device) -> tuple[int, int]:
     if not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     return dist.get_rank(), dist.get_world_size()
+
+
+def finish_distributed() -> None:
+    """Tear down the process group :func:`train` started under torchrun (call once, at the end:
+    gloo's threads abort the process if it exits with the group alive)."""
+    if dist.is_initialized():
+        dist.barrier()
+        dist.destroy_process_group()
 
 
 def _average_grads(model: torch.nn.Module, world: int) -> None:
