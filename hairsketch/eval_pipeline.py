@@ -58,28 +58,27 @@ def evaluate_pipeline(
     bust = Bust.default()
     cfg = ds.manifest["config"]
     rows: list[dict] = []
-    bar = None if quiet else Progress(len(fronts), "styles", "eval pipeline", every=1.0)
-    for i in fronts:
-        s = ds[i]
-        rec = s["record"]
-        built = build_from_maps(s["sketch"], s["mask"], View(), bust, s2o, o2v)
-        t0 = time.perf_counter()
-        true, _ = generate_style(rec["family"], rec["seed"], cfg["n_strands"], cfg["n_vertices"], bust)
-        row = {f"t_{k}": v for k, v in built.timings.items()}
-        row.update({f"field_{k}": v for k, v in field_metrics(built.field[None], s["field"][None]).items()})
-        for name, view in VIEWS.items():
-            occ = bust.front_z(view, 128)
-            got = hair_maps(built.strands.rotated(view), size=128, occluder_z=occ)
-            want = hair_maps(true.rotated(view), size=128, occluder_z=occ)
-            for k, v in compare_maps(got, want).items():
-                row[f"{name}|{k}"] = v
-        row["t_compare"] = time.perf_counter() - t0
-        row["strands"] = len(built.strands)
-        rows.append(row)
-        if bar:
+    with Progress(len(fronts), "styles", "eval pipeline", every=1.0, enabled=not quiet) as bar:
+        for i in fronts:
+            s = ds[i]
+            rec = s["record"]
+            built = build_from_maps(s["sketch"], s["mask"], View(), bust, s2o, o2v)
+            t0 = time.perf_counter()
+            true, _ = generate_style(rec["family"], rec["seed"], cfg["n_strands"], cfg["n_vertices"], bust)
+            row = {f"t_{k}": v for k, v in built.timings.items()}
+            row.update(
+                {f"field_{k}": v for k, v in field_metrics(built.field[None], s["field"][None]).items()}
+            )
+            for name, view in VIEWS.items():
+                occ = bust.front_z(view, 128)
+                got = hair_maps(built.strands.rotated(view), size=128, occluder_z=occ)
+                want = hair_maps(true.rotated(view), size=128, occluder_z=occ)
+                for k, v in compare_maps(got, want).items():
+                    row[f"{name}|{k}"] = v
+            row["t_compare"] = time.perf_counter() - t0
+            row["strands"] = len(built.strands)
+            rows.append(row)
             bar.update(1, note=f"{rec['family']}: IoU {row['input (front)|iou']:.2f}")
-    if bar:
-        bar.__exit__(None, None, None)
     mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
     return {"styles": len(rows), "mean": mean, "rows": rows}
 

@@ -7,10 +7,22 @@ import time
 
 
 class Progress:
-    """``with Progress(total, "styles") as bar: bar.update(1, note="...")``."""
+    """``with Progress(total, "styles") as bar: bar.update(1, note="...")``.
 
-    def __init__(self, total: int, unit: str = "items", desc: str = "", stream=None, every: float = 0.2):
+    With ``enabled=False`` it only counts and writes nothing (quiet callers keep one code path).
+    """
+
+    def __init__(
+        self,
+        total: int,
+        unit: str = "items",
+        desc: str = "",
+        stream=None,
+        every: float = 0.2,
+        enabled: bool = True,
+    ):
         self.total, self.unit, self.desc = int(total), unit, desc
+        self.enabled = enabled
         self.stream = stream if stream is not None else sys.stderr
         self.every = every
         self.done = 0
@@ -26,6 +38,8 @@ class Progress:
         return self
 
     def __exit__(self, *exc) -> None:
+        if not self.enabled:
+            return
         if self._tty:
             self._draw(force=True)
             self.stream.write("\n")
@@ -58,6 +72,8 @@ class Progress:
         )
 
     def _draw(self, force: bool = False) -> None:
+        if not self.enabled:
+            return
         now = time.perf_counter()
         if not force and now - self._last < self.every and self.done < self.total:
             return

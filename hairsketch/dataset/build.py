@@ -190,7 +190,7 @@ def build_dataset(
     todo = [(j, s) for j, s in jobs if not _shard_paths(out, j)[1].exists()]
     done_styles = len(plan) - sum(len(s) for _, s in todo)
     cfg = config.to_dict()
-    bar = Progress(len(plan), "styles", "building", stream=None if progress else open(os.devnull, "w"))
+    bar = Progress(len(plan), "styles", "building", enabled=progress)
     with bar:
         bar.update(done_styles, note=f"resumed {done_styles}" if done_styles else "")
         if workers <= 1 or len(todo) <= 1:

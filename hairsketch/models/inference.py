@@ -74,7 +74,7 @@ def _build(network: str, preset: str, variant: str) -> nn.Module:
 
 
 @lru_cache(maxsize=8)
-def _load(path: str, mtime: float) -> nn.Module:
+def _load(path: str, mtimes: tuple[float, float]) -> nn.Module:
     info = weights_info(path)
     cfg = info["train_config"]
     model = _build(cfg["network"], cfg["preset"], cfg["variant"])
@@ -91,7 +91,9 @@ def load_generator(name_or_path: str | os.PathLike = "s2o") -> nn.Module:
     path = _path(name_or_path)
     if not path.is_file():
         weights_info(path)  # raises the helpful error
-    return _load(str(path), path.stat().st_mtime)
+    side = path.with_suffix(".json")
+    # keyed on both files: a recalibrated sidecar gives a fresh model
+    return _load(str(path), (path.stat().st_mtime, side.stat().st_mtime if side.is_file() else 0.0))
 
 
 def _run(model: nn.Module, x: np.ndarray) -> np.ndarray:

@@ -27,17 +27,14 @@ def load_split(
         raise DatasetError(f"{root}: no {split!r} samples")
     records = ds.records[: limit if limit is not None else len(ds)]
     out: dict[str, list] = {k: [] for k in keys}
-    bar = Progress(len(records), "samples", f"loading {split}", every=1.0) if not quiet else None
-    for rec in records:
-        shard = ds._load(rec["shard"])
-        for k in keys:
-            if k not in shard:
-                raise DatasetError(f"{root}: shard {rec['shard']} has no array {k!r}")
-            out[k].append(shard[k][rec["offset"]])
-        if bar:
+    with Progress(len(records), "samples", f"loading {split}", every=1.0, enabled=not quiet) as bar:
+        for rec in records:
+            shard = ds._load(rec["shard"])
+            for k in keys:
+                if k not in shard:
+                    raise DatasetError(f"{root}: shard {rec['shard']} has no array {k!r}")
+                out[k].append(shard[k][rec["offset"]])
             bar.update(1)
-    if bar:
-        bar.__exit__(None, None, None)
     arrays = {k: np.stack(v) for k, v in out.items()}
     arrays["style"] = np.array([r["style"] for r in records])
     arrays["family"] = np.array([r["family"] for r in records])

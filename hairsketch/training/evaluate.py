@@ -73,25 +73,22 @@ def evaluate_s2o(
     per = {k: [] for k in names}
     pixels = 0
     runs = {k: _net(m) for k, m in models.items()}
-    bar = None if quiet else Progress(n, "samples", "eval S2ONet", every=1.0)
-    for i in range(n):
-        sketch = test["sketch"][i].astype(np.float32)
-        mask = test["mask"][i]
-        true = test["orientation"][i].astype(np.float32) * mask
-        x = np.concatenate([sketch, mask[None].astype(np.float32)])[None]
-        preds = {"Laplacian diffusion": diffuse_strokes(sketch, mask)}
-        preds.update({k: run(x)[0] for k, run in runs.items()})
-        m = int(mask.sum())
-        pixels += m
-        for k, p in preds.items():
-            fig = map_metrics(p[None], true[None], mask[None])
-            sq[k] += fig["mse"] * m
-            ang[k] += fig["angle"] * m
-            per[k].append(fig["mse"])
-        if bar:
+    with Progress(n, "samples", "eval S2ONet", every=1.0, enabled=not quiet) as bar:
+        for i in range(n):
+            sketch = test["sketch"][i].astype(np.float32)
+            mask = test["mask"][i]
+            true = test["orientation"][i].astype(np.float32) * mask
+            x = np.concatenate([sketch, mask[None].astype(np.float32)])[None]
+            preds = {"Laplacian diffusion": diffuse_strokes(sketch, mask)}
+            preds.update({k: run(x)[0] for k, run in runs.items()})
+            m = int(mask.sum())
+            pixels += m
+            for k, p in preds.items():
+                fig = map_metrics(p[None], true[None], mask[None])
+                sq[k] += fig["mse"] * m
+                ang[k] += fig["angle"] * m
+                per[k].append(fig["mse"])
             bar.update(1)
-    if bar:
-        bar.__exit__(None, None, None)
     out = {
         k: {"mse": sq[k] / pixels, "mse_per_sample": float(np.mean(per[k])), "angle": ang[k] / pixels}
         for k in names
@@ -111,18 +108,13 @@ def evaluate_o2v(
     test = load_split(data, split, ("orientation", "depth", "field"), limit)
     n = len(test["style"])
     rows: dict[str, list] = {k: [] for k in models}
-    bar = None if quiet else Progress(n, "samples", "eval O2VNet", every=1.0)
-    for i in range(n):
-        true = test["field"][i].astype(np.float32)[None]
-        for k, model in models.items():
-            pred = orientation_to_field(
-                model, test["orientation"][i].astype(np.float32), test["depth"][i].astype(np.float32)
-            )
-            rows[k].append(field_metrics(pred[None], true))
-        if bar:
+    with Progress(n, "samples", "eval O2VNet", every=1.0, enabled=not quiet) as bar:
+        for i in range(n):
+            true = test["field"][i].astype(np.float32)[None]
+            ori, depth = test["orientation"][i].astype(np.float32), test["depth"][i].astype(np.float32)
+            for k, model in models.items():
+                rows[k].append(field_metrics(orientation_to_field(model, ori, depth)[None], true))
             bar.update(1)
-    if bar:
-        bar.__exit__(None, None, None)
     out = {k: _mean(v) for k, v in rows.items()}
     out["_samples"] = {"samples": n, "styles": len(set(test["style"].tolist()))}
     return out
@@ -158,13 +150,10 @@ def calibrate_weights(path: str | os.PathLike, data: str | os.PathLike) -> float
     from pathlib import Path
 
     from hairsketch.fileio import atomic_write
-    from hairsketch.models.inference import _build, weights_info
-    from hairsketch.models.s2onet import load_weights
+    from hairsketch.models.inference import load_generator, weights_info
 
     info = weights_info(path)
-    cfg = info["train_config"]
-    model = load_weights(_build(cfg["network"], cfg["preset"], cfg["variant"]), path).eval()
-    t, table = calibrate_occupancy(model, data)
+    t, table = calibrate_occupancy(load_generator(path), data)
     info["calibration"] = {"occupancy": t, "split": "val", "val_iou": {str(k): v for k, v in table.items()}}
     atomic_write(Path(path).with_suffix(".json"), json.dumps(info, indent=1).encode())
     return t

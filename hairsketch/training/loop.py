@@ -277,16 +277,20 @@ def train_models(
         plot_history(history, out / "curves.png", f"{config.network} {config.variant}")
 
     end = config.steps if stop_after is None else min(config.steps, start + stop_after)
-    bar = None
-    if rank == 0 and not quiet:
-        bar = Progress(config.steps, "steps", f"train {config.network}/{config.variant}", every=0.5)
-        bar.done = start
+    bar = Progress(
+        config.steps,
+        "steps",
+        f"train {config.network}/{config.variant}",
+        every=0.5,
+        enabled=rank == 0 and not quiet,
+    )
+    bar.done = start
     t_start = time.perf_counter()
     wall0 = history["wall"]
     acc = {"loss_g": 0.0, "loss_c": 0.0, "n": 0}
     late_step = int(round(config.late_from * config.steps))
     warm_step = int(round(config.warmup * config.steps))
-    try:
+    with bar:
         for step in range(start, end):
             rng = np.random.default_rng([config.seed, rank, step])
             torch.manual_seed(int(rng.integers(2**62)))
@@ -340,16 +344,13 @@ def train_models(
             history["wall"] = wall0 + time.perf_counter() - t_start
             if done % config.checkpoint_every == 0 or done == end:
                 checkpoint(done)
-            if bar:
+            if bar.enabled:
                 last = history["log"][-1] if history["log"] else {"loss_g": float("nan"), "loss_c": 0.0}
                 val = history["val"][-1] if history["val"] else {}
                 note = f"G {last['loss_g']:.3g} D {last['loss_c']:.3g}" + "".join(
                     f" {k} {v:.3g}" for k, v in val.items() if k != "step"
                 )
                 bar.update(1, note=note)
-    finally:
-        if bar:
-            bar.__exit__(None, None, None)
     return history, gen, critic
 
 
