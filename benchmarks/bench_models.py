@@ -1,12 +1,13 @@
-"""Inference time of the networks, batch 1, at every preset, and of the whole single-view build.
+"""Inference time of the networks, batch 1, at every preset, and of the whole single-view build and update.
 
     .venv/bin/python benchmarks/bench_models.py [--runs 9] [--threads 2]
 
-For S2ONet, O2VNet (and the O2VNet ablations) at the ``cpu`` (shipped) and
+For S2ONet, O2VNet, V2VNet (and the ablations) at the ``cpu`` (shipped) and
 ``paper`` presets, with random weights (time does not depend on them), it
 prints the median and minimum of ``--runs`` forward passes after one
 warm-up, as one markdown table. With the shipped weights present it also
-times ``build_single_view`` on samples/sketches/front_bob.json, per stage.
+times ``build_single_view`` on samples/sketches/front_bob.json, per stage,
+and (with V2VNet weights) ``update_view`` of that hair from a side sketch.
 """
 
 from __future__ import annotations
@@ -18,10 +19,12 @@ import statistics
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
 from hairsketch.models.s2onet import S2OConfig, S2OGenerator
+from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
 from hairsketch.training.evaluate import forward_times
 
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "sketches" / "front_bob.json"
@@ -43,6 +46,9 @@ def main() -> None:
         ("O2VNet", "cpu (shipped)", O2VGenerator(O2VConfig.cpu())),
         ("O2VNet", "paper", O2VGenerator(O2VConfig.paper())),
         ("HairGAN-style 2D only", "cpu", O2VGenerator(replace(O2VConfig.cpu(), unet=False))),
+        ("V2VNet", "cpu (shipped)", V2VGenerator(V2VConfig.cpu())),
+        ("V2VNet", "paper", V2VGenerator(V2VConfig.paper())),
+        ("Delanoy-style 2D update", "cpu", Delanoy2DGenerator(Delanoy2DConfig.cpu())),
     ]
     print("\n| network | preset | output | parameters | median s | min s |\n|---|---|---|---|---|---|")
     for name, preset, net in nets:
@@ -70,6 +76,24 @@ def main() -> None:
         print(f"| {k} | {statistics.median(r[k] for r in rows):.3f} |")
     total = [sum(r.values()) for r in rows]
     print(f"| total | {statistics.median(total):.3f} |")
+    if not (WEIGHTS_DIR / "v2v.pt").is_file():
+        print("\n(no shipped V2VNet weights: update not timed)")
+        return
+    from hairsketch.core.frame import View
+    from hairsketch.core.raster import hair_maps
+    from hairsketch.eval_multiview import lengthened_sketch
+    from hairsketch.pipeline import update_view
+
+    hair = build_single_view(sketch).strands
+    side = View(90.0)
+    edit = lengthened_sketch(np.asarray(hair_maps(hair.rotated(side)).mask), side, 20)
+    update_view(hair, edit)
+    rows = [update_view(hair, edit).timings for _ in range(3)]
+    print("\nmulti-view update of that hair from a side sketch (yaw 90), median of 3 runs (s):\n")
+    print("| stage | median s |\n|---|---|")
+    for k in rows[0]:
+        print(f"| {k} | {statistics.median(r[k] for r in rows):.3f} |")
+    print(f"| total | {statistics.median(sum(r.values()) for r in rows):.3f} |")
 
 
 if __name__ == "__main__":

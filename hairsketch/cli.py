@@ -161,6 +161,20 @@ def _configure_data(p):
     b.add_argument("--strands", type=int, default=10000, help="strands per procedural style (default 10000)")
     b.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes (default 2)")
     b.add_argument("--from-data", help="a folder of USC-HairSalon .data hairstyles to use instead")
+    v = sub.add_parser(
+        "build-v2v",
+        help="build (or resume) V2VNet training pairs from a dataset (paper §4.2), with a progress bar",
+    )
+    v.add_argument("--source", required=True, help="a dataset folder made by `data build`")
+    v.add_argument("--out", required=True, help="pairs folder (created; an existing build resumes)")
+    v.add_argument("--o2v", default="o2v", help="O2VNet weights that make Y (default: the shipped o2v)")
+    v.add_argument("--pairs", type=int, default=10, help="new views per training style (default 10)")
+    v.add_argument("--eval-pairs", type=int, default=2, help="new views per val/test style (default 2)")
+    v.add_argument("--train-styles", type=int, help="use only the first N training styles (default all)")
+    v.add_argument("--eval-styles", type=int, help="use only the first N val and N test styles (default all)")
+    v.add_argument("--yaw", type=float, default=135.0, help="new views' yaw range, +- degrees (default 135)")
+    v.add_argument("--seed", type=int, default=0, help="seed of views and crops (default 0)")
+    v.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes (default 2)")
     s = sub.add_parser("stats", help="counts per family and split; strand length and occupancy histograms")
     s.add_argument("dir", help="dataset folder")
     w = sub.add_parser("show", help="draw one sample's maps to a PNG")
@@ -192,6 +206,27 @@ def _data(args):
             f"{args.out}: {len(m['samples'])} samples, {m['style_splits']} styles per split, "
             f"{time.perf_counter() - t0:.0f} s"
         )
+    elif args.data_command == "build-v2v":
+        from hairsketch.dataset.v2v_pairs import V2VBuildConfig, build_v2v_pairs
+
+        for name in ("pairs", "eval_pairs", "train_styles", "eval_styles", "workers"):
+            value = getattr(args, name)
+            if value is not None and value < 1:
+                raise ValueError(f"--{name.replace('_', '-')} must be positive, got {value}")
+        config = V2VBuildConfig(
+            source=args.source,
+            o2v=args.o2v,
+            pairs_per_style=args.pairs,
+            eval_pairs_per_style=args.eval_pairs,
+            train_styles=args.train_styles,
+            eval_styles=args.eval_styles,
+            yaw=args.yaw,
+            seed=args.seed,
+        )
+        t0 = time.perf_counter()
+        m = build_v2v_pairs(args.out, config, workers=args.workers)
+        counts = {k: sum(1 for s in m["samples"] if s["split"] == k) for k in ("train", "val", "test")}
+        print(f"{args.out}: {len(m['samples'])} pairs {counts}, {time.perf_counter() - t0:.0f} s")
     elif args.data_command == "stats":
         print(format_stats(dataset_stats(args.dir)))
     else:
@@ -254,14 +289,15 @@ def _grow(args):
 
 
 def _configure_train(p):
-    p.add_argument("network", choices=["s2o", "o2v"], help="which network")
-    p.add_argument("--data", required=True, help="dataset folder (hairsketch data build)")
+    p.add_argument("network", choices=["s2o", "o2v", "v2v"], help="which network")
+    p.add_argument("--data", required=True, help="dataset folder (`data build`; for v2v, `data build-v2v`)")
     p.add_argument("--out", help="run folder for checkpoint.pt and curves.png (default runs/NETWORK-VARIANT)")
     p.add_argument("--preset", choices=["cpu", "paper", "tiny"], default="cpu", help="network sizes")
     p.add_argument(
         "--variant",
         default="full",
-        help="ablation: s2o full|random (random-selection sketches); o2v full|no_proj|2d",
+        help="ablation: s2o full|random (random-selection sketches); o2v full|no_proj|2d; "
+        "v2v full|no_proj|2d (2d: the Delanoy-style 2D-only update)",
     )
     p.add_argument("--steps", type=int, default=2000, help="generator steps (default 2000)")
     p.add_argument("--batch", type=int, default=8, help="batch size per process (default 8)")
@@ -288,7 +324,8 @@ def _configure_train(p):
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="override a loss weight (s2o: alpha, beta; o2v: iota, kappa, gamma, delta, epsilon)",
+        help="override a loss weight (s2o: alpha, beta; o2v: iota, kappa, gamma, delta, epsilon; "
+        "v2v: those and zeta, ori_mean)",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--checkpoint-every", type=int, default=100, help="steps between checkpoints")
@@ -313,7 +350,7 @@ def _weights(items: list[str]) -> dict:
 
 @command(
     "train",
-    "train S2ONet or O2VNet (resumable; data parallel under torchrun)",
+    "train S2ONet, O2VNet or V2VNet (resumable; data parallel under torchrun)",
     _configure_train,
 )
 def _train(args):
@@ -352,7 +389,7 @@ def _train(args):
         if args.export:
             export_weights(os.path.join(out, "checkpoint.pt"), args.export, best=args.best)
             print(f"wrote {args.export}")
-            if args.network == "o2v":
+            if args.network in ("o2v", "v2v"):
                 from hairsketch.training.evaluate import calibrate_weights
 
                 t = calibrate_weights(args.export, args.data)
@@ -461,6 +498,37 @@ def _eval_models(args):
     s2o = evaluate_s2o(args.data, nets["s2o"], args.limit, args.quiet) if "s2o" in nets else None
     o2v = evaluate_o2v(args.data, nets["o2v"], args.limit, args.quiet) if "o2v" in nets else None
     print(format_models_table(s2o, o2v, times))
+
+
+def _configure_eval_v2v(p):
+    p.add_argument("--data", required=True, help="pairs folder made by `data build-v2v`, with a test split")
+    p.add_argument("--limit", type=int, help="use only the first N test pairs")
+    p.add_argument("--weights", default=None, help="folder of weights files (default: the shipped ones)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+#: ``eval v2v`` rows: label -> weights name (the update networks; no update and from scratch need none).
+_V2V_ROWS = [("Delanoy-style 2D update", "v2v_2d"), ("V2VNet", "v2v")]
+
+
+@eval_target(
+    "v2v",
+    "V2VNet against no update, from scratch and the 2D-only update on held-out pairs",
+    _configure_eval_v2v,
+)
+def _eval_v2v(args):
+    import torch
+
+    from hairsketch.models.inference import load_generator
+    from hairsketch.training.eval_v2v import evaluate_v2v, format_v2v_table
+    from hairsketch.training.evaluate import inference_time
+
+    torch.set_num_threads(2)
+    o2v = load_generator(_weights_path(args.weights, "o2v_no_proj"))
+    nets = {label: load_generator(_weights_path(args.weights, name)) for label, name in _V2V_ROWS}
+    times = {"from scratch": inference_time(o2v), **{k: inference_time(m) for k, m in nets.items()}}
+    ev = evaluate_v2v(args.data, nets, o2v, args.limit, args.quiet)
+    print(format_v2v_table(ev, times))
 
 
 def _configure_eval_pipeline(p):

@@ -1,10 +1,19 @@
-"""The single-view pipeline as one call: sketch -> S2ONet -> O2VNet (+ bust depth) -> strands.
+"""The pipeline as library calls: a first view, then edits in other views.
 
-``build_single_view(sketch)`` rasterizes the sketch in its view, runs the
-shipped networks and grows strands from the scalp. The field is predicted
-in the sketch's view (the networks are trained on views), so strands grow
-in that frame around the bust seen in the view (:class:`ViewedBust`) and
-are rotated back to the world frame at the end.
+``build_single_view(sketch)`` rasterizes the sketch in its view, runs
+S2ONet -> O2VNet (+ bust depth) and grows strands from the scalp. The field
+is predicted in the sketch's view (the networks are trained on views), so
+strands grow in that frame around the bust seen in the view
+(:class:`ViewedBust`) and are rotated back to the world frame at the end.
+
+``update_view(strands, sketch)`` is the multi-view step (paper section 4):
+the current hair, re-voxelized in the new sketch's view (R(Y): the strands
+are rotated, never the grid), the sketch's S2ONet map and the bust depth go
+through V2VNet, and strands grow again from the updated field. The new
+sketch may cover only part of the hair: outside what it draws, the
+network is shown the current hair's own silhouette and directions
+(:func:`current_maps`), so that part stays as it was. Cutting hair away is
+the scissor tool's job, not a sketch's.
 """
 
 from __future__ import annotations
@@ -15,13 +24,28 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hairsketch.core.bust import Bust
-from hairsketch.core.frame import FULL, IMAGE_SIZE, View
+from hairsketch.core.frame import FULL, IMAGE_SIZE, View, box_for_grid
 from hairsketch.core.sketch import Sketch
-from hairsketch.models.inference import load_generator, orientation_to_field, sketch_to_orientation
+from hairsketch.models.inference import (
+    load_generator,
+    orientation_to_field,
+    sketch_to_orientation,
+    update_field,
+)
 from hairsketch.strands.growth import GrowthConfig, grow_strands
 from hairsketch.strands.strands import Strands
 
-__all__ = ["BuildError", "SingleView", "ViewedBust", "build_from_maps", "build_single_view"]
+__all__ = [
+    "BuildError",
+    "SingleView",
+    "Update",
+    "ViewedBust",
+    "build_from_maps",
+    "build_single_view",
+    "current_maps",
+    "update_from_maps",
+    "update_view",
+]
 
 
 class BuildError(ValueError):
@@ -132,8 +156,119 @@ def build_from_maps(
     t["o2v"] = time.perf_counter() - t0
     say("growth")
     t0 = time.perf_counter()
+    strands = _grow(fld, bust, view, growth)
+    t["growth"] = time.perf_counter() - t0
+    return SingleView(view, sketch_map, mask, orientation, depth, fld, strands, t)
+
+
+def _grow(fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None) -> Strands:
+    """Strands grown from a field in ``view``, in the world frame."""
     strands = grow_strands(fld, _bust_in(bust, view), growth or GrowthConfig())
     if not view.is_identity:
         strands = strands.with_points(view.unapply(strands.points, FULL))
+    return strands
+
+
+@dataclass
+class Update(SingleView):
+    """A multi-view step's results: :class:`SingleView`'s, plus R(Y), the current hair
+    voxelized in the new view (3, D, H, W), and the user's own mask (the network
+    saw ``mask``, that mask joined with the current silhouette)."""
+
+    rotated: np.ndarray | None = None
+    drawn_mask: np.ndarray | None = None
+
+
+def current_maps(rotated: np.ndarray, size: int = IMAGE_SIZE) -> tuple[np.ndarray, np.ndarray]:
+    """The current hair as a map in its view: R(Y) (3, D, H, W) -> (orientation (2, S, S),
+    mask (S, S)), from each pixel column's front-most occupied cell (nearest upsampling)."""
+    from hairsketch.training.metrics import occupied
+
+    _, d, h, w = rotated.shape
+    if size % w or size % h:
+        raise ValueError(f"current_maps: image side {size} is not a multiple of the field's {h} x {w}")
+    occ = occupied(rotated)
+    front = np.where(occ, np.arange(d)[:, None, None], -1).max(0)
+    xy = np.take_along_axis(rotated[:2], np.clip(front, 0, None)[None, None], 1)[:, 0]
+    norm = np.sqrt((xy**2).sum(0))
+    mask = (front >= 0) & (norm > 1e-6)
+    xy = np.where(mask, xy / np.maximum(norm, 1e-6), 0.0)
+    k = size // w
+    up = lambda a: a.repeat(k, -2).repeat(k, -1)  # noqa: E731
+    return up(xy).astype(np.float32), up(mask)
+
+
+def update_view(
+    strands: Strands,
+    sketch: Sketch,
+    bust: Bust | None = None,
+    s2o: str = "s2o",
+    v2v: str = "v2v",
+    growth: GrowthConfig | None = None,
+    progress=None,
+) -> Update:
+    """The multi-view step: the current hair (world frame) and a sketch in a new view ->
+    the updated field in that view -> strands (module doc)."""
+    sketch_map, mask = sketch.rasterize(IMAGE_SIZE)
+    return update_from_maps(strands, sketch_map, mask, sketch.view, bust, s2o, v2v, growth, progress)
+
+
+def update_from_maps(
+    strands: Strands,
+    sketch_map: np.ndarray,
+    mask: np.ndarray,
+    view: View,
+    bust: Bust | None = None,
+    s2o: str = "s2o",
+    v2v: str = "v2v",
+    growth: GrowthConfig | None = None,
+    progress=None,
+) -> Update:
+    """:func:`update_view` from a rasterized sketch: map (2, S, S) and mask (S, S).
+
+    Raises :class:`BuildError` when there is no hair yet, or neither hair
+    nor a mask to edit in this view.
+    """
+    from hairsketch.core.raster import voxelize
+
+    if strands is None or len(strands) == 0:
+        raise BuildError("there is no hair to update yet: build from a first sketch")
+    drawn = np.asarray(mask, bool)
+    bust = bust or Bust.default()
+    say = progress or (lambda stage: None)
+    t: dict[str, float] = {}
+    t0 = time.perf_counter()
+    s2o_net, v2v_net = load_generator(s2o), load_generator(v2v)
+    cfg = v2v_net.config
+    size = s2o_net.config.image_size
+    if drawn.shape != (size, size):
+        raise BuildError(
+            f"the sketch is {drawn.shape[1]} x {drawn.shape[0]} pixels; the networks take {size} x {size}"
+        )
+    t["load"] = time.perf_counter() - t0
+    say("R(Y)")
+    t0 = time.perf_counter()
+    box = box_for_grid((cfg.depth, cfg.volume_size, cfg.volume_size))
+    rotated = voxelize(strands.rotated(view), box)
+    kept_ori, kept_mask = current_maps(rotated, size)
+    net_mask = drawn | kept_mask
+    if not net_mask.any():
+        raise BuildError("the hair is not visible in this view and the sketch has no mask: draw the contour")
+    t["rotate"] = time.perf_counter() - t0
+    say("S2ONet")
+    t0 = time.perf_counter()
+    orientation = np.where(drawn, 0.0, kept_ori).astype(np.float32)
+    if drawn.any():
+        drawn_ori = sketch_to_orientation(s2o_net, sketch_map, drawn)
+        orientation = np.where(drawn, drawn_ori, orientation).astype(np.float32)
+    t["s2o"] = time.perf_counter() - t0
+    say("V2VNet")
+    t0 = time.perf_counter()
+    depth = bust.depth_map(view, size, FULL)
+    fld = update_field(v2v_net, rotated, orientation, depth)
+    t["v2v"] = time.perf_counter() - t0
+    say("growth")
+    t0 = time.perf_counter()
+    out = _grow(fld, bust, view, growth)
     t["growth"] = time.perf_counter() - t0
-    return SingleView(view, sketch_map, mask, orientation, depth, fld, strands, t)
+    return Update(view, sketch_map, net_mask, orientation, depth, fld, out, t, rotated, drawn)

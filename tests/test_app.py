@@ -71,9 +71,8 @@ def fake_build(monkeypatch):
     def compute(state, params, progress=None):
         return _fake_compute(state, params, progress, gate["event"])
 
-    monkeypatch.setitem(
-        operations.KINDS, "build", OpKind("build", operations.KINDS["build"].apply, compute, True)
-    )
+    for kind in ("build", "edit"):
+        monkeypatch.setitem(operations.KINDS, kind, OpKind(kind, operations.KINDS[kind].apply, compute, True))
     return gate
 
 
@@ -354,12 +353,22 @@ def test_cancel_and_update_in_another_view(app, fake_build):
     assert app.session.state.view == View(90.0) and app.session.state.sketch is None
     app.set_tool("mask_add")
     _lasso(app, LASSO)
-    app.build()
-    assert "V2VNet" in app.errors[-1] and not app.worker.busy and app.message_shown
     old = app.session.state.strands
-    app.build_single()  # the message's "Rebuild from this view"
+    app.build()  # "Update": the multi-view edit
     _until_built(app)
-    assert app.session.state.strands is not old and app.session.state.field_view == View(90.0)
+    last = app.session.operations[app.session.cursor - 1]
+    assert last["kind"] == "edit" and app.session.state.strands is not old
+    assert app.session.state.field_view == View(90.0) and "updated to" in app.messages[-1][1]
+    app.set_view(View(-90.0))
+    app.build()  # a new view with no sketch yet: told what to do, nothing runs
+    assert "Sketch the change" in app.errors[-1] and not app.worker.busy
+    app.close_message()
+    old = app.session.state.strands
+    app.set_view(View(90.0))
+    app.build_single()  # Hair menu: "Rebuild from this view alone"
+    _until_built(app)
+    last = app.session.operations[app.session.cursor - 1]
+    assert last["kind"] == "build" and app.session.state.strands is not old
 
 
 def test_crash_journal_is_offered_for_recovery(app, tmp_path):

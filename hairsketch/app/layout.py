@@ -133,6 +133,7 @@ def make_ui(app) -> None:
                 dpg.add_menu_item(label="Undo", shortcut="Ctrl+Z", callback=lambda: app.undo())
                 dpg.add_menu_item(label="Redo", shortcut="Ctrl+Shift+Z / Ctrl+Y", callback=lambda: app.redo())
                 dpg.add_menu_item(label="Clear sketch", callback=lambda: app.clear())
+                dpg.add_menu_item(label="Rebuild from this view alone", callback=lambda: app.build_single())
             with dpg.menu(label="View"):
                 dpg.add_menu_item(label="Frame the hair (F)", callback=lambda: app.strand_panel.key("f"))
                 dpg.add_menu_item(label="Reset the camera (R)", callback=lambda: app.strand_panel.key("r"))

@@ -1,7 +1,7 @@
 """The hairsketch window: menus, toolbar, sketch panel (left), GPU strand view (right), status bar.
 
 Everything the user does becomes a session operation (``view``,
-``sketch``, ``clear``, ``build``); undo, redo, saving and the autosave
+``sketch``, ``clear``, ``build``, ``edit``: Update in a new view); undo, redo, saving and the autosave
 journal are the session's. Builds run on a :class:`Worker`; the UI thread
 records the finished operation. Every error a user can cause is shown in a
 message box and the status bar, never raised.
@@ -30,14 +30,13 @@ from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
 from hairsketch.session.session import Session
 
-__all__ = ["App", "AppConfig", "UPDATE_NEEDS_V2V", "run_app", "view_from_camera"]
+__all__ = ["App", "AppConfig", "NO_EDIT_SKETCH", "run_app", "view_from_camera"]
 
-UPDATE_NEEDS_V2V = (
-    "Multi-view update needs V2VNet (not yet shipped): the hair cannot yet be refined from a "
-    "second view. You can rebuild the hair from this view's sketch alone (replacing it), "
-    "or turn back to the view it was built in."
+NO_EDIT_SKETCH = (
+    "Sketch the change in this view first: draw the new contour and a few strokes, then Update. "
+    "Update refines the current hair with V2VNet and keeps what this view does not show."
 )
-STAGES = {"S2ONet": 0.2, "O2VNet": 0.45, "growth": 0.7}
+STAGES = {"R(Y)": 0.1, "S2ONet": 0.2, "O2VNet": 0.45, "V2VNet": 0.45, "growth": 0.7}
 
 
 def _env_path(var: str, default: str) -> Path:
@@ -64,6 +63,8 @@ class AppConfig:
     """S2ONet weights: a shipped name or a path (recorded in each build operation)."""
     o2v: str = "o2v"
     """O2VNet weights: a shipped name or a path."""
+    v2v: str = "v2v"
+    """V2VNet weights (recorded in each edit operation)."""
     samples: int = 4
     """MSAA samples of the strand view."""
     vsync: bool = True
@@ -162,31 +163,43 @@ class App(DocumentActions):
             self._do("sketch", {"sketch": new.to_dict()})
 
     def build(self) -> None:
+        """The Build / Update button: a first build, or, once there is hair and the view
+        has turned, the multi-view update of that hair from this view's sketch."""
         st = self.session.state
         if self.worker.busy:
             self.status("a build is already running (Cancel stops it)")
             return
-        if st.strands is not None and st.view != st.field_view and st.sketch is not None:
-            self.messages.append(("error", UPDATE_NEEDS_V2V))
-            dpg.set_value(self._status, "multi-view update needs V2VNet (not yet shipped)")
-            self._ask(UPDATE_NEEDS_V2V, [("Rebuild from this view", self.build_single), ("Cancel", None)])
+        if st.strands is not None and st.view != st.field_view:
+            self.update_hair()
             return
         self.build_single()
 
     def build_single(self) -> None:
         """Build the hair from the current view's sketch alone (the ``build`` operation)."""
-        st = self.session.state
-        if self.worker.busy:
-            return
-        self._build_from = st
         params = {"roots": int(self.config.roots), "seed": 0}
         if (self.config.s2o, self.config.o2v) != ("s2o", "o2v"):
             params.update(s2o=str(self.config.s2o), o2v=str(self.config.o2v))
-        self.worker.start("build", st, params)
+        self._start("build", params, "building...")
+
+    def update_hair(self) -> None:
+        """Refine the current hair from this view's sketch with V2VNet (the ``edit`` operation)."""
+        if self.session.state.sketch is None:
+            self.error(NO_EDIT_SKETCH)
+            return
+        params = {"roots": int(self.config.roots), "seed": 0}
+        if (self.config.s2o, self.config.v2v) != ("s2o", "v2v"):
+            params.update(s2o=str(self.config.s2o), v2v=str(self.config.v2v))
+        self._start("edit", params, "updating from this view...")
+
+    def _start(self, kind: str, params: dict, text: str) -> None:
+        if self.worker.busy:
+            return
+        self._build_from = self.session.state
+        self.worker.start(kind, self.session.state, params)
         dpg.configure_item(self._build_button, label="Building...")
         dpg.set_value(self._progress, 0.05)
         dpg.configure_item(self._progress, overlay="starting")
-        self.status("building...")
+        self.status(text)
 
     def cancel(self) -> None:
         if self.worker.cancel():
@@ -294,7 +307,8 @@ class App(DocumentActions):
         else:
             self.session.record(ev.op)
             n = len(self.session.state.strands)
-            self.status(f"built {n:,} strands in {ev.elapsed:.1f} s")
+            verb = "updated to" if ev.op["kind"] == "edit" else "built"
+            self.status(f"{verb} {n:,} strands in {ev.elapsed:.1f} s")
             self._refresh()
             self._build_label(busy=False)
 

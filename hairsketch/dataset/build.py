@@ -279,6 +279,6 @@ def load_manifest(out: str | os.PathLike, rebuild: bool = True) -> dict:
         raise DatasetError(f"{path}: not a hairsketch dataset manifest")
     if m.get("version", 0) > VERSION:
         raise DatasetError(f"{path}: written by a newer hairsketch (version {m.get('version')})")
-    if rebuild and not m.get("complete"):
+    if rebuild and not m.get("complete") and m.get("kind", "views") == "views":
         return finalize(out)
     return m

@@ -1,4 +1,4 @@
-"""Shipped networks for inference: find, load and run S2ONet and O2VNet.
+"""Shipped networks for inference: find, load and run S2ONet, O2VNet and V2VNet.
 
 Weights live in ``hairsketch/models/weights`` as ``NAME.pt`` (float16 state
 dict, loaded with ``torch.load(weights_only=True)``) with a ``NAME.json``
@@ -30,13 +30,16 @@ __all__ = [
     "weights_info",
     "sketch_to_orientation",
     "orientation_to_field",
+    "raw_update",
+    "unit_field",
+    "update_field",
 ]
 
 WEIGHTS_DIR = Path(__file__).with_name("weights")
 
 #: What the pipeline runs when asked for "s2o" or "o2v": the trained variant with
 #: the best validation figure (see docs/MODELS.md for the table and the choice).
-DEFAULTS = {"s2o": "s2o", "o2v": "o2v_no_proj"}
+DEFAULTS = {"s2o": "s2o", "o2v": "o2v_no_proj", "v2v": "v2v"}
 
 
 def _path(name_or_path: str | os.PathLike) -> Path:
@@ -70,6 +73,12 @@ def _build(network: str, preset: str, variant: str) -> nn.Module:
     if network == "o2v":
         cfg = getattr(O2VConfig, preset)()
         return O2VGenerator(replace(cfg, unet=False) if variant == "2d" else cfg)
+    if network == "v2v":
+        from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
+
+        if variant == "2d":
+            return Delanoy2DGenerator(getattr(Delanoy2DConfig, preset)())
+        return V2VGenerator(getattr(V2VConfig, preset)())
     raise WeightsError(f"unknown network {network!r} in weights sidecar")
 
 
@@ -126,8 +135,35 @@ def orientation_to_field(model: nn.Module, orientation: np.ndarray, depth: np.nd
     s = model.config.image_size
     if orientation.shape != (2, s, s) or depth.shape != (s, s):
         raise ValueError(f"O2VNet needs a (2, {s}, {s}) orientation map and a ({s}, {s}) depth map")
-    field = _run(model, np.concatenate([orientation, depth[None]]))
+    return unit_field(model, _run(model, np.concatenate([orientation, depth[None]])))
+
+
+def unit_field(model: nn.Module, field: np.ndarray) -> np.ndarray:
+    """A raw network field (3, D, H, W) as the product uses it: cells with ``|v|^2`` at or
+    above ``model.occupancy`` as unit vectors, the others zero."""
     length2 = (field**2).sum(0)
     occ = length2 >= getattr(model, "occupancy", OCCUPIED)
-    field = np.where(occ, field / np.sqrt(np.maximum(length2, 1e-12)), 0.0).astype(np.float32)
-    return field
+    return np.where(occ, field / np.sqrt(np.maximum(length2, 1e-12)), 0.0).astype(np.float32)
+
+
+def raw_update(model: nn.Module, rotated: np.ndarray, maps: np.ndarray) -> np.ndarray:
+    """V2VNet's raw output (3, D, H, W) for R(Y) (3, D, H, W) and maps (3, S, S)."""
+    with torch.inference_mode():
+        x = torch.from_numpy(np.ascontiguousarray(rotated, np.float32))[None]
+        m = torch.from_numpy(np.ascontiguousarray(maps, np.float32))[None]
+        return model(x, m)[0].numpy()
+
+
+def update_field(
+    model: nn.Module, rotated: np.ndarray, orientation: np.ndarray, depth: np.ndarray
+) -> np.ndarray:
+    """V2VNet: the rotated current field R(Y) (3, D, H, W) + the new view's orientation map
+    (2, S, S) and bust depth (S, S) -> the updated field Y* (3, D, H, W), thresholded and
+    normalized as :func:`orientation_to_field` does."""
+    cfg = model.config
+    s, shape = cfg.image_size, (3, cfg.depth, cfg.volume_size, cfg.volume_size)
+    if orientation.shape != (2, s, s) or depth.shape != (s, s) or rotated.shape != shape:
+        raise ValueError(
+            f"V2VNet needs a {shape} field, a (2, {s}, {s}) orientation map and a ({s}, {s}) depth map"
+        )
+    return unit_field(model, raw_update(model, rotated, np.concatenate([orientation, depth[None]])))

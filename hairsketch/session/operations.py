@@ -12,8 +12,9 @@ out. Each kind has two pure functions:
 
 Kinds: ``view`` (turn the bust), ``sketch`` (the sketch of the current
 view), ``clear`` (drop the current view's sketch), ``build`` (the
-single-view pipeline on the current sketch). Later issues add ``edit``
-(V2VNet) and the tools.
+single-view pipeline on the current sketch), ``edit`` (the multi-view
+step: V2VNet updates the current hair from the current view's sketch;
+its outputs add ``rotated``, R(Y)). Later issues add the tools.
 """
 
 from __future__ import annotations
@@ -141,6 +142,35 @@ def _build_apply(state: State, params: dict, outputs: dict) -> State:
         raise OperationError(f"build: the recorded outputs lack {e}") from None
 
 
+# -- edit (V2VNet) ------------------------------------------------------------------
+def _edit_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.pipeline import update_view
+    from hairsketch.strands.growth import GrowthConfig
+
+    if state.strands is None:
+        raise OperationError("edit: there is no hair yet; build from a first sketch")
+    sketch = state.sketch
+    if sketch is None:
+        raise OperationError("edit: there is no sketch in this view; sketch the change first")
+    growth = GrowthConfig(n_roots=int(params.get("roots", 10000)), seed=int(params.get("seed", 0)))
+    res = update_view(
+        state.strands,
+        sketch,
+        s2o=params.get("s2o", "s2o"),
+        v2v=params.get("v2v", "v2v"),
+        growth=growth,
+        progress=progress,
+    )
+    return {
+        "orientation": res.orientation.astype(np.float32),
+        "rotated": res.rotated.astype(np.float32),
+        "field": res.field.astype(np.float32),
+        "field_view": res.view.to_dict(),
+        **strands_outputs(res.strands),
+        "timings": dict(res.timings),
+    }
+
+
 def _nothing(state: State, params: dict, progress=None) -> dict:
     return {}
 
@@ -163,6 +193,7 @@ KINDS: dict[str, OpKind] = {
         OpKind("sketch", _sketch_apply),
         OpKind("clear", _clear_apply),
         OpKind("build", _build_apply, _build_compute, heavy=True),
+        OpKind("edit", _build_apply, _edit_compute, heavy=True),
     )
 }
 

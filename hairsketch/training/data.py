@@ -14,7 +14,7 @@ from hairsketch.progress import Progress
 __all__ = ["load_split", "batch", "flip_x"]
 
 #: keys whose first channel is an x component (negated by a left-right flip)
-_VECTOR_KEYS = ("orientation", "sketch", "sketch_random", "field")
+_VECTOR_KEYS = ("orientation", "sketch", "sketch_random", "field", "rotated")
 
 
 def load_split(

@@ -24,6 +24,7 @@ from hairsketch.models.laplace import diffuse_strokes
 from hairsketch.progress import Progress
 from hairsketch.training.data import load_split
 from hairsketch.training.metrics import field_metrics, map_metrics
+from hairsketch.training.tasks import _fit
 
 __all__ = [
     "PAPER_TABLE3",
@@ -124,17 +125,28 @@ def calibrate_occupancy(
     model: torch.nn.Module, data: str | os.PathLike, limit: int = 48, thresholds=None
 ) -> tuple[float, dict[float, float]]:
     """The occupancy threshold on ``|v|^2`` that maximizes the mean occupancy IoU on the
-    ``val`` split (never the test split); returns it and the IoU per threshold."""
+    ``val`` split (never the test split); returns it and the IoU per threshold.
+    A V2VNet (a model whose forward takes the field and the maps) reads the
+    pairs' ``rotated`` R(Y) too."""
+    import inspect
+
+    from hairsketch.models.inference import raw_update
     from hairsketch.training.metrics import occupied
 
-    val = load_split(data, "val", ("orientation", "depth", "field"), limit)
+    update = len(inspect.signature(model.forward).parameters) == 2
+    keys = ("orientation", "depth", "field", *(("rotated",) if update else ()))
+    val = load_split(data, "val", keys, limit)
     grid = thresholds if thresholds is not None else [round(0.05 * k, 2) for k in range(1, 11)]
     run = _net(model)
     iou = {t: [] for t in grid}
+    cfg = model.config
+    size, grid3 = (cfg.image_size,) * 2, (cfg.depth, cfg.volume_size, cfg.volume_size)
     for i in range(len(val["style"])):
-        x = np.concatenate([val["orientation"][i], val["depth"][i][None]]).astype(np.float32)[None]
-        pred2 = (run(x)[0] ** 2).sum(0)
-        true = occupied(val["field"][i])
+        x = np.concatenate([val["orientation"][i], val["depth"][i][None]]).astype(np.float32)
+        x = _fit(x, size)  # data larger than the network (tiny test presets) is subsampled
+        raw = raw_update(model, _fit(val["rotated"][i], grid3), x) if update else run(x[None])[0]
+        pred2 = (raw**2).sum(0)
+        true = occupied(_fit(val["field"][i], grid3))
         for t in grid:
             p = pred2 >= t
             union = (p | true).sum()
@@ -144,7 +156,7 @@ def calibrate_occupancy(
 
 
 def calibrate_weights(path: str | os.PathLike, data: str | os.PathLike) -> float:
-    """Calibrate an O2VNet weights file's occupancy threshold on ``data``'s val split and
+    """Calibrate an O2VNet or V2VNet weights file's occupancy threshold on ``data``'s val split and
     store it in its sidecar (``"calibration"``); returns the threshold."""
     import json
     from pathlib import Path
@@ -162,13 +174,16 @@ def calibrate_weights(path: str | os.PathLike, data: str | os.PathLike) -> float
 def forward_times(model: torch.nn.Module, runs: int = 7) -> list[float]:
     """Seconds of ``runs`` forward passes at batch 1 on a zero input, after one warm-up."""
     cfg = model.config
-    x = torch.zeros(1, cfg.in_channels, cfg.image_size, cfg.image_size)
+    channels = getattr(cfg, "in_channels", None) or cfg.map_channels
+    x = (torch.zeros(1, channels, cfg.image_size, cfg.image_size),)
+    if not hasattr(cfg, "in_channels"):  # an update network: R(Y) first
+        x = (torch.zeros(1, 3, cfg.depth, cfg.volume_size, cfg.volume_size), *x)
     times = []
     with torch.inference_mode():
-        model(x)
+        model(*x)
         for _ in range(runs):
             t0 = time.perf_counter()
-            model(x)
+            model(*x)
             times.append(time.perf_counter() - t0)
     return times
 

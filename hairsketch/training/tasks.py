@@ -43,6 +43,8 @@ from hairsketch.models.o2v_losses import (
 )
 from hairsketch.models.o2vnet import O2VConfig, O2VCritic, O2VGenerator
 from hairsketch.models.s2onet import S2OConfig, S2OCritic, S2OGenerator
+from hairsketch.models.v2v_losses import invisible_index, ori_loss, v2v_generator_loss
+from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
 from hairsketch.training.metrics import field_metrics, map_metrics
 
 __all__ = ["TASKS", "Task", "S2OTask", "O2VTask", "make_task", "PRESETS"]
@@ -241,28 +243,120 @@ class O2VTask(Task):
     def warmup_loss(self, gen, t, late):
         loss, fake = super().warmup_loss(gen, t, late)
         if late and self.variant != "no_proj":
-            norm = bool(self.proj_normalized)
-            ori_region = t["orientation"].abs().sum(1) > 0
-            sketch_region = t["sketch"].abs().sum(1) > 0
-            loss = (
-                loss
-                + self.gamma
-                * proj_loss(fake, t["index"], t["valid"], t["orientation"], ori_region, normalized=norm)
-                + self.delta
-                * proj_loss(fake, t["index"], t["valid"], t["sketch"], sketch_region, normalized=norm)
-                + self.epsilon * laplacian_loss(fake, t["real"])
-            )
+            loss = loss + _projection_terms(self, fake, t)
         return loss, fake
 
     def metrics(self, pred, t):
         return field_metrics(pred.detach().cpu().numpy(), t["real"].cpu().numpy())
 
 
-TASKS: dict[str, type[Task]] = {"s2o": S2OTask, "o2v": O2VTask}
+def _projection_terms(task, fake: torch.Tensor, t: dict[str, torch.Tensor]) -> torch.Tensor:
+    """gamma L_proj1 + delta L_proj2 + epsilon L_lap, as the warm-up adds them in the late phase."""
+    norm = bool(task.proj_normalized)
+    ori_region = t["orientation"].abs().sum(1) > 0
+    sketch_region = t["sketch"].abs().sum(1) > 0
+    return (
+        task.gamma * proj_loss(fake, t["index"], t["valid"], t["orientation"], ori_region, normalized=norm)
+        + task.delta * proj_loss(fake, t["index"], t["valid"], t["sketch"], sketch_region, normalized=norm)
+        + task.epsilon * laplacian_loss(fake, t["real"])
+    )
+
+
+@dataclass
+class V2VTask(O2VTask):
+    """``v2v``: ``(rotated, (orientation, depth))`` -> ``field``: R(Y) and the new
+    view's maps in, the new view's true field out, plus zeta L_ori keeping the
+    voxels hidden in the new view equal to R(Y). Variants: ``full``; ``no_proj``
+    (never the projection and Laplacian terms); ``2d``, the Delanoy-style
+    2D-only update network, trained the same way as ``no_proj``.
+
+    ``ori_mean`` 1 (default) averages L_ori over the hidden voxels, so that
+    zeta = 0.1 weighs a hidden voxel's R(Y) term against the per-cell L2 of the
+    warm-up; 0 is the paper's per-sample sum (docs/MODELS.md)."""
+
+    name = "v2v"
+    variants = ("full", "no_proj", "2d")
+    zeta: float = 0.1
+    ori_mean: float = 1.0
+
+    def config(self):
+        cls = Delanoy2DConfig if self.variant == "2d" else V2VConfig
+        return getattr(cls, self.preset)()
+
+    @property
+    def keys(self):
+        return ("rotated", "orientation", "depth", "sketch", "field")
+
+    def models(self):
+        cfg = self.config()
+        gen = Delanoy2DGenerator(cfg) if self.variant == "2d" else V2VGenerator(cfg)
+        return gen, O2VCritic(cfg.critic_config())
+
+    def tensors(self, b, device):
+        t = super().tensors(b, device)
+        cfg = self.config()
+        rotated = _fit(torch.from_numpy(b["rotated"]), (cfg.depth, cfg.volume_size, cfg.volume_size))
+        t["rotated"] = rotated.to(device)
+        t["invisible"] = invisible_index(t["rotated"])
+        return t
+
+    @property
+    def _reduction(self) -> str:
+        return "mean" if self.ori_mean else "sum"
+
+    def predict(self, gen, t):
+        return gen(t["rotated"], t["x"])
+
+    def critic_loss(self, gen, critic, t):
+        with torch.no_grad():
+            fake = self.predict(gen, t)
+        return o2v_critic_loss(critic, t["real"], fake)
+
+    def generator_loss(self, gen, critic, t, late):
+        fake = self.predict(gen, t)
+        loss = v2v_generator_loss(
+            lambda z, **kw: _scaled(critic, self.adversarial, z, **kw),
+            fake,
+            t["real"],
+            t["rotated"],
+            t["orientation"],
+            t["sketch"],
+            invisible=t["invisible"],
+            with_projection=late and self.variant == "full",
+            zeta=self.zeta,
+            ori_reduction=self._reduction,
+            index=t["index"],
+            valid=t["valid"],
+            iota=self.iota,
+            kappa=self.kappa,
+            gamma=self.gamma,
+            delta=self.delta,
+            epsilon=self.epsilon,
+            proj_normalized=bool(self.proj_normalized),
+        )
+        return loss, fake
+
+    def warmup_loss(self, gen, t, late):
+        fake = self.predict(gen, t)
+        loss = (fake - t["real"]).square().sum(1).mean()
+        loss = loss + self.zeta * ori_loss(fake, t["rotated"], t["invisible"], self._reduction)
+        if late and self.variant == "full":
+            loss = loss + _projection_terms(self, fake, t)
+        return loss, fake
+
+    def metrics(self, pred, t):
+        m = super().metrics(pred, t)
+        hidden = t["invisible"].unsqueeze(1)
+        err = ((pred.detach() - t["rotated"]).square() * hidden).sum()
+        m["keep"] = float(err / hidden.sum().clamp(min=1))
+        return m
+
+
+TASKS: dict[str, type[Task]] = {"s2o": S2OTask, "o2v": O2VTask, "v2v": V2VTask}
 
 
 def make_task(name: str, preset: str = "cpu", variant: str = "full", **weights) -> Task:
-    """The task ``name`` ("s2o" or "o2v")."""
+    """The task ``name`` ("s2o", "o2v" or "v2v")."""
     if name not in TASKS:
         raise ValueError(f"unknown network {name!r}; choose from {', '.join(TASKS)}")
     cls = TASKS[name]
