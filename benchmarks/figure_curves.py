@@ -1,4 +1,4 @@
-"""docs/images/curves_s2o.png and curves_o2v.png: training curves of the shipped runs.
+"""docs/images/curves_s2o.png, curves_o2v.png and curves_v2v.png: training curves of the shipped runs.
 
     .venv/bin/python benchmarks/figure_curves.py --runs runs
 
@@ -26,6 +26,8 @@ O2V = {
     "paper's raw projection": "o2v-full",
     "2D raw proj., GAN from 680": "o2v-2d-gan",
 }
+
+V2V = {"V2VNet": "v2v-no_proj", "Delanoy-style 2D update": "v2v-2d"}
 
 
 def _series(runs: Path, table: dict, key: str, where: str = "val", upto: int | None = None):
@@ -66,7 +68,16 @@ def main() -> None:
         out / "curves_o2v.png",
         size=(460, 280),
     )
-    print(f"wrote {out / 'curves_s2o.png'} and {out / 'curves_o2v.png'}")
+    line_plot(
+        [
+            ("V2VNet: training loss (L2 + 0.1 L_ori)", _series(runs, V2V, "loss_g", "log")),
+            ("V2VNet: validation angle (deg)", _series(runs, V2V, "angle")),
+            ("V2VNet: validation hidden-voxel error", _series(runs, V2V, "keep")),
+        ],
+        out / "curves_v2v.png",
+        size=(460, 280),
+    )
+    print(f"wrote {out / 'curves_s2o.png'}, {out / 'curves_o2v.png'} and {out / 'curves_v2v.png'}")
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ def main() -> None:
         f"| side view: lowest hair row behind the head (px) | {r['side_bottom_before']:.1f} | "
         f"{r['side_bottom_after']:.1f} |"
     )
+    print(f"| front view: old hair mask still covered | | {r['front_kept']:.3f} |")
     print(f"| front view: mask IoU after vs before | | {r['front_iou']:.3f} |")
     print(f"| front view: orientation change (deg) | | {r['front_angle']:.2f} |")
     bust, side, rc = Bust.default(), View(90.0), RenderConfig(size=256)

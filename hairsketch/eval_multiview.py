@@ -17,9 +17,13 @@ Figures (128 px views, hair drawn with no occlusion):
   view, before and after the update;
 * ``side_bottom_before`` / ``_after``: the mean lowest hair row of the
   columns behind the head, in pixels (larger is lower: longer hair);
-* ``front_iou``: the front-view hair masks before and after;
+* ``front_kept``: the fraction of the front-view hair mask before the
+  update that hair still covers after it (what the front showed stays);
 * ``front_angle``: the mean angle between the front-view orientation maps
-  over the pixels both masks share, degrees.
+  over the pixels both masks share, degrees;
+* ``front_iou``: the front-view hair masks before and after. Hair lengthened
+  behind the head also shows from the front, below the old hairline at the
+  sides, so this one falls by the added length.
 """
 
 from __future__ import annotations
@@ -64,9 +68,9 @@ def lengthened_sketch(silhouette: np.ndarray, view: View, extra: int, strokes: i
     return Sketch((s, s), view, mask_to_polygons(grown), tuple(lines))
 
 
-def longer_from_the_side(front: Sketch, extra: int = 20, roots: int = 4000) -> dict:
-    """Run the scenario (module doc); returns the figures plus ``"session"`` and the
-    ``"before"`` / ``"after"`` strands."""
+def longer_from_the_side(front: Sketch, extra: int = 20, roots: int = 4000, v2v: str = "v2v") -> dict:
+    """Run the scenario (module doc) with the V2VNet weights ``v2v``; returns the figures
+    plus ``"session"``, the side ``"sketch"`` and the ``"before"`` / ``"after"`` strands."""
     side = View(90.0)
     s = Session()
     s.do("sketch", {"sketch": front.to_dict()})
@@ -76,7 +80,7 @@ def longer_from_the_side(front: Sketch, extra: int = 20, roots: int = 4000) -> d
     silhouette = np.asarray(_maps(before, side).mask)
     sketch = lengthened_sketch(silhouette, side, extra)
     s.do("sketch", {"sketch": sketch.to_dict()})
-    s.do("edit", {"roots": roots})
+    s.do("edit", {"roots": roots, **({} if v2v == "v2v" else {"v2v": str(v2v)})})
     after = s.state.strands
     _, drawn = sketch.rasterize(IMAGE_SIZE)
     added = drawn & ~silhouette
@@ -92,6 +96,7 @@ def longer_from_the_side(front: Sketch, extra: int = 20, roots: int = 4000) -> d
     both = f0.mask & f1.mask
     union = (f0.mask | f1.mask).sum()
     out["front_iou"] = float(both.sum() / union) if union else 1.0
+    out["front_kept"] = float(both.sum() / max(int(f0.mask.sum()), 1))
     cos = (np.asarray(f0.orientation) * np.asarray(f1.orientation)).sum(0)[both]
     out["front_angle"] = float(np.degrees(np.arccos(np.clip(cos, -1, 1))).mean()) if both.any() else 90.0
     return out

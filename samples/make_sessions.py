@@ -6,15 +6,22 @@
 * with_undo: the bob sketch, built; then the side-swept sketch replaces it
   and is built too; then one undo, so the file holds a redo branch and its
   cursor sits before the last build.
-
-(The two-view session with a V2VNet edit comes with V2VNet.)
+* two_view: the bob sketch, built; the bust turned to the side (yaw 90);
+  there, the hair's silhouette lengthened 20 px behind the head with five
+  strokes down into it (written as sketches/side_bob_longer.json), and a
+  V2VNet edit.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
+from hairsketch.core.frame import View
+from hairsketch.core.raster import hair_maps
 from hairsketch.core.sketch import Sketch
+from hairsketch.eval_multiview import lengthened_sketch
 from hairsketch.session.session import Session
 
 HERE = Path(__file__).resolve().parent
@@ -41,6 +48,18 @@ def main() -> None:
     s.do("build", BUILD)
     s.undo()
     s.save(out / "with_undo.hairsession")
+
+    s = Session({"title": "two views: a V2VNet edit", "sketches": ["front_bob.json", "side_bob_longer.json"]})
+    s.do("sketch", _sketch("front_bob"))
+    s.do("build", BUILD)
+    side = View(90.0)
+    s.do("view", side.to_dict())
+    silhouette = np.asarray(hair_maps(s.state.strands.rotated(side)).mask)
+    edit = lengthened_sketch(silhouette, side, 20)
+    edit.save(SKETCHES / "side_bob_longer.json")
+    s.do("sketch", {"sketch": edit.to_dict()})
+    s.do("edit", BUILD)
+    s.save(out / "two_view.hairsession")
     for f in sorted(out.glob("*.hairsession")):
         print(f"{f.name}: {f.stat().st_size / 1e6:.1f} MB")
 
