@@ -1,6 +1,6 @@
 """Regenerate samples/sessions/*.hairsession with the real pipeline and the shipped weights.
 
-    .venv/bin/python samples/make_sessions.py
+    .venv/bin/python samples/make_sessions.py [NAME ...]     # default: all three
 
 * single_view: the long wavy sketch, built.
 * with_undo: the bob sketch, built; then the side-swept sketch replaces it
@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -33,14 +34,23 @@ def _sketch(name: str) -> dict:
     return {"sketch": Sketch.load(SKETCHES / f"{name}.json").to_dict()}
 
 
-def main() -> None:
+def main(names: list[str]) -> None:
     out = HERE / "sessions"
     out.mkdir(exist_ok=True)
+    for name in names:
+        MAKERS[name](out)
+    for f in sorted(out.glob("*.hairsession")):
+        print(f"{f.name}: {f.stat().st_size / 1e6:.1f} MB")
+
+
+def single_view(out: Path) -> None:
     s = Session({"title": "single view: long wavy", "sketches": ["front_long_wavy.json"]})
     s.do("sketch", _sketch("front_long_wavy"))
     s.do("build", BUILD)
     s.save(out / "single_view.hairsession")
 
+
+def with_undo(out: Path) -> None:
     s = Session({"title": "undo in the history", "sketches": ["front_bob.json", "front_side_swept.json"]})
     s.do("sketch", _sketch("front_bob"))
     s.do("build", BUILD)
@@ -49,6 +59,8 @@ def main() -> None:
     s.undo()
     s.save(out / "with_undo.hairsession")
 
+
+def two_view(out: Path) -> None:
     s = Session({"title": "two views: a V2VNet edit", "sketches": ["front_bob.json", "side_bob_longer.json"]})
     s.do("sketch", _sketch("front_bob"))
     s.do("build", BUILD)
@@ -60,9 +72,12 @@ def main() -> None:
     s.do("sketch", {"sketch": edit.to_dict()})
     s.do("edit", BUILD)
     s.save(out / "two_view.hairsession")
-    for f in sorted(out.glob("*.hairsession")):
-        print(f"{f.name}: {f.stat().st_size / 1e6:.1f} MB")
 
+
+MAKERS = {"single_view": single_view, "with_undo": with_undo, "two_view": two_view}
 
 if __name__ == "__main__":
-    main()
+    unknown = sorted(set(sys.argv[1:]) - set(MAKERS))
+    if unknown:
+        raise SystemExit(f"unknown session {', '.join(unknown)}; choose from {', '.join(MAKERS)}")
+    main(sys.argv[1:] or list(MAKERS))

@@ -359,13 +359,17 @@ def test_cancel_and_update_in_another_view(app, fake_build):
     last = app.session.operations[app.session.cursor - 1]
     assert last["kind"] == "edit" and app.session.state.strands is not old
     assert app.session.state.field_view == View(90.0) and "updated to" in app.messages[-1][1]
+    import dearpygui.dearpygui as dpg
+
+    # the hair went through an edit: in this same view, Build still means Update
+    assert dpg.get_item_configuration(app._build_button)["label"] == "Update"
     app.set_view(View(-90.0))
     app.build()  # a new view with no sketch yet: told what to do, nothing runs
     assert "Sketch the change" in app.errors[-1] and not app.worker.busy
     app.close_message()
     old = app.session.state.strands
     app.set_view(View(90.0))
-    app.build_single()  # Hair menu: "Rebuild from this view alone"
+    app.build_single()  # Edit menu: "Rebuild from this view alone"
     _until_built(app)
     last = app.session.operations[app.session.cursor - 1]
     assert last["kind"] == "build" and app.session.state.strands is not old
@@ -425,6 +429,19 @@ def test_real_build(app):
     strands = app.session.state.strands
     assert strands is not None and len(strands) > 100 and app.session.state.orientation.shape == (2, 128, 128)
     assert "built" in app.messages[-1][1]
+    # Update from the side: the multi-view V2VNet edit of that hair
+    app.set_view(View(90.0))
+    app.set_tool("mask_add")
+    _lasso(app, [(180, 60), (330, 60), (360, 250), (330, 380), (200, 380), (160, 250)])
+    app.set_tool("stroke")
+    _stroke(app, [(300, 120), (310, 250), (315, 370)])
+    app.build()
+    _until_built(app, timeout=120)
+    assert not app.errors, app.errors
+    last = app.session.operations[app.session.cursor - 1]
+    assert last["kind"] == "edit" and last["outputs"]["rotated"].shape == last["outputs"]["field"].shape
+    assert app.session.state.strands is not strands and app.session.state.field_view == View(90.0)
+    assert "updated to" in app.messages[-1][1]
 
 
 class _FakeMouse:

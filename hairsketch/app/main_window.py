@@ -71,6 +71,13 @@ class AppConfig:
     """Cap the frame rate at the display's (off in tests)."""
 
 
+def _updates(state) -> bool:
+    """Whether Build means Update (the V2VNet edit) in ``state``: there is hair, and either
+    the view turned since it was made or it has been edited already (a plain build would
+    throw the other views' work away; Edit > Rebuild from this view alone still can)."""
+    return state.strands is not None and (state.view != state.field_view or state.edited)
+
+
 def view_from_camera(camera: OrbitCamera) -> View:
     """The sketch view that shows the bust as the orbit ``camera`` sees it (no roll).
 
@@ -164,12 +171,12 @@ class App(DocumentActions):
 
     def build(self) -> None:
         """The Build / Update button: a first build, or, once there is hair and the view
-        has turned, the multi-view update of that hair from this view's sketch."""
+        has turned (or the hair was edited), the multi-view update from this view's sketch."""
         st = self.session.state
         if self.worker.busy:
             self.status("a build is already running (Cancel stops it)")
             return
-        if st.strands is not None and st.view != st.field_view:
+        if _updates(st):
             self.update_hair()
             return
         self.build_single()
@@ -329,7 +336,7 @@ class App(DocumentActions):
 
     def _build_label(self, busy: bool | None = None) -> None:
         st = self.session.state
-        update = st.strands is not None and st.view != st.field_view
+        update = _updates(st)
         busy = self.worker.busy if busy is None else busy
         label = "Building..." if busy else "Update" if update else "Build"
         dpg.configure_item(self._build_button, label=label)

@@ -43,6 +43,7 @@ class State:
     orientation : (2, 128, 128) float32 S2ONet map of the last build, or None
     field : (3, D, H, W) float32 field of the last build, in ``field_view``
     strands : the current hair in the world frame, or None
+    edited : the hair has been edited (``edit``) since its last ``build``
     """
 
     view: View = View()
@@ -51,6 +52,8 @@ class State:
     field: np.ndarray | None = None
     field_view: View = View()
     strands: Strands | None = None
+    edited: bool = False
+    """Whether the current hair went through a V2VNet edit since its last build."""
 
     @property
     def sketch(self) -> Sketch | None:
@@ -137,9 +140,14 @@ def _build_apply(state: State, params: dict, outputs: dict) -> State:
             field=np.asarray(outputs["field"]),
             field_view=_view_params(outputs["field_view"]),
             strands=strands_from(outputs),
+            edited=False,
         )
     except KeyError as e:
         raise OperationError(f"build: the recorded outputs lack {e}") from None
+
+
+def _edit_apply(state: State, params: dict, outputs: dict) -> State:
+    return replace(_build_apply(state, params, outputs), edited=True)
 
 
 # -- edit (V2VNet) ------------------------------------------------------------------
@@ -193,7 +201,7 @@ KINDS: dict[str, OpKind] = {
         OpKind("sketch", _sketch_apply),
         OpKind("clear", _clear_apply),
         OpKind("build", _build_apply, _build_compute, heavy=True),
-        OpKind("edit", _build_apply, _edit_compute, heavy=True),
+        OpKind("edit", _edit_apply, _edit_compute, heavy=True),
     )
 }
 
