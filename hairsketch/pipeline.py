@@ -19,6 +19,7 @@ the scissor tool's job, not a sketch's.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -135,30 +136,46 @@ def build_from_maps(
     if not mask.any():
         raise BuildError("the sketch has no hair mask: draw the hair contour first")
     bust = bust or Bust.default()
-    say = progress or (lambda stage: None)
-    t: dict[str, float] = {}
-    t0 = time.perf_counter()
-    s2o_net, o2v_net = load_generator(s2o), load_generator(o2v)
+    stage = _Stages(progress)
+    with stage("load"):
+        s2o_net, o2v_net = _networks(s2o, o2v, mask)
+    with stage("s2o", "S2ONet"):
+        orientation = sketch_to_orientation(s2o_net, sketch_map, mask)
+    with stage("o2v", "O2VNet"):
+        depth = bust.depth_map(view, mask.shape[0], FULL)
+        fld = orientation_to_field(o2v_net, orientation, depth)
+    with stage("growth", "growth"):
+        strands = _grow(fld, bust, view, growth)
+    t = stage.times
+    return SingleView(view, sketch_map, mask, orientation, depth, fld, strands, t)
+
+
+class _Stages:
+    """Times named stages (``with stage("s2o", "S2ONet"): ...``), telling ``progress`` the
+    label of each labelled stage as it starts; ``times`` maps names to seconds."""
+
+    def __init__(self, progress=None):
+        self.say = progress or (lambda label: None)
+        self.times: dict[str, float] = {}
+
+    @contextmanager
+    def __call__(self, name: str, label: str | None = None):
+        if label:
+            self.say(label)
+        t0 = time.perf_counter()
+        yield
+        self.times[name] = time.perf_counter() - t0
+
+
+def _networks(s2o: str, other: str, mask: np.ndarray):
+    """S2ONet and the second network, loaded; the mask must have S2ONet's image size."""
+    s2o_net, net = load_generator(s2o), load_generator(other)
     size = s2o_net.config.image_size
     if mask.shape != (size, size):
         raise BuildError(
             f"the sketch is {mask.shape[1]} x {mask.shape[0]} pixels; the networks take {size} x {size}"
         )
-    t["load"] = time.perf_counter() - t0
-    say("S2ONet")
-    t0 = time.perf_counter()
-    orientation = sketch_to_orientation(s2o_net, sketch_map, mask)
-    t["s2o"] = time.perf_counter() - t0
-    say("O2VNet")
-    t0 = time.perf_counter()
-    depth = bust.depth_map(view, size, FULL)
-    fld = orientation_to_field(o2v_net, orientation, depth)
-    t["o2v"] = time.perf_counter() - t0
-    say("growth")
-    t0 = time.perf_counter()
-    strands = _grow(fld, bust, view, growth)
-    t["growth"] = time.perf_counter() - t0
-    return SingleView(view, sketch_map, mask, orientation, depth, fld, strands, t)
+    return s2o_net, net
 
 
 def _grow(fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None) -> Strands:
@@ -235,40 +252,26 @@ def update_from_maps(
         raise BuildError("there is no hair to update yet: build from a first sketch")
     drawn = np.asarray(mask, bool)
     bust = bust or Bust.default()
-    say = progress or (lambda stage: None)
-    t: dict[str, float] = {}
-    t0 = time.perf_counter()
-    s2o_net, v2v_net = load_generator(s2o), load_generator(v2v)
-    cfg = v2v_net.config
-    size = s2o_net.config.image_size
-    if drawn.shape != (size, size):
-        raise BuildError(
-            f"the sketch is {drawn.shape[1]} x {drawn.shape[0]} pixels; the networks take {size} x {size}"
-        )
-    t["load"] = time.perf_counter() - t0
-    say("R(Y)")
-    t0 = time.perf_counter()
-    box = box_for_grid((cfg.depth, cfg.volume_size, cfg.volume_size))
-    rotated = voxelize(strands.rotated(view), box)
-    kept_ori, kept_mask = current_maps(rotated, size)
-    net_mask = drawn | kept_mask
+    stage = _Stages(progress)
+    with stage("load"):
+        s2o_net, v2v_net = _networks(s2o, v2v, drawn)
+    cfg, size = v2v_net.config, drawn.shape[0]
+    with stage("rotate", "R(Y)"):
+        box = box_for_grid((cfg.depth, cfg.volume_size, cfg.volume_size))
+        rotated = voxelize(strands.rotated(view), box)
+        kept_ori, kept_mask = current_maps(rotated, size)
+        net_mask = drawn | kept_mask
     if not net_mask.any():
         raise BuildError("the hair is not visible in this view and the sketch has no mask: draw the contour")
-    t["rotate"] = time.perf_counter() - t0
-    say("S2ONet")
-    t0 = time.perf_counter()
-    orientation = np.where(drawn, 0.0, kept_ori).astype(np.float32)
-    if drawn.any():
-        drawn_ori = sketch_to_orientation(s2o_net, sketch_map, drawn)
-        orientation = np.where(drawn, drawn_ori, orientation).astype(np.float32)
-    t["s2o"] = time.perf_counter() - t0
-    say("V2VNet")
-    t0 = time.perf_counter()
-    depth = bust.depth_map(view, size, FULL)
-    fld = update_field(v2v_net, rotated, orientation, depth)
-    t["v2v"] = time.perf_counter() - t0
-    say("growth")
-    t0 = time.perf_counter()
-    out = _grow(fld, bust, view, growth)
-    t["growth"] = time.perf_counter() - t0
+    with stage("s2o", "S2ONet"):
+        orientation = np.where(drawn, 0.0, kept_ori).astype(np.float32)
+        if drawn.any():
+            drawn_ori = sketch_to_orientation(s2o_net, sketch_map, drawn)
+            orientation = np.where(drawn, drawn_ori, orientation).astype(np.float32)
+    with stage("v2v", "V2VNet"):
+        depth = bust.depth_map(view, size, FULL)
+        fld = update_field(v2v_net, rotated, orientation, depth)
+    with stage("growth", "growth"):
+        out = _grow(fld, bust, view, growth)
+    t = stage.times
     return Update(view, sketch_map, net_mask, orientation, depth, fld, out, t, rotated, drawn)

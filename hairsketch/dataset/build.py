@@ -193,21 +193,27 @@ def build_dataset(
     bar = Progress(len(plan), "styles", "building", enabled=progress)
     with bar:
         bar.update(done_styles, note=f"resumed {done_styles}" if done_styles else "")
-        if workers <= 1 or len(todo) <= 1:
-            for j, s in todo:
-                _, n, k, dt = _worker((str(out), j, s, cfg))
-                bar.update(k, note=f"shard {j}: {n} samples in {dt:.1f} s")
-        else:
-            import multiprocessing as mp
-
-            with mp.get_context("fork").Pool(workers) as pool:
-                try:
-                    for j, n, k, dt in pool.imap_unordered(_worker, [(str(out), j, s, cfg) for j, s in todo]):
-                        bar.update(k, note=f"shard {j}: {n} samples in {dt:.1f} s")
-                except KeyboardInterrupt:
-                    pool.terminate()
-                    raise
+        run_shards(_worker, [(str(out), j, s, cfg) for j, s in todo], workers, bar, "samples")
     return finalize(out)
+
+
+def run_shards(worker, jobs: list, workers: int, bar, unit: str) -> None:
+    """Run ``worker(job) -> (shard, items, styles, seconds)`` for each job, in this
+    process or in a pool of ``workers`` forked processes, advancing ``bar`` by styles."""
+    if workers <= 1 or len(jobs) <= 1:
+        results = map(worker, jobs)
+        for j, n, k, dt in results:
+            bar.update(k, note=f"shard {j}: {n} {unit} in {dt:.1f} s")
+        return
+    import multiprocessing as mp
+
+    with mp.get_context("fork").Pool(workers) as pool:
+        try:
+            for j, n, k, dt in pool.imap_unordered(worker, jobs):
+                bar.update(k, note=f"shard {j}: {n} {unit} in {dt:.1f} s")
+        except KeyboardInterrupt:
+            pool.terminate()
+            raise
 
 
 def _check_same_config(out: Path, config: BuildConfig) -> None:

@@ -38,6 +38,7 @@ from hairsketch.dataset.build import (
     _shard_paths,
     _write_json,
     load_manifest,
+    run_shards,
 )
 from hairsketch.dataset.samples import SampleConfig, make_samples
 from hairsketch.fileio import atomic_write
@@ -271,21 +272,7 @@ def build_v2v_pairs(
     cfg = config.to_dict()
     with Progress(len(plan), "styles", "building V2V pairs", enabled=progress) as bar:
         bar.update(done, note=f"resumed {done}" if done else "")
-        args = [(str(out), j, s, cfg) for j, s in todo]
-        if workers <= 1 or len(todo) <= 1:
-            for a in args:
-                j, n, m, dt = _worker(a)
-                bar.update(m, note=f"shard {j}: {n} pairs in {dt:.1f} s")
-        else:
-            import multiprocessing as mp
-
-            with mp.get_context("fork").Pool(workers) as pool:
-                try:
-                    for j, n, m, dt in pool.imap_unordered(_worker, args):
-                        bar.update(m, note=f"shard {j}: {n} pairs in {dt:.1f} s")
-                except KeyboardInterrupt:
-                    pool.terminate()
-                    raise
+        run_shards(_worker, [(str(out), j, s, cfg) for j, s in todo], workers, bar, "pairs")
     samples = []
     for j, _ in jobs:
         samples.extend(json.loads(_shard_paths(out, j)[1].read_text()))

@@ -220,6 +220,19 @@ class O2VTask(Task):
             fake = gen(t["x"])
         return o2v_critic_loss(critic, t["real"], fake)
 
+    def _o2v_terms(self, t: dict[str, torch.Tensor]) -> dict:
+        """The keyword arguments of :func:`o2v_generator_loss` besides the tensors and the phase."""
+        return {
+            "index": t["index"],
+            "valid": t["valid"],
+            "iota": self.iota,
+            "kappa": self.kappa,
+            "gamma": self.gamma,
+            "delta": self.delta,
+            "epsilon": self.epsilon,
+            "proj_normalized": bool(self.proj_normalized),
+        }
+
     def generator_loss(self, gen, critic, t, late):
         fake = gen(t["x"])
         loss = o2v_generator_loss(
@@ -228,15 +241,8 @@ class O2VTask(Task):
             t["real"],
             t["orientation"],
             t["sketch"],
-            index=t["index"],
-            valid=t["valid"],
             with_projection=late and self.variant != "no_proj",
-            iota=self.iota,
-            kappa=self.kappa,
-            gamma=self.gamma,
-            delta=self.delta,
-            epsilon=self.epsilon,
-            proj_normalized=bool(self.proj_normalized),
+            **self._o2v_terms(t),
         )
         return loss, fake
 
@@ -325,14 +331,7 @@ class V2VTask(O2VTask):
             with_projection=late and self.variant == "full",
             zeta=self.zeta,
             ori_reduction=self._reduction,
-            index=t["index"],
-            valid=t["valid"],
-            iota=self.iota,
-            kappa=self.kappa,
-            gamma=self.gamma,
-            delta=self.delta,
-            epsilon=self.epsilon,
-            proj_normalized=bool(self.proj_normalized),
+            **self._o2v_terms(t),
         )
         return loss, fake
 
