@@ -159,6 +159,12 @@ def build_shard(out: Path, j: int, styles: list[dict], config: BuildConfig) -> i
                     "params": params,
                 }
             )
+    return write_shard(out, j, arrays, records)
+
+
+def write_shard(out: Path, j: int, arrays: dict[str, list[np.ndarray]], records: list[dict]) -> int:
+    """Write shard ``j``: the arrays (per key, a list of stacks to concatenate) and then
+    its records, each atomically (the records mark the shard done); returns the count."""
     npz, rec_path = _shard_paths(out, j)
     stacked = {k: np.concatenate(v) for k, v in arrays.items()}
     atomic_write(npz, lambda f: np.savez_compressed(f, **stacked))

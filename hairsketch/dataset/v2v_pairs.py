@@ -39,9 +39,9 @@ from hairsketch.dataset.build import (
     _write_json,
     load_manifest,
     run_shards,
+    write_shard,
 )
 from hairsketch.dataset.samples import SampleConfig, make_samples
-from hairsketch.fileio import atomic_write
 
 __all__ = ["V2VBuildConfig", "build_v2v_pairs", "crop_columns", "new_views", "style_pairs"]
 
@@ -205,11 +205,7 @@ def _build_shard(out: Path, j: int, styles: list[dict], config: V2VBuildConfig) 
                     "offset": len(records),
                 }
             )
-    npz, rec_path = _shard_paths(out, j)
-    stacked = {k: np.concatenate(v) for k, v in arrays.items()}
-    atomic_write(npz, lambda f: np.savez_compressed(f, **stacked))
-    atomic_write(rec_path, lambda f: f.write(json.dumps(records).encode()))
-    return len(records)
+    return write_shard(out, j, arrays, records)
 
 
 def _worker(job):
