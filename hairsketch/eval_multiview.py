@@ -33,6 +33,7 @@ import numpy as np
 from hairsketch.core.frame import FULL, IMAGE_SIZE, View
 from hairsketch.core.raster import hair_maps
 from hairsketch.core.sketch import Sketch, mask_to_polygons
+from hairsketch.eval_pipeline import compare_maps
 from hairsketch.session.session import Session
 from hairsketch.strands.strands import Strands
 
@@ -93,10 +94,7 @@ def longer_from_the_side(front: Sketch, extra: int = 20, roots: int = 4000, v2v:
         low = np.where(m, rows, -1).max(0)[back & m.any(0)]
         out[f"side_bottom_{name}"] = float(low.mean()) if len(low) else 0.0
     f0, f1 = _maps(before, View()), _maps(after, View())
-    both = f0.mask & f1.mask
-    union = (f0.mask | f1.mask).sum()
-    out["front_iou"] = float(both.sum() / union) if union else 1.0
-    out["front_kept"] = float(both.sum() / max(int(f0.mask.sum()), 1))
-    cos = (np.asarray(f0.orientation) * np.asarray(f1.orientation)).sum(0)[both]
-    out["front_angle"] = float(np.degrees(np.arccos(np.clip(cos, -1, 1))).mean()) if both.any() else 90.0
+    front = compare_maps(f1, f0)
+    out["front_iou"], out["front_angle"] = front["iou"], front["angle"]
+    out["front_kept"] = float((f0.mask & f1.mask).sum() / max(int(f0.mask.sum()), 1))
     return out

@@ -199,16 +199,14 @@ class Update(SingleView):
 def current_maps(rotated: np.ndarray, size: int = IMAGE_SIZE) -> tuple[np.ndarray, np.ndarray]:
     """The current hair as a map in its view: R(Y) (3, D, H, W) -> (orientation (2, S, S),
     mask (S, S)), from each pixel column's front-most occupied cell (nearest upsampling)."""
-    from hairsketch.training.metrics import occupied
+    from hairsketch.training.metrics import front_layer
 
-    _, d, h, w = rotated.shape
+    h, w = rotated.shape[2:]
     if size % w or size % h:
         raise ValueError(f"current_maps: image side {size} is not a multiple of the field's {h} x {w}")
-    occ = occupied(rotated)
-    front = np.where(occ, np.arange(d)[:, None, None], -1).max(0)
-    xy = np.take_along_axis(rotated[:2], np.clip(front, 0, None)[None, None], 1)[:, 0]
+    cols, xy = front_layer(rotated)
     norm = np.sqrt((xy**2).sum(0))
-    mask = (front >= 0) & (norm > 1e-6)
+    mask = cols & (norm > 1e-6)
     xy = np.where(mask, xy / np.maximum(norm, 1e-6), 0.0)
     k = size // w
     up = lambda a: a.repeat(k, -2).repeat(k, -1)  # noqa: E731

@@ -23,6 +23,7 @@ from torch import nn
 from hairsketch.core.field import OCCUPIED
 from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
 from hairsketch.models.s2onet import S2OConfig, S2OGenerator, WeightsError, load_weights
+from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
 
 __all__ = [
     "WEIGHTS_DIR",
@@ -30,6 +31,7 @@ __all__ = [
     "weights_info",
     "sketch_to_orientation",
     "orientation_to_field",
+    "is_update",
     "raw_update",
     "unit_field",
     "update_field",
@@ -74,8 +76,6 @@ def _build(network: str, preset: str, variant: str) -> nn.Module:
         cfg = getattr(O2VConfig, preset)()
         return O2VGenerator(replace(cfg, unet=False) if variant == "2d" else cfg)
     if network == "v2v":
-        from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
-
         if variant == "2d":
             return Delanoy2DGenerator(getattr(Delanoy2DConfig, preset)())
         return V2VGenerator(getattr(V2VConfig, preset)())
@@ -105,9 +105,17 @@ def load_generator(name_or_path: str | os.PathLike = "s2o") -> nn.Module:
     return _load(str(path), (path.stat().st_mtime, side.stat().st_mtime if side.is_file() else 0.0))
 
 
-def _run(model: nn.Module, x: np.ndarray) -> np.ndarray:
+def _run(model: nn.Module, *inputs: np.ndarray) -> np.ndarray:
+    """The model on single samples (no batch axis), float32 in and out."""
     with torch.inference_mode():
-        return model(torch.from_numpy(np.ascontiguousarray(x, np.float32))[None])[0].numpy()
+        x = [torch.from_numpy(np.ascontiguousarray(a, np.float32))[None] for a in inputs]
+        return model(*x)[0].numpy()
+
+
+def is_update(model: nn.Module) -> bool:
+    """Whether ``model`` is an update network (V2VNet or the 2D-only update): its
+    forward takes R(Y) (B, 3, D, H, W) and the maps, not the maps alone."""
+    return isinstance(model, (V2VGenerator, Delanoy2DGenerator))
 
 
 def sketch_to_orientation(model: nn.Module, sketch_map: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -148,10 +156,7 @@ def unit_field(model: nn.Module, field: np.ndarray) -> np.ndarray:
 
 def raw_update(model: nn.Module, rotated: np.ndarray, maps: np.ndarray) -> np.ndarray:
     """V2VNet's raw output (3, D, H, W) for R(Y) (3, D, H, W) and maps (3, S, S)."""
-    with torch.inference_mode():
-        x = torch.from_numpy(np.ascontiguousarray(rotated, np.float32))[None]
-        m = torch.from_numpy(np.ascontiguousarray(maps, np.float32))[None]
-        return model(x, m)[0].numpy()
+    return _run(model, rotated, maps)
 
 
 def update_field(

@@ -36,7 +36,7 @@ import torch
 from hairsketch.models.inference import orientation_to_field, update_field
 from hairsketch.progress import Progress
 from hairsketch.training.data import load_split
-from hairsketch.training.metrics import angle_deg, field_metrics, occupied
+from hairsketch.training.metrics import angle_deg, field_metrics, front_layer
 from hairsketch.training.tasks import _fit
 
 __all__ = ["FIGURES", "evaluate_v2v", "format_v2v_table", "score_update"]
@@ -65,15 +65,12 @@ def score_update(
     pred, rotated, true_field : (3, D, H, W); orientation : (2, S, S) and
     mask : (S, S), the new view's true maps, S a multiple of H.
     """
-    _, d, h, w = pred.shape
+    h, w = pred.shape[2:]
     hidden = _hidden(rotated)
     ang = angle_deg(pred, rotated, 0)
-    occ = occupied(pred)
-    cols = occ.any(0)
+    cols, xy = front_layer(pred)
     true_mask = _fit(np.asarray(mask, bool), (h, w))
     true_ori = _fit(np.asarray(orientation, np.float32), (h, w))
-    front = np.where(occ, np.arange(d)[:, None, None], -1).max(0)
-    xy = np.take_along_axis(pred[:2], np.clip(front, 0, None)[None, None], 1)[:, 0]
     seen = cols & true_mask
     union = (cols | true_mask).sum()
     fm = field_metrics(pred[None], true_field[None])

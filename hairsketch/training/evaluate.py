@@ -126,14 +126,12 @@ def calibrate_occupancy(
 ) -> tuple[float, dict[float, float]]:
     """The occupancy threshold on ``|v|^2`` that maximizes the mean occupancy IoU on the
     ``val`` split (never the test split); returns it and the IoU per threshold.
-    A V2VNet (a model whose forward takes the field and the maps) reads the
-    pairs' ``rotated`` R(Y) too."""
-    import inspect
-
-    from hairsketch.models.inference import raw_update
+    An update network (:func:`~hairsketch.models.inference.is_update`) reads
+    the pairs' ``rotated`` R(Y) too."""
+    from hairsketch.models.inference import is_update, raw_update
     from hairsketch.training.metrics import occupied
 
-    update = len(inspect.signature(model.forward).parameters) == 2
+    update = is_update(model)
     keys = ("orientation", "depth", "field", *(("rotated",) if update else ()))
     val = load_split(data, "val", keys, limit)
     grid = thresholds if thresholds is not None else [round(0.05 * k, 2) for k in range(1, 11)]
@@ -173,11 +171,16 @@ def calibrate_weights(path: str | os.PathLike, data: str | os.PathLike) -> float
 
 def forward_times(model: torch.nn.Module, runs: int = 7) -> list[float]:
     """Seconds of ``runs`` forward passes at batch 1 on a zero input, after one warm-up."""
+    from hairsketch.models.inference import is_update
+
     cfg = model.config
-    channels = getattr(cfg, "in_channels", None) or cfg.map_channels
-    x = (torch.zeros(1, channels, cfg.image_size, cfg.image_size),)
-    if not hasattr(cfg, "in_channels"):  # an update network: R(Y) first
-        x = (torch.zeros(1, 3, cfg.depth, cfg.volume_size, cfg.volume_size), *x)
+    if is_update(model):  # R(Y) first, then the maps
+        x = (
+            torch.zeros(1, 3, cfg.depth, cfg.volume_size, cfg.volume_size),
+            torch.zeros(1, cfg.map_channels, cfg.image_size, cfg.image_size),
+        )
+    else:
+        x = (torch.zeros(1, cfg.in_channels, cfg.image_size, cfg.image_size),)
     times = []
     with torch.inference_mode():
         model(*x)

@@ -23,6 +23,16 @@ def occupied(field: np.ndarray) -> np.ndarray:
     return (np.asarray(field, np.float32) ** 2).sum(axis=-4) >= OCCUPIED
 
 
+def front_layer(field: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What a field shows its view: field (3, D, H, W) -> (cols (H, W) bool, the pixel
+    columns with an occupied cell; xy (2, H, W), the (x, y) of each column's front-most
+    occupied cell, largest ``d``, zero-column values where ``cols`` is False)."""
+    occ = occupied(field)
+    front = np.where(occ, np.arange(field.shape[1])[:, None, None], -1).max(0)
+    xy = np.take_along_axis(np.asarray(field)[:2], np.clip(front, 0, None)[None, None], 1)[:, 0]
+    return front >= 0, xy
+
+
 def angle_deg(pred: np.ndarray, true: np.ndarray, axis: int) -> np.ndarray:
     """Angle between vectors along ``axis``, degrees; 90 where either is zero."""
     p = np.asarray(pred, np.float32)
