@@ -12,28 +12,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import tempfile
-import time
 from pathlib import Path
 
 from hairsketch.core.images import save_png
-
-
-def _xvfb() -> subprocess.Popen:
-    n = next(i for i in range(91, 200) if not Path(f"/tmp/.X{i}-lock").exists())
-    proc = subprocess.Popen(
-        ["Xvfb", f":{n}", "-screen", "0", "1400x900x24", "-nolisten", "tcp"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    for _ in range(100):
-        if Path(f"/tmp/.X11-unix/X{n}").exists():
-            os.environ["DISPLAY"] = f":{n}"
-            return proc
-        time.sleep(0.05)
-    proc.kill()
-    raise SystemExit("Xvfb did not start")
 
 
 def main() -> None:
@@ -41,7 +23,12 @@ def main() -> None:
     parser.add_argument("--session", default="samples/sessions/two_view.hairsession")
     parser.add_argument("-o", "--out", default="docs/images/app.png")
     args = parser.parse_args()
-    proc = _xvfb()
+    from hairsketch.app.xvfb import start_xvfb
+
+    started = start_xvfb()
+    if started is None:
+        raise SystemExit("no Xvfb display: apt-get install xvfb")
+    proc, os.environ["DISPLAY"] = started
     try:
         import dearpygui.dearpygui as dpg
 

@@ -9,7 +9,6 @@ shipped weights are needed.
 
 import os
 import shutil
-import subprocess
 import threading
 import time
 from pathlib import Path
@@ -133,27 +132,20 @@ def test_worker_cancels_between_stages_and_reports_errors(fake_build):
 def display():
     """An Xvfb display of our own (or the current one when Xvfb is missing)."""
     pytest.importorskip("dearpygui", reason="dearpygui not installed: pip install dearpygui")
+    from hairsketch.app.xvfb import start_xvfb
+
     if shutil.which("Xvfb") is None:
         if os.environ.get("DISPLAY"):
             yield os.environ["DISPLAY"]
             return
         pytest.skip("no display and no Xvfb: apt-get install xvfb")
-    n = next(i for i in range(91, 200) if not Path(f"/tmp/.X{i}-lock").exists())
-    proc = subprocess.Popen(
-        ["Xvfb", f":{n}", "-screen", "0", "1400x900x24", "-nolisten", "tcp"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    for _ in range(100):
-        if Path(f"/tmp/.X11-unix/X{n}").exists():
-            break
-        time.sleep(0.05)
-    else:
-        proc.kill()
+    started = start_xvfb()
+    if started is None:
         pytest.skip("Xvfb did not start")
+    proc, name = started
     old = os.environ.get("DISPLAY")
-    os.environ["DISPLAY"] = f":{n}"
-    yield f":{n}"
+    os.environ["DISPLAY"] = name
+    yield name
     if old is None:
         os.environ.pop("DISPLAY", None)
     else:
