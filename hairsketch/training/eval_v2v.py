@@ -77,7 +77,7 @@ def score_update(
     return {
         "hidden": float(ang[hidden].mean()) if hidden.any() else float("nan"),
         "visible": float(angle_deg(xy, true_ori, 0)[seen].mean()) if seen.any() else 90.0,
-        "iou": float((cols & true_mask).sum() / union) if union else 1.0,
+        "iou": float(seen.sum() / union) if union else 1.0,
         "field_angle": fm["angle"],
         "field_iou": fm["iou"],
     }
