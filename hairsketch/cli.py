@@ -333,6 +333,11 @@ def _configure_train(p):
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's)")
     p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N")
     p.add_argument("--restart", action="store_true", help="ignore an existing checkpoint in --out")
+    p.add_argument(
+        "--branch-from",
+        metavar="CHECKPOINT.pt",
+        help="start from another run's checkpoint (same network, preset, batch, seed), at its step",
+    )
     p.add_argument("--export", metavar="WEIGHTS.pt", help="at the end, write float16 generator weights here")
     p.add_argument("--best", action="store_true", help="export the best generator on the validation split")
 
@@ -379,7 +384,7 @@ def _train(args):
     )
     out = args.out or os.path.join("runs", f"{args.network}-{args.variant}")
     try:
-        history = train(config, args.data, out, resume=not args.restart)
+        history = train(config, args.data, out, resume=not args.restart, branch_from=args.branch_from)
     finally:
         finish_distributed()
     if int(os.environ.get("RANK", "0")) == 0:
@@ -534,6 +539,10 @@ def _eval_v2v(args):
 def _configure_eval_pipeline(p):
     p.add_argument("--data", required=True, help="dataset folder with a test split")
     p.add_argument("--styles", type=int, default=20, help="held-out styles (default 20)")
+    p.add_argument("--split", default="test", help="dataset split (default test; val to tune)")
+    p.add_argument(
+        "--no-contour", action="store_true", help="also score the networks' field alone, without the contour"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -545,7 +554,11 @@ def _eval_pipeline(args):
 
     if args.styles < 1:
         raise ValueError("--styles must be positive")
-    print(format_pipeline_table(evaluate_pipeline(args.data, args.styles, quiet=args.quiet)))
+    ev = evaluate_pipeline(args.data, args.styles, quiet=args.quiet, split=args.split)
+    print(format_pipeline_table(ev))
+    if args.no_contour:
+        ev = evaluate_pipeline(args.data, args.styles, quiet=args.quiet, contour=None, split=args.split)
+        print("\n" + format_pipeline_table(ev))
 
 
 def _configure_build(p):

@@ -25,6 +25,7 @@ from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
 from hairsketch.core.raster import hair_maps
 from hairsketch.dataset.reader import Dataset
+from hairsketch.models.contour import ContourConfig
 from hairsketch.pipeline import build_from_maps
 from hairsketch.progress import Progress
 from hairsketch.strands.styles import generate_style
@@ -48,10 +49,17 @@ def compare_maps(pred, true) -> dict[str, float]:
 
 
 def evaluate_pipeline(
-    data: str | os.PathLike, styles: int = 20, s2o: str = "s2o", o2v: str = "o2v", quiet: bool = False
+    data: str | os.PathLike,
+    styles: int = 20,
+    s2o: str = "s2o",
+    o2v: str = "o2v",
+    quiet: bool = False,
+    contour: ContourConfig | None = ContourConfig(),
+    split: str = "test",
 ) -> dict:
-    """Per-view figures, field figures and stage times, averaged over ``styles`` test styles."""
-    ds = Dataset(data, "test")
+    """Per-view figures, field figures and stage times, averaged over ``styles`` test styles
+    (``contour=None``: the networks' field alone, without the contour constraint)."""
+    ds = Dataset(data, split)
     fronts = [i for i, r in enumerate(ds.records) if r["view_index"] == 0][:styles]
     if not fronts:
         raise ValueError(f"{data}: no test styles")
@@ -62,7 +70,7 @@ def evaluate_pipeline(
         for i in fronts:
             s = ds[i]
             rec = s["record"]
-            built = build_from_maps(s["sketch"], s["mask"], View(), bust, s2o, o2v)
+            built = build_from_maps(s["sketch"], s["mask"], View(), bust, s2o, o2v, contour=contour)
             t0 = time.perf_counter()
             true, _ = generate_style(rec["family"], rec["seed"], cfg["n_strands"], cfg["n_vertices"], bust)
             row = {f"t_{k}": v for k, v in built.timings.items()}
@@ -80,13 +88,14 @@ def evaluate_pipeline(
             rows.append(row)
             bar.update(1, note=f"{rec['family']}: IoU {row['input (front)|iou']:.2f}")
     mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
-    return {"styles": len(rows), "mean": mean, "rows": rows}
+    return {"styles": len(rows), "mean": mean, "rows": rows, "contour": contour is not None}
 
 
 def format_pipeline_table(ev: dict) -> str:
     m = ev["mean"]
     lines = [
-        f"pipeline: {ev['styles']} held-out styles, front-view traced sketch -> strands "
+        f"pipeline{'' if ev.get('contour', True) else ', network field alone (no contour)'}: "
+        f"{ev['styles']} held-out styles, front-view traced sketch -> strands "
         f"({m['strands']:.0f} strands on average)",
         f"{'view':<18}{'angle':>9}{'IoU':>8}",
     ]
@@ -97,6 +106,8 @@ def format_pipeline_table(ev: dict) -> str:
         f"field: MSE {m['field_mse']:.4f}, angle {m['field_angle']:.2f}° over true cells, "
         f"occupancy IoU {m['field_iou']:.3f}",
         "stage times (s): "
-        + ", ".join(f"{k[2:]} {m[k]:.3f}" for k in ("t_load", "t_s2o", "t_o2v", "t_growth") if k in m),
+        + ", ".join(
+            f"{k[2:]} {m[k]:.3f}" for k in ("t_load", "t_s2o", "t_o2v", "t_contour", "t_growth") if k in m
+        ),
     ]
     return "\n".join(lines)

@@ -27,10 +27,12 @@ import numpy as np
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL, IMAGE_SIZE, View, box_for_grid
 from hairsketch.core.sketch import Sketch
+from hairsketch.models.contour import ContourConfig, contour_field, trim_to_contour
 from hairsketch.models.inference import (
     load_generator,
-    orientation_to_field,
+    raw_field,
     sketch_to_orientation,
+    unit_field,
     update_field,
 )
 from hairsketch.strands.growth import GrowthConfig, grow_strands
@@ -110,15 +112,18 @@ def build_single_view(
     o2v: str = "o2v",
     growth: GrowthConfig | None = None,
     progress=None,
+    contour: ContourConfig | None = ContourConfig(),
 ) -> SingleView:
     """Sketch in its view -> strands (see the module doc).
 
     ``s2o`` / ``o2v`` name shipped weights or give paths; ``progress(stage)``
-    is called before each stage. Raises :class:`BuildError` for a sketch
-    with no mask, and ``WeightsError`` when the weights are missing.
+    is called before each stage; ``contour``: how the sketch's mask and map
+    constrain the field and strands (:mod:`hairsketch.models.contour`; None:
+    the network's field alone). Raises :class:`BuildError` for a sketch with
+    no mask, and ``WeightsError`` when the weights are missing.
     """
     sketch_map, mask = sketch.rasterize(IMAGE_SIZE)
-    return build_from_maps(sketch_map, mask, sketch.view, bust, s2o, o2v, growth, progress)
+    return build_from_maps(sketch_map, mask, sketch.view, bust, s2o, o2v, growth, progress, contour)
 
 
 def build_from_maps(
@@ -130,6 +135,7 @@ def build_from_maps(
     o2v: str = "o2v",
     growth: GrowthConfig | None = None,
     progress=None,
+    contour: ContourConfig | None = ContourConfig(),
 ) -> SingleView:
     """:func:`build_single_view` from a rasterized sketch: map (2, S, S) and mask (S, S)."""
     mask = np.asarray(mask, bool)
@@ -143,9 +149,18 @@ def build_from_maps(
         orientation = sketch_to_orientation(s2o_net, sketch_map, mask)
     with stage("o2v", "O2VNet"):
         depth = bust.depth_map(view, mask.shape[0], FULL)
-        fld = orientation_to_field(o2v_net, orientation, depth)
+        raw = raw_field(o2v_net, orientation, depth)
+    with stage("contour"):
+        if contour is None:
+            fld = unit_field(o2v_net, raw)
+        else:
+            box = box_for_grid(raw.shape[1:])
+            fld = contour_field(
+                raw, o2v_net.occupancy, mask, orientation, bust.front_z(view, raw.shape[-1], box), contour
+            )
     with stage("growth", "growth"):
-        strands = _grow(fld, bust, view, growth)
+        trim = None if contour is None or not contour.trim else (mask, contour.margin)
+        strands = _grow(fld, bust, view, growth, trim)
     t = stage.times
     return SingleView(view, sketch_map, mask, orientation, depth, fld, strands, t)
 
@@ -178,9 +193,13 @@ def _networks(s2o: str, other: str, mask: np.ndarray):
     return s2o_net, net
 
 
-def _grow(fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None) -> Strands:
-    """Strands grown from a field in ``view``, in the world frame."""
+def _grow(fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None, trim=None) -> Strands:
+    """Strands grown from a field in ``view``, in the world frame; ``trim`` = (mask, margin)
+    cuts them to the contour in the view first (:func:`trim_to_contour`)."""
     strands = grow_strands(fld, _bust_in(bust, view), growth or GrowthConfig())
+    if trim is not None:
+        mask, margin = trim
+        strands = trim_to_contour(strands, mask, bust.front_z(view, mask.shape[0], FULL), FULL, margin)
     if not view.is_identity:
         strands = strands.with_points(view.unapply(strands.points, FULL))
     return strands

@@ -57,9 +57,14 @@ def test_shipped_weights_build_hair_inside_the_sketched_mask(tmp_path):
     assert res.field.shape == (3, 48, 64, 64) and res.orientation.shape == (2, 128, 128)
     assert len(res.strands) > 1000
     _, mask = sketch.rasterize(128)
-    got = hair_maps(res.strands, size=128, occluder_z=Bust.default().front_z(View(), 128)).mask
-    iou = (got & mask).sum() / (got | mask).sum()
-    assert iou > 0.6, iou  # the eval's target (0.90 over held-out styles) is checked by `eval pipeline`
+
+    def iou(strands):
+        got = hair_maps(strands, size=128, occluder_z=Bust.default().front_z(View(), 128)).mask
+        return (got & mask).sum() / (got | mask).sum()
+
+    # the eval's target (0.90 over held-out styles) is checked by `eval pipeline`
+    alone = build_single_view(sketch, growth=GrowthConfig(n_roots=3000), contour=None)
+    assert iou(res.strands) > 0.8 and iou(res.strands) > iou(alone.strands) + 0.1
     # the orientation map follows the strokes where they are drawn
     smap, _ = sketch.rasterize(128)
     on = np.abs(smap).sum(0) > 0

@@ -68,6 +68,54 @@ def test_checkpoint_of_another_run_is_refused(train_data, tmp_path):
         train(_cfg(network="s2o", steps=2), train_data, tmp_path, quiet=True)
 
 
+def test_branch_goes_on_from_another_runs_step(train_data, tmp_path):
+    parent = _cfg(network="o2v", steps=4, warmup=1.0, late_from=1.0, variant="no_proj")
+    train(parent, train_data, tmp_path / "parent", quiet=True)
+    ck = tmp_path / "parent" / "checkpoint.pt"
+    whole = _cfg(network="o2v", steps=8, warmup=1.0, late_from=0.5, variant="no_proj")
+    train(whole, train_data, tmp_path / "whole", quiet=True)
+    # a branch with the ablation's own settings is the uninterrupted run
+    h = train(whole, train_data, tmp_path / "same", quiet=True, branch_from=ck)
+    a = read_checkpoint(tmp_path / "whole" / "checkpoint.pt")["generator"]
+    b = read_checkpoint(tmp_path / "same" / "checkpoint.pt")["generator"]
+    assert all(torch.equal(v, b[k]) for k, v in a.items())
+    assert h["branched_from"]["step"] == 4 and h["branched_from"]["config"]["steps"] == 4
+    assert [r["step"] for r in h["log"]] == [4, 5, 8]  # the parent's first half, then the branch's
+    # the full objective from the same first half: the projection terms change the second half
+    full = _cfg(network="o2v", steps=8, warmup=1.0, late_from=0.5, weights={"paper_sums": 1.0})
+    train(full, train_data, tmp_path / "full", quiet=True, branch_from=ck)
+    c = read_checkpoint(tmp_path / "full" / "checkpoint.pt")
+    assert c["step"] == 8 and not all(torch.equal(v, c["generator"][k]) for k, v in a.items())
+    with pytest.raises(TrainError, match="network"):
+        train(_cfg(network="s2o", steps=8), train_data, tmp_path / "s2o", quiet=True, branch_from=ck)
+    with pytest.raises(TrainError, match="not before"):
+        train(parent, train_data, tmp_path / "late", quiet=True, branch_from=ck)
+
+
+def test_paper_sums_weigh_a_visible_pixel_ten_cells():
+    # one visible voxel, at the paper's resolution, off by d in (x, y): the L2 warm-up
+    # term is |d|^2 / cells, L_proj1 gamma / iota = 10 times it (the Laplacian left out)
+    from hairsketch.training.tasks import PAPER_CELLS, _projection_terms
+
+    task = make_task("o2v", "paper", "full", paper_sums=1.0, epsilon=0.0)
+    real = torch.zeros(1, 3, 96, 128, 128)
+    real[0, 0, 50, 60, 70] = 1.0
+    fake = real.clone()
+    fake[0, 0, 50, 60, 70], fake[0, 1, 50, 60, 70] = 0.8, 0.6
+    ori = torch.zeros(1, 2, 128, 128)
+    ori[0, 0, 60, 70] = 1.0
+    t = {"real": real, "orientation": ori, "sketch": torch.zeros(1, 2, 128, 128)}
+    from hairsketch.models.o2v_losses import visible_index
+
+    t["index"], t["valid"] = visible_index(real)
+    l2 = (fake - real).square().sum(1).mean()
+    late = _projection_terms(task, fake, t)
+    assert l2.item() == pytest.approx(0.4 / PAPER_CELLS)
+    assert late.item() == pytest.approx(10 * l2.item(), rel=1e-4)
+    raw = _projection_terms(make_task("o2v", "paper", "full", epsilon=0.0), fake, t)
+    assert raw.item() == pytest.approx(0.1 * 0.4, rel=1e-4)  # gamma times the per-pixel mean
+
+
 def test_bad_settings_are_clear_errors():
     with pytest.raises(ValueError, match="unknown variant"):
         TrainConfig(network="s2o", variant="bogus")

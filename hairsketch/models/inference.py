@@ -31,6 +31,7 @@ __all__ = [
     "weights_info",
     "sketch_to_orientation",
     "orientation_to_field",
+    "raw_field",
     "is_update",
     "raw_update",
     "unit_field",
@@ -140,10 +141,15 @@ def orientation_to_field(model: nn.Module, orientation: np.ndarray, depth: np.nd
     the paper's, when absent) are set to zero; the others are normalized to
     unit vectors, so they count as occupied (the growth's convention).
     """
+    return unit_field(model, raw_field(model, orientation, depth))
+
+
+def raw_field(model: nn.Module, orientation: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """O2VNet's raw output (3, D, H, W) for an orientation map (2, S, S) and depth (S, S)."""
     s = model.config.image_size
     if orientation.shape != (2, s, s) or depth.shape != (s, s):
         raise ValueError(f"O2VNet needs a (2, {s}, {s}) orientation map and a ({s}, {s}) depth map")
-    return unit_field(model, _run(model, np.concatenate([orientation, depth[None]])))
+    return _run(model, np.concatenate([orientation, depth[None]]))
 
 
 def unit_field(model: nn.Module, field: np.ndarray) -> np.ndarray:

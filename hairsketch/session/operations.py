@@ -113,6 +113,7 @@ def _clear_apply(state: State, params: dict, outputs: dict) -> State:
 
 # -- build ---------------------------------------------------------------------------
 def _build_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.models.contour import ContourConfig
     from hairsketch.pipeline import build_single_view
     from hairsketch.strands.growth import GrowthConfig
 
@@ -121,7 +122,12 @@ def _build_compute(state: State, params: dict, progress=None) -> dict:
         raise OperationError("build: there is no sketch in this view; draw the hair contour first")
     growth = GrowthConfig(n_roots=int(params.get("roots", 10000)), seed=int(params.get("seed", 0)))
     res = build_single_view(
-        sketch, s2o=params.get("s2o", "s2o"), o2v=params.get("o2v", "o2v"), growth=growth, progress=progress
+        sketch,
+        s2o=params.get("s2o", "s2o"),
+        o2v=params.get("o2v", "o2v"),
+        growth=growth,
+        progress=progress,
+        contour=ContourConfig() if params.get("contour", True) else None,
     )
     return {
         "orientation": res.orientation.astype(np.float32),

@@ -224,6 +224,19 @@ class Strands:
         within = np.arange(offsets[-1]) - np.repeat(offsets[:-1], counts)
         return Strands(self.points[starts + within], offsets, self.colors[idx], self.widths[idx])
 
+    def truncated(self, keep, min_vertices: int = 2) -> Strands:
+        """Each strand cut to its first ``keep[i]`` vertices (S,) (at most its own count);
+        strands left with fewer than ``min_vertices`` are dropped."""
+        keep = np.asarray(keep, dtype=np.int64).reshape(-1)
+        if keep.shape != (len(self),):
+            raise ValueError(f"truncated: need one count per strand ({len(self)}), got {keep.shape}")
+        keep = np.minimum(keep, self.counts)
+        stays = keep >= min_vertices
+        within = np.arange(self.n_points) - np.repeat(self.offsets[:-1], self.counts)
+        kept = (within < np.repeat(keep, self.counts)) & np.repeat(stays, self.counts)
+        offsets = np.concatenate([[0], np.cumsum(keep[stays])])
+        return Strands(self.points[kept], offsets, self.colors[stays], self.widths[stays])
+
     def rotated(self, view: View, box: Box = FULL) -> Strands:
         """Rotate all strands into ``view`` about the box centre."""
         return self.with_points(view.apply(self.points, box))

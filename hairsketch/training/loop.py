@@ -160,6 +160,37 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
         raise TrainError(f"{path}: not a readable checkpoint ({exc})") from exc
 
 
+def _restore(ck: dict, gen, critic, opt_g, opt_c) -> tuple[dict, int]:
+    gen.load_state_dict(ck["generator"])
+    critic.load_state_dict(ck["critic"])
+    opt_g.load_state_dict(ck["opt_g"])
+    opt_c.load_state_dict(ck["opt_c"])
+    return ck["history"], ck["step"]
+
+
+def _branch(config: TrainConfig, path: str | os.PathLike, gen, critic, opt_g, opt_c) -> tuple[dict, int]:
+    """Start a run from another run's checkpoint: its networks, optimizers, step and
+    history (the paper's full objective shares its first half with the ablation
+    trained without the projection terms). The branch's own best starts afresh."""
+    ck = read_checkpoint(path)
+    parent = ck.get("config") or {}
+    for key in ("network", "preset", "batch_size", "seed"):
+        if parent.get(key) != getattr(config, key):
+            raise TrainError(
+                f"{path}: cannot branch a run with {key} {getattr(config, key)!r} "
+                f"from a checkpoint with {key} {parent.get(key)!r}"
+            )
+    if ck["step"] >= config.steps:
+        raise TrainError(f"{path}: checkpoint is at step {ck['step']}, not before this run's {config.steps}")
+    try:
+        history, start = _restore(ck, gen, critic, opt_g, opt_c)
+    except RuntimeError as e:
+        raise TrainError(f"{path}: its networks do not fit variant {config.variant!r} ({e})") from None
+    history = {k: v for k, v in history.items() if k != "best"}
+    history["branched_from"] = {"checkpoint": str(path), "step": start, "config": parent}
+    return history, start
+
+
 def _save_checkpoint(path: Path, state: dict) -> None:
     atomic_write(path, lambda f: torch.save(state, f))
 
@@ -204,12 +235,16 @@ def train(
     resume: bool = True,
     quiet: bool = False,
     stop_after: int | None = None,
+    branch_from: str | os.PathLike | None = None,
 ) -> dict:
     """Train (or resume) a run; returns its history ``{"log": [...], "val": [...], "wall": s}``.
 
     ``stop_after`` ends this call after that many steps (the run stays resumable).
+    ``branch_from``: a checkpoint of another run (same network, preset, batch
+    size and seed) to start from when ``out`` has none of its own: the run
+    goes on from that checkpoint's step with this config (``_branch``).
     """
-    return train_models(config, data, out, resume, quiet, stop_after)[0]
+    return train_models(config, data, out, resume, quiet, stop_after, branch_from)[0]
 
 
 def train_models(
@@ -219,6 +254,7 @@ def train_models(
     resume: bool = True,
     quiet: bool = False,
     stop_after: int | None = None,
+    branch_from: str | os.PathLike | None = None,
 ) -> tuple[dict, torch.nn.Module, torch.nn.Module]:
     """:func:`train`, also returning this process's generator and critic."""
     out = Path(out)
@@ -243,11 +279,9 @@ def train_models(
                 f"{ckpt_path}: checkpoint of a different run ({ck.get('config')}); "
                 "use another --out or start fresh with --restart"
             )
-        gen.load_state_dict(ck["generator"])
-        critic.load_state_dict(ck["critic"])
-        opt_g.load_state_dict(ck["opt_g"])
-        opt_c.load_state_dict(ck["opt_c"])
-        history, start = ck["history"], ck["step"]
+        history, start = _restore(ck, gen, critic, opt_g, opt_c)
+    elif branch_from is not None:
+        history, start = _branch(config, branch_from, gen, critic, opt_g, opt_c)
     _broadcast(gen, world)
     _broadcast(critic, world)
 

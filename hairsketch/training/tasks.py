@@ -187,6 +187,10 @@ class O2VTask(Task):
     epsilon: float = 2e-5
     proj_normalized: float = 0.0
     """1: the projection terms compare directions (``proj_loss(normalized=True)``); 0: the raw form."""
+    paper_sums: float = 0.0
+    """1: in the warm-up, weigh the late terms against the per-cell L2 as the paper's
+    unnormalized sums do (:func:`_projection_terms`); 0: gamma and delta times the
+    per-pixel means and epsilon times the per-sample Laplacian sum."""
 
     def config(self) -> O2VConfig:
         cfg = getattr(O2VConfig, self.preset)()
@@ -256,15 +260,36 @@ class O2VTask(Task):
         return field_metrics(pred.detach().cpu().numpy(), t["real"].cpu().numpy())
 
 
+#: The paper's iota and its cell count (96 x 128 x 128): the scale of its summed content(0).
+PAPER_IOTA = 0.01
+PAPER_CELLS = 96 * 128 * 128
+
+
 def _projection_terms(task, fake: torch.Tensor, t: dict[str, torch.Tensor]) -> torch.Tensor:
-    """gamma L_proj1 + delta L_proj2 + epsilon L_lap, as the warm-up adds them in the late phase."""
+    """gamma L_proj1 + delta L_proj2 + epsilon L_lap, as the warm-up adds them in the late phase.
+
+    With ``task.paper_sums`` the terms are the paper's per-sample sums (the
+    projections over the 128 px pixels) divided by ``PAPER_IOTA * PAPER_CELLS``,
+    the factor between the paper's summed ``iota content(0)`` and the warm-up's
+    per-cell mean L2; the Laplacian is its per-cell mean, as a sum over the
+    paper's cells would be. So a visible pixel's L_proj1 weighs gamma / iota =
+    10 cells of L2, a stroke pixel's L_proj2 50, and the Laplacian 0.002 of a
+    cell's, at either preset (a half-resolution cell stands for 8 of the paper's).
+    """
     norm = bool(task.proj_normalized)
     ori_region = t["orientation"].abs().sum(1) > 0
     sketch_region = t["sketch"].abs().sum(1) > 0
-    return (
-        task.gamma * proj_loss(fake, t["index"], t["valid"], t["orientation"], ori_region, normalized=norm)
-        + task.delta * proj_loss(fake, t["index"], t["valid"], t["sketch"], sketch_region, normalized=norm)
-        + task.epsilon * laplacian_loss(fake, t["real"])
+    red = "sum" if task.paper_sums else "mean"
+    scale = 1.0 / (PAPER_IOTA * PAPER_CELLS) if task.paper_sums else 1.0
+    lap = (
+        laplacian_loss(fake, t["real"], "mean") * fake.shape[1] * PAPER_CELLS
+        if task.paper_sums
+        else (laplacian_loss(fake, t["real"]))
+    )
+    return scale * (
+        task.gamma * proj_loss(fake, t["index"], t["valid"], t["orientation"], ori_region, red, norm)
+        + task.delta * proj_loss(fake, t["index"], t["valid"], t["sketch"], sketch_region, red, norm)
+        + task.epsilon * lap
     )
 
 

@@ -1,0 +1,137 @@
+"""The user's contour as a constraint on the single-view field and strands (beyond the paper).
+
+The paper makes O2VNet's field agree with the input view through its
+projection losses. At this project's training budget the network's field
+covers about three quarters of the drawn hair region and its visible layer
+turns some 20° away from the orientation map (docs/MODELS.md), so the
+single-view build also applies the input view's mask ``I_M`` and dense map
+``Lambda`` directly, in that view (camera at +z, arrays ``(D, H, W)``, a
+field column ``(h, w)`` covering ``k x k`` image pixels, ``k = S / W``):
+
+* **carve**: a cell in front of the bust in its column (or in a column
+  with no bust) whose column has no pixel in the mask dilated by
+  ``margin`` pixels is emptied: it would show as hair outside the contour.
+  Cells behind the bust stay (hair behind the head is hidden there).
+* **fill**: in columns with a mask pixel, a cell in front of the bust is
+  occupied from ``fill`` times the model's occupancy threshold on (the
+  contour says there is hair in these columns, in front of the bust).
+* **steer**: the occupied cells of those columns in front of the bust take
+  the map's ``(x, y)`` direction (the 2 x 2 mean of its pixels, unit),
+  keeping their own ``z``: ``(m_x s, m_y s, z)``, ``s = sqrt(1 - z^2)``.
+* **trim** (strands, :func:`trim_to_contour`): a strand is cut before its
+  first vertex that is in front of the bust (or has none behind it) and
+  projects outside the dilated mask.
+
+``build_from_maps(contour=None)`` builds from the network alone; the eval
+reports both (``hairsketch eval pipeline``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import binary_dilation
+
+from hairsketch.core.frame import Box, box_for_grid
+from hairsketch.strands.strands import Strands
+
+__all__ = ["ContourConfig", "contour_field", "trim_to_contour"]
+
+
+@dataclass(frozen=True)
+class ContourConfig:
+    """How the input view's mask and map constrain the build (module doc)."""
+
+    fill: float = 0.25
+    """Occupancy threshold in the mask's columns, as a factor of the model's (1: no fill)."""
+    steer: bool = True
+    """Give the visible cells of the mask's columns the map's (x, y) direction."""
+    trim: bool = True
+    """Cut strands where they would show outside the contour."""
+    margin: int = 0
+    """Pixels the mask is dilated by before carving and trimming."""
+
+    def __post_init__(self):
+        if not 0.0 < self.fill <= 1.0:
+            raise ValueError(f"contour fill must be in (0, 1], got {self.fill!r}")
+        if self.margin < 0:
+            raise ValueError(f"contour margin must be >= 0 pixels, got {self.margin!r}")
+
+
+def _blocks(image: np.ndarray, w: int) -> np.ndarray:
+    """(..., S, S) -> (..., W, W, k, k): the k x k pixels under each field column."""
+    s = image.shape[-1]
+    k = s // w
+    if k * w != s:
+        raise ValueError(f"contour: a {s} px image does not tile a {w}-column field")
+    return image.reshape(*image.shape[:-2], w, k, w, k).swapaxes(-3, -2)
+
+
+def _in_front(box: Box, bust_z: np.ndarray) -> np.ndarray:
+    """(D, H, W) bool: a cell's centre is nearer the camera than the bust in its column."""
+    d = np.arange(box.grid_shape[0], dtype=np.float64)
+    z = box.grid_to_world(np.stack([d, 0 * d, 0 * d], -1))[:, 2]
+    return z[:, None, None] > bust_z[None]
+
+
+def contour_field(
+    raw: np.ndarray,
+    threshold: float,
+    mask: np.ndarray,
+    orientation: np.ndarray,
+    bust_z: np.ndarray,
+    config: ContourConfig = ContourConfig(),
+) -> np.ndarray:
+    """A raw network field constrained by the contour (module doc); unit cells, zero elsewhere.
+
+    raw : (3, D, H, W) float32, the network's output (view space)
+    threshold : the model's occupancy threshold on ``|v|^2``
+    mask : (S, S) bool, the hair mask; orientation : (2, S, S) the dense map
+    bust_z : (H, W) world z of the bust's front surface per column, -inf where none
+      (``Bust.front_z(view, W, box)``)
+    returns : (3, D, H, W) float32
+    """
+    box = box_for_grid(raw.shape[1:])
+    w = raw.shape[-1]
+    mask = np.asarray(mask, bool)
+    inside = _blocks(mask, w).any((-2, -1))
+    near = _blocks(binary_dilation(mask, iterations=config.margin) if config.margin else mask, w)
+    front = _in_front(box, np.asarray(bust_z, np.float64))
+    length2 = (raw**2).sum(0)
+    cut = np.where(inside[None] & front, threshold * config.fill, threshold)
+    occupied = (length2 >= cut) & ~(front & ~near.any((-2, -1))[None])
+    out = np.where(occupied, raw / np.sqrt(np.maximum(length2, 1e-12)), 0.0).astype(np.float32)
+    if config.steer:
+        m = _blocks(np.asarray(orientation, np.float32) * mask, w).mean((-2, -1))
+        norm = np.sqrt((m**2).sum(0))
+        has = inside & (norm > 0.25)
+        m = m / np.maximum(norm, 1e-6)
+        sel = occupied & front & has[None]
+        s = np.sqrt(np.maximum(1.0 - out[2] ** 2, 0.0))
+        out[0] = np.where(sel, m[0][None] * s, out[0])
+        out[1] = np.where(sel, m[1][None] * s, out[1])
+    return out
+
+
+def trim_to_contour(
+    strands: Strands, mask: np.ndarray, bust_z: np.ndarray, box: Box, margin: int = 0
+) -> Strands:
+    """Strands (view space) cut before their first vertex that shows outside the mask.
+
+    mask : (S, S) bool; bust_z : (S, S) world z of the bust per pixel, -inf where none
+    (``Bust.front_z(view, S, box)``). A vertex shows when it is in front of the bust
+    there; one outside the image shows too. Strands left with one vertex are dropped.
+    """
+    if len(strands) == 0:
+        return strands
+    s = mask.shape[0]
+    near = binary_dilation(np.asarray(mask, bool), iterations=margin) if margin else np.asarray(mask, bool)
+    uv = np.floor(box.world_to_pixel(strands.points, s)).astype(np.int64)
+    inside = np.all((uv >= 0) & (uv < s), axis=1)
+    u, v = np.clip(uv[:, 0], 0, s - 1), np.clip(uv[:, 1], 0, s - 1)
+    shows = ~inside | (strands.points[:, 2] > bust_z[v, u])
+    bad = shows & ~(inside & near[v, u])
+    local = np.arange(strands.n_points) - np.repeat(strands.offsets[:-1], strands.counts)
+    first = np.minimum.reduceat(np.where(bad, local, np.iinfo(np.int64).max), strands.offsets[:-1])
+    return strands.truncated(np.minimum(first, strands.counts))

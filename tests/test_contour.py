@@ -1,0 +1,99 @@
+import numpy as np
+import pytest
+
+from hairsketch.core.frame import FULL, HALF
+from hairsketch.models.contour import ContourConfig, contour_field, trim_to_contour
+from hairsketch.strands.strands import Strands
+
+D, H, W = HALF.grid_shape
+
+
+def _scene(length: float = 0.9):
+    """A field of downward cells everywhere (|v| = length), a mask over the left half of
+    the image, and a bust whose front surface is at the box's middle depth in the top half."""
+    raw = np.zeros((3, D, H, W), np.float32)
+    raw[1] = -length
+    mask = np.zeros((128, 128), bool)
+    mask[:, :64] = True
+    ori = np.zeros((2, 128, 128), np.float32)
+    ori[0] = 1.0  # the map says: to the right (+x)
+    bust_z = np.full((H, W), -np.inf)
+    bust_z[: H // 2] = FULL.center[2]
+    return raw, mask, ori, bust_z
+
+
+def _front(bust_z):
+    z = HALF.grid_to_world(np.stack([np.arange(D), np.zeros(D), np.zeros(D)], -1))[:, 2]
+    return z[:, None, None] > bust_z[None]
+
+
+def test_carve_empties_only_cells_that_would_show_outside_the_contour():
+    raw, mask, ori, bust_z = _scene()
+    out = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(steer=False))
+    occ = (out**2).sum(0) > 0.5
+    front = _front(bust_z)
+    left, right = np.s_[:, :, : W // 2], np.s_[:, :, W // 2 :]
+    assert occ[left].all()  # inside the mask: everything stays
+    assert not (occ[right] & front[right]).any()  # outside, in front of the bust: carved
+    assert occ[right][~front[right]].all() and (~front[right]).any()  # behind the bust: kept
+    assert np.allclose(out[1][occ], -1.0)  # unit cells
+
+
+def test_fill_lowers_the_threshold_in_front_within_the_contour():
+    raw, mask, ori, bust_z = _scene(length=0.5)  # |v|^2 = 0.25, below the threshold 0.5
+    front = _front(bust_z)
+    occ = (contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=0.4, steer=False)) ** 2).sum(0) > 0.5
+    left = np.zeros((D, H, W), bool)
+    left[:, :, : W // 2] = True
+    assert (occ == (left & front)).all()
+    none = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=1.0, steer=False))
+    assert not none.any()
+
+
+def test_steer_gives_visible_cells_the_maps_direction_and_keeps_z():
+    raw, mask, ori, bust_z = _scene()
+    raw[2] = 0.54  # raw (0, -0.72, 0.54): the unit direction (0, -0.8, 0.6)
+    raw[1] = -0.72
+    out = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig())
+    front = _front(bust_z)
+    cell = out[:, front.argmax(0)[0, 0], 0, 0]
+    np.testing.assert_allclose(cell, [0.8, 0.0, 0.6], atol=1e-5)
+    behind = out[:, 0, 0, 0]  # behind the bust: the network's own direction
+    np.testing.assert_allclose(behind, [0.0, -0.8, 0.6], atol=1e-5)
+
+
+def test_trim_cuts_strands_where_they_would_show_outside_the_mask():
+    mask = np.zeros((128, 128), bool)
+    mask[:, :64] = True
+    bust_z = np.full((128, 128), -np.inf)
+    bust_z[:, 80:] = 0.0  # a bust on the far right, its surface at z = 0
+
+    def at(u, v, z):
+        xy = FULL.pixel_to_world_xy(np.array([u, v], float) + 0.5, 128)
+        return [xy[0], xy[1], z]
+
+    crossing = [at(50, 10, 0.0), at(60, 10, 0.0), at(70, 10, 0.0), at(40, 10, 0.0)]
+    behind = [at(50, 20, -0.1), at(90, 20, -0.1), at(100, 20, -0.1)]  # hidden behind the bust
+    outside = [at(70, 30, 0.0), at(50, 30, 0.0)]
+    s = Strands.from_list([np.array(p) for p in (crossing, behind, outside)])
+    out = trim_to_contour(s, mask, bust_z, FULL)
+    assert len(out) == 2
+    np.testing.assert_allclose(out.strand(0), np.array(crossing[:2], np.float32))
+    np.testing.assert_allclose(out.strand(1), np.array(behind, np.float32))
+    assert trim_to_contour(s, np.ones((128, 128), bool), bust_z, FULL).equals(s)
+
+
+def test_truncated_keeps_the_first_vertices_and_drops_short_strands():
+    s = Strands.from_list([np.zeros((4, 3)) + i for i in range(3)])
+    t = s.truncated([3, 1, 10])
+    assert len(t) == 2 and list(t.counts) == [3, 4]
+    assert np.all(t.strand(1) == 2)
+    with pytest.raises(ValueError, match="one count per strand"):
+        s.truncated([1, 2])
+
+
+def test_bad_contour_settings_are_clear_errors():
+    with pytest.raises(ValueError, match="fill"):
+        ContourConfig(fill=0.0)
+    with pytest.raises(ValueError, match="margin"):
+        ContourConfig(margin=-1)
