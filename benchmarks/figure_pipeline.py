@@ -3,8 +3,10 @@
     .venv/bin/python benchmarks/figure_pipeline.py [--data data/half] [-o docs/images/pipeline.png]
 
 For three test-split styles (front view): the traced sketch and mask, the
-S2ONet map, the grown strands from the front and the side, and the true
-strands from the same two views (CPU renderer).
+S2ONet map, the strands grown from the network's field alone (front), the
+strands of the product's build (the contour constrains field and strands,
+``models/contour.py``) from the front and the side, and the true strands
+from the same two views (CPU renderer).
 """
 
 from __future__ import annotations
@@ -40,13 +42,16 @@ def main() -> None:
         s = ds[i]
         rec = s["record"]
         built = build_from_maps(s["sketch"], s["mask"], View(), bust)
+        alone = build_from_maps(s["sketch"], s["mask"], View(), bust, contour=None)
         true, _ = generate_style(rec["family"], rec["seed"], cfg["n_strands"], cfg["n_vertices"], bust)
         up = [
             np.kron(orientation_to_rgb(m, s["mask"]), np.ones((2, 2, 1), np.uint8))
             for m in (s["sketch"], built.orientation)
         ]
-        pics = [*up] + [render(h, bust, v, rc) for h in (built.strands, true) for v in (View(), side)]
-        labels = [f"{fam}: sketch", "S2ONet map", "grown, front", "grown, side", "true, front", "true, side"]
+        pics = [*up, render(alone.strands, bust, View(), rc)]
+        pics += [render(h, bust, v, rc) for h in (built.strands, true) for v in (View(), side)]
+        labels = [f"{fam}: sketch", "S2ONet map", "network alone", "built, front", "built, side"]
+        labels += ["true, front", "true, side"]
         rows.append(side_by_side(pics, labels))
     save_png(args.out, np.concatenate(rows, axis=0))
     print(f"wrote {args.out}")

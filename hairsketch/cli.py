@@ -569,6 +569,9 @@ def _configure_build(p):
     p.add_argument("--maps", help="also write a PNG of the sketch, orientation map and a render")
     p.add_argument("--s2o", default="s2o", help="S2ONet weights: a shipped name or a .pt path")
     p.add_argument("--o2v", default="o2v", help="O2VNet weights: a shipped name or a .pt path")
+    p.add_argument(
+        "--no-contour", action="store_true", help="grow from the network's field alone, unconstrained"
+    )
 
 
 @command("build", "single-view pipeline: sketch.json -> S2ONet -> O2VNet -> grown strands", _configure_build)
@@ -581,7 +584,11 @@ def _build(args):
 
     sketch = Sketch.load(args.sketch)
     t0 = time.perf_counter()
-    res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=GrowthConfig(n_roots=args.roots))
+    from hairsketch.models.contour import ContourConfig
+
+    growth = GrowthConfig(n_roots=args.roots)
+    contour = None if args.no_contour else ContourConfig()
+    res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
     save_strands(args.out, res.strands)
     stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
     print(f"{args.out}: {len(res.strands)} strands in {time.perf_counter() - t0:.2f} s ({stages})")

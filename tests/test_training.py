@@ -178,6 +178,9 @@ def test_data_parallel_with_gloo_on_two_processes(train_data, tmp_path):
         "assert set(seen) == {2}, seen\n"
         "print('rank', dist.get_rank(), 'ok', len(seen), flush=True)\n"
         "loop.finish_distributed()\n"
+        # skip interpreter finalization: gloo's work objects freed there can abort a
+        # finished process ("terminate called without an active exception"; pytorch#179291)
+        "import os; sys.stdout.flush(); os._exit(0)\n"
     )
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2"]
