@@ -22,9 +22,10 @@ def _scene(length: float = 0.9):
     return raw, mask, ori, bust_z
 
 
-def _front(bust_z):
+def _front(bust_z, beside=-np.inf):
+    """Cells in front of the bust; ``beside``: the z that stands for it where there is none."""
     z = HALF.grid_to_world(np.stack([np.arange(D), np.zeros(D), np.zeros(D)], -1))[:, 2]
-    return z[:, None, None] > bust_z[None]
+    return z[:, None, None] > np.where(np.isfinite(bust_z), bust_z, beside)[None]
 
 
 def test_carve_empties_only_cells_that_would_show_outside_the_contour():
@@ -41,7 +42,7 @@ def test_carve_empties_only_cells_that_would_show_outside_the_contour():
 
 def test_fill_lowers_the_threshold_in_front_within_the_contour():
     raw, mask, ori, bust_z = _scene(length=0.5)  # |v|^2 = 0.25, below the threshold 0.5
-    front = _front(bust_z)
+    front = _front(bust_z, beside=HALF.center[2])  # beside the bust: the front half of the box
     occ = (contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=0.4, steer=False)) ** 2).sum(0) > 0.5
     left = np.zeros((D, H, W), bool)
     left[:, :, : W // 2] = True
@@ -57,6 +58,8 @@ def test_steer_gives_visible_cells_the_maps_direction_and_keeps_z():
     out = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig())
     front = _front(bust_z)
     cell = out[:, front.argmax(0)[0, 0], 0, 0]
+    assert (_front(bust_z, HALF.center[2])[:, H - 1, 0] != front[:, H - 1, 0]).any()
+    np.testing.assert_allclose(out[:, 0, H - 1, 0], [0.0, -0.8, 0.6], atol=1e-5)  # beside, at the back
     np.testing.assert_allclose(cell, [0.8, 0.0, 0.6], atol=1e-5)
     behind = out[:, 0, 0, 0]  # behind the bust: the network's own direction
     np.testing.assert_allclose(behind, [0.0, -0.8, 0.6], atol=1e-5)

@@ -12,12 +12,15 @@ field column ``(h, w)`` covering ``k x k`` image pixels, ``k = S / W``):
   with no bust) whose column has no pixel in the mask dilated by
   ``margin`` pixels is emptied: it would show as hair outside the contour.
   Cells behind the bust stay (hair behind the head is hidden there).
-* **fill**: in columns with a mask pixel, a cell in front of the bust is
+* **fill**: in columns with a mask pixel, a cell facing the camera is
   occupied from ``fill`` times the model's occupancy threshold on (the
-  contour says there is hair in these columns, in front of the bust).
-* **steer**: the occupied cells of those columns in front of the bust take
-  the map's ``(x, y)`` direction (the 2 x 2 mean of its pixels, unit),
-  keeping their own ``z``: ``(m_x s, m_y s, z)``, ``s = sqrt(1 - z^2)``.
+  contour says there is hair in these columns). *Facing*: in front of the
+  bust, or, in a column with no bust, in front of the box's middle plane
+  (the hair beside the head has a front layer and a back layer; the back
+  one is the back view's, not this view's).
+* **steer**: the occupied facing cells of those columns take the map's
+  ``(x, y)`` direction (the k x k mean of its pixels, unit), keeping their
+  own ``z``: ``(m_x s, m_y s, z)``, ``s = sqrt(1 - z^2)``.
 * **trim** (strands, :func:`trim_to_contour`): a strand is cut before its
   first vertex that is in front of the bust (or has none behind it) and
   projects outside the dilated mask.
@@ -43,7 +46,7 @@ __all__ = ["ContourConfig", "contour_field", "trim_to_contour"]
 class ContourConfig:
     """How the input view's mask and map constrain the build (module doc)."""
 
-    fill: float = 0.25
+    fill: float = 0.1
     """Occupancy threshold in the mask's columns, as a factor of the model's (1: no fill)."""
     steer: bool = True
     """Give the visible cells of the mask's columns the map's (x, y) direction."""
@@ -97,9 +100,12 @@ def contour_field(
     mask = np.asarray(mask, bool)
     inside = _blocks(mask, w).any((-2, -1))
     near = _blocks(binary_dilation(mask, iterations=config.margin) if config.margin else mask, w)
-    front = _in_front(box, np.asarray(bust_z, np.float64))
+    bust_z = np.asarray(bust_z, np.float64)
+    front = _in_front(box, bust_z)
+    # fill and steer: beside the bust, the front half of the box stands for "in front of it"
+    facing = _in_front(box, np.where(np.isfinite(bust_z), bust_z, box.center[2]))
     length2 = (raw**2).sum(0)
-    cut = np.where(inside[None] & front, threshold * config.fill, threshold)
+    cut = np.where(inside[None] & facing, threshold * config.fill, threshold)
     occupied = (length2 >= cut) & ~(front & ~near.any((-2, -1))[None])
     out = np.where(occupied, raw / np.sqrt(np.maximum(length2, 1e-12)), 0.0).astype(np.float32)
     if config.steer:
@@ -107,7 +113,7 @@ def contour_field(
         norm = np.sqrt((m**2).sum(0))
         has = inside & (norm > 0.25)
         m = m / np.maximum(norm, 1e-6)
-        sel = occupied & front & has[None]
+        sel = occupied & facing & has[None]
         s = np.sqrt(np.maximum(1.0 - out[2] ** 2, 0.0))
         out[0] = np.where(sel, m[0][None] * s, out[0])
         out[1] = np.where(sel, m[1][None] * s, out[1])
