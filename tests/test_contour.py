@@ -68,21 +68,25 @@ def test_steer_gives_visible_cells_the_maps_direction_and_keeps_z():
 def test_trim_cuts_strands_where_they_would_show_outside_the_mask():
     mask = np.zeros((128, 128), bool)
     mask[:, :64] = True
+    mask[45:56, 30:] = False  # a notch
     bust_z = np.full((128, 128), -np.inf)
-    bust_z[:, 80:] = 0.0  # a bust on the far right, its surface at z = 0
+    bust_z[:, 64:] = 0.0  # a bust right of the mask, its surface at z = 0
 
     def at(u, v, z):
         xy = FULL.pixel_to_world_xy(np.array([u, v], float) + 0.5, 128)
         return [xy[0], xy[1], z]
 
-    crossing = [at(50, 10, 0.0), at(60, 10, 0.0), at(70, 10, 0.0), at(40, 10, 0.0)]
+    crossing = [at(50, 10, 0.1), at(60, 10, 0.1), at(70, 10, 0.1), at(40, 10, 0.1)]
     behind = [at(50, 20, -0.1), at(90, 20, -0.1), at(100, 20, -0.1)]  # hidden behind the bust
-    outside = [at(70, 30, 0.0), at(50, 30, 0.0)]
-    s = Strands.from_list([np.array(p) for p in (crossing, behind, outside)])
+    outside = [at(70, 30, 0.1), at(50, 30, 0.1)]
+    # a segment between two vertices inside the mask whose middle shows outside it
+    dips = [at(20, 40, 0.1), at(40, 40, 0.1), at(40, 60, 0.1), at(20, 60, 0.1)]
+    s = Strands.from_list([np.array(p) for p in (crossing, behind, outside, dips)])
     out = trim_to_contour(s, mask, bust_z, FULL)
-    assert len(out) == 2
+    assert len(out) == 3
     np.testing.assert_allclose(out.strand(0), np.array(crossing[:2], np.float32))
     np.testing.assert_allclose(out.strand(1), np.array(behind, np.float32))
+    np.testing.assert_allclose(out.strand(2), np.array(dips[:2], np.float32))
     assert trim_to_contour(s, np.ones((128, 128), bool), bust_z, FULL).equals(s)
 
 

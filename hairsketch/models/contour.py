@@ -123,7 +123,8 @@ def contour_field(
 def trim_to_contour(
     strands: Strands, mask: np.ndarray, bust_z: np.ndarray, box: Box, margin: int = 0
 ) -> Strands:
-    """Strands (view space) cut before their first vertex that shows outside the mask.
+    """Strands (view space) cut before their first vertex, or after the first vertex of
+    their first segment whose midpoint, shows outside the mask.
 
     mask : (S, S) bool; bust_z : (S, S) world z of the bust per pixel, -inf where none
     (``Bust.front_z(view, S, box)``). A vertex shows when it is in front of the bust
@@ -133,11 +134,21 @@ def trim_to_contour(
         return strands
     s = mask.shape[0]
     near = binary_dilation(np.asarray(mask, bool), iterations=margin) if margin else np.asarray(mask, bool)
-    uv = np.floor(box.world_to_pixel(strands.points, s)).astype(np.int64)
-    inside = np.all((uv >= 0) & (uv < s), axis=1)
-    u, v = np.clip(uv[:, 0], 0, s - 1), np.clip(uv[:, 1], 0, s - 1)
-    shows = ~inside | (strands.points[:, 2] > bust_z[v, u])
-    bad = shows & ~(inside & near[v, u])
+    bust_z = np.asarray(bust_z, np.float64)
+
+    def shows_outside(points: np.ndarray) -> np.ndarray:
+        uv = np.floor(box.world_to_pixel(points, s)).astype(np.int64)
+        inside = np.all((uv >= 0) & (uv < s), axis=1)
+        u, v = np.clip(uv[:, 0], 0, s - 1), np.clip(uv[:, 1], 0, s - 1)
+        return (~inside | (points[:, 2] > bust_z[v, u])) & ~(inside & near[v, u])
+
+    big = np.iinfo(np.int64).max
     local = np.arange(strands.n_points) - np.repeat(strands.offsets[:-1], strands.counts)
-    first = np.minimum.reduceat(np.where(bad, local, np.iinfo(np.int64).max), strands.offsets[:-1])
+    first = np.minimum.reduceat(np.where(shows_outside(strands.points), local, big), strands.offsets[:-1])
+    # a segment's midpoint outside keeps only the segment's first vertex and those before it
+    a = np.flatnonzero(strands.segment_mask)
+    b = a + 1
+    mid = np.full(strands.n_points, big)
+    mid[a] = np.where(shows_outside(0.5 * (strands.points[a] + strands.points[b])), local[a] + 1, big)
+    first = np.minimum(first, np.minimum.reduceat(mid, strands.offsets[:-1]))
     return strands.truncated(np.minimum(first, strands.counts))
