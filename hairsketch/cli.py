@@ -333,6 +333,7 @@ def _configure_train(p):
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's)")
     p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N")
     p.add_argument("--restart", action="store_true", help="ignore an existing checkpoint in --out")
+    p.add_argument("--stop-after", type=int, help="end this call after N steps (the run stays resumable)")
     p.add_argument(
         "--branch-from",
         metavar="CHECKPOINT.pt",
@@ -384,7 +385,9 @@ def _train(args):
     )
     out = args.out or os.path.join("runs", f"{args.network}-{args.variant}")
     try:
-        history = train(config, args.data, out, resume=not args.restart, branch_from=args.branch_from)
+        history = train(
+            config, args.data, out, not args.restart, stop_after=args.stop_after, branch_from=args.branch_from
+        )
     finally:
         finish_distributed()
     if int(os.environ.get("RANK", "0")) == 0:

@@ -200,6 +200,13 @@ def test_train_command(train_data, tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "3 steps" in printed and "validation mse" in printed
     assert json.loads(w.with_suffix(".json").read_text())["steps"] == 3
+    part = ["train", "s2o", "--data", str(train_data), "--preset", "tiny", "--steps", "6"]
+    assert main([*part, "--out", str(tmp_path / "part"), "--stop-after", "2"]) == 0
+    assert read_checkpoint(tmp_path / "part" / "checkpoint.pt")["step"] == 2
+    branch = ["--out", str(tmp_path / "branch"), "--branch-from", str(tmp_path / "part" / "checkpoint.pt")]
+    assert main([*part, *branch]) == 0
+    assert read_checkpoint(tmp_path / "branch" / "checkpoint.pt")["history"]["branched_from"]["step"] == 2
+    capsys.readouterr()
     assert main([*args, "--weight", "alpha"]) == 2
     assert "expected NAME=NUMBER" in capsys.readouterr().err
     assert main(["train", "s2o", "--data", str(tmp_path / "nowhere"), "--preset", "tiny"]) == 2
