@@ -18,13 +18,14 @@ S2O = {
     "S2ONet": "s2o3-full",
     "S2ONet, random selection": "s2o3-random",
     "S2ONet, GAN phase from 2,500": "s2o-full-v2",
+    "S2ONet, paper preset (not shipped)": "s2oP-full",
 }
 O2V = {
-    "O2VNet": "o2v4-full",
-    "without proj. & Lap.": "o2v-no_proj",
-    "HairGAN-style 2D": "o2v4-2d",
-    "paper's raw projection": "o2v-full",
-    "2D raw proj., GAN from 680": "o2v-2d-gan",
+    "O2VNet": "o2vB-full",
+    "paper's raw projection": "o2vB-raw",
+    "without proj. & Lap.": "o2vB-no_proj",
+    "HairGAN-style 2D": "o2vB-2d",
+    "2D raw proj., GAN from 680 (stop 10)": "o2v-2d-gan",
 }
 
 V2V = {"V2VNet": "v2v-no_proj", "Delanoy-style 2D update": "v2v-2d"}
@@ -61,9 +62,9 @@ def main() -> None:
     )
     line_plot(
         [
-            ("O2VNet: validation angle (deg)", _series(runs, O2V, "angle", upto=800)),
-            ("O2VNet: validation occupancy IoU", _series(runs, O2V, "iou", upto=800)),
-            ("O2VNet: validation MSE", _series(runs, O2V, "mse", upto=800)),
+            ("O2VNet: validation angle (deg)", _series(runs, O2V, "angle")),
+            ("O2VNet: validation occupancy IoU", _series(runs, O2V, "iou")),
+            ("O2VNet: validation MSE", _series(runs, O2V, "mse")),
         ],
         out / "curves_o2v.png",
         size=(460, 280),
