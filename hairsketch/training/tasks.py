@@ -279,13 +279,11 @@ def _projection_terms(task, fake: torch.Tensor, t: dict[str, torch.Tensor]) -> t
     norm = bool(task.proj_normalized)
     ori_region = t["orientation"].abs().sum(1) > 0
     sketch_region = t["sketch"].abs().sum(1) > 0
-    red = "sum" if task.paper_sums else "mean"
-    scale = 1.0 / (PAPER_IOTA * PAPER_CELLS) if task.paper_sums else 1.0
-    lap = (
-        laplacian_loss(fake, t["real"], "mean") * fake.shape[1] * PAPER_CELLS
-        if task.paper_sums
-        else (laplacian_loss(fake, t["real"]))
-    )
+    if task.paper_sums:
+        red, scale = "sum", 1.0 / (PAPER_IOTA * PAPER_CELLS)
+        lap = laplacian_loss(fake, t["real"], "mean") * fake.shape[1] * PAPER_CELLS
+    else:
+        red, scale, lap = "mean", 1.0, laplacian_loss(fake, t["real"])
     return scale * (
         task.gamma * proj_loss(fake, t["index"], t["valid"], t["orientation"], ori_region, red, norm)
         + task.delta * proj_loss(fake, t["index"], t["valid"], t["sketch"], sketch_region, red, norm)
