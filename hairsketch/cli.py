@@ -393,7 +393,9 @@ def _train(args):
     if int(os.environ.get("RANK", "0")) == 0:
         last = history["val"][-1] if history["val"] else {}
         figures = ", ".join(f"{k} {v:.4g}" for k, v in last.items() if k != "step")
-        print(f"{out}: {config.steps} steps, {history['wall']:.0f} s; validation {figures}")
+        done = history["log"][-1]["step"] if history["log"] else 0
+        steps = f"{done} steps" + (f" of {config.steps}" if done < config.steps else "")
+        print(f"{out}: {steps}, {history['wall']:.0f} s; validation {figures}")
         if args.export:
             export_weights(os.path.join(out, "checkpoint.pt"), args.export, best=args.best)
             print(f"wrote {args.export}")
@@ -581,14 +583,13 @@ def _configure_build(p):
 def _build(args):
     from hairsketch.core.field import OrientationField
     from hairsketch.core.sketch import Sketch
+    from hairsketch.models.contour import ContourConfig
     from hairsketch.pipeline import build_single_view
     from hairsketch.strands.growth import GrowthConfig
     from hairsketch.strands.io import save_strands
 
     sketch = Sketch.load(args.sketch)
     t0 = time.perf_counter()
-    from hairsketch.models.contour import ContourConfig
-
     growth = GrowthConfig(n_roots=args.roots)
     contour = None if args.no_contour else ContourConfig()
     res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)

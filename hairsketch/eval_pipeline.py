@@ -57,12 +57,12 @@ def evaluate_pipeline(
     contour: ContourConfig | None = ContourConfig(),
     split: str = "test",
 ) -> dict:
-    """Per-view figures, field figures and stage times, averaged over ``styles`` test styles
-    (``contour=None``: the networks' field alone, without the contour constraint)."""
+    """Per-view figures, field figures and stage times, averaged over ``styles`` styles of
+    ``split`` (``contour=None``: the networks' field alone, without the contour constraint)."""
     ds = Dataset(data, split)
     fronts = [i for i, r in enumerate(ds.records) if r["view_index"] == 0][:styles]
     if not fronts:
-        raise ValueError(f"{data}: no test styles")
+        raise ValueError(f"{data}: no {split} styles")
     bust = Bust.default()
     cfg = ds.manifest["config"]
     rows: list[dict] = []

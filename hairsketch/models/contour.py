@@ -22,8 +22,9 @@ field column ``(h, w)`` covering ``k x k`` image pixels, ``k = S / W``):
   ``(x, y)`` direction (the k x k mean of its pixels, unit), keeping their
   own ``z``: ``(m_x s, m_y s, z)``, ``s = sqrt(1 - z^2)``.
 * **trim** (strands, :func:`trim_to_contour`): a strand is cut before its
-  first vertex that is in front of the bust (or has none behind it) and
-  projects outside the dilated mask.
+  first vertex, or after the first vertex of its first segment whose
+  midpoint, is in front of the bust (or has none behind it) and projects
+  outside the dilated mask.
 
 ``build_from_maps(contour=None)`` builds from the network alone; the eval
 reports both (``hairsketch eval pipeline``).
@@ -71,6 +72,12 @@ def _blocks(image: np.ndarray, w: int) -> np.ndarray:
     return image.reshape(*image.shape[:-2], w, k, w, k).swapaxes(-3, -2)
 
 
+def _near(mask: np.ndarray, margin: int) -> np.ndarray:
+    """(S, S) bool: the mask dilated by ``margin`` pixels."""
+    mask = np.asarray(mask, bool)
+    return binary_dilation(mask, iterations=margin) if margin else mask
+
+
 def _in_front(box: Box, bust_z: np.ndarray) -> np.ndarray:
     """(D, H, W) bool: a cell's centre is nearer the camera than the bust in its column."""
     d = np.arange(box.grid_shape[0], dtype=np.float64)
@@ -99,7 +106,7 @@ def contour_field(
     w = raw.shape[-1]
     mask = np.asarray(mask, bool)
     inside = _blocks(mask, w).any((-2, -1))
-    near = _blocks(binary_dilation(mask, iterations=config.margin) if config.margin else mask, w)
+    near = _blocks(_near(mask, config.margin), w)
     bust_z = np.asarray(bust_z, np.float64)
     front = _in_front(box, bust_z)
     # fill and steer: beside the bust, the front half of the box stands for "in front of it"
@@ -133,7 +140,7 @@ def trim_to_contour(
     if len(strands) == 0:
         return strands
     s = mask.shape[0]
-    near = binary_dilation(np.asarray(mask, bool), iterations=margin) if margin else np.asarray(mask, bool)
+    near = _near(mask, margin)
     bust_z = np.asarray(bust_z, np.float64)
 
     def shows_outside(points: np.ndarray) -> np.ndarray:
