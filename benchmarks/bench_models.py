@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_models.py [--runs 9] [--threads 2]
 
-For S2ONet, O2VNet, V2VNet (and the ablations) at the ``cpu`` (shipped) and
+For S2ONet, O2VNet, V2VNet (and the ablations) at the ``cpu`` and
 ``paper`` presets, with random weights (time does not depend on them), it
 prints the median and minimum of ``--runs`` forward passes after one
 warm-up, as one markdown table. With the shipped weights present it also
@@ -41,8 +41,8 @@ def main() -> None:
         f"{torch.get_num_threads()} threads, batch 1"
     )
     nets = [
-        ("S2ONet", "cpu (shipped)", S2OGenerator(S2OConfig.cpu())),
-        ("S2ONet", "paper", S2OGenerator(S2OConfig.paper())),
+        ("S2ONet", "cpu", S2OGenerator(S2OConfig.cpu())),
+        ("S2ONet", "paper (shipped)", S2OGenerator(S2OConfig.paper())),
         ("O2VNet", "cpu (shipped)", O2VGenerator(O2VConfig.cpu())),
         ("O2VNet", "paper", O2VGenerator(O2VConfig.paper())),
         ("HairGAN-style 2D only", "cpu", O2VGenerator(replace(O2VConfig.cpu(), unet=False))),

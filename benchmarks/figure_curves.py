@@ -15,10 +15,11 @@ from pathlib import Path
 from hairsketch.plot import line_plot
 
 S2O = {
-    "S2ONet": "s2o3-full",
-    "S2ONet, random selection": "s2o3-random",
-    "S2ONet, GAN phase from 2,500": "s2o-full-v2",
-    "S2ONet, paper preset (not shipped)": "s2oP-full",
+    "S2ONet": "s2oP-full",
+    "S2ONet, random selection": "s2oP-random",
+    "cpu (stop 12)": "s2o3-full",
+    "cpu, random (stop 12)": "s2o3-random",
+    "cpu, GAN from 2,500": "s2o-full-v2",
 }
 O2V = {
     "O2VNet": "o2vB-full",
