@@ -22,10 +22,11 @@ S2O = {
     "cpu, GAN from 2,500": "s2o-full-v2",
 }
 O2V = {
-    "O2VNet": "o2vB-full",
-    "paper's raw projection": "o2vB-raw",
-    "without proj. & Lap.": "o2vB-no_proj",
-    "HairGAN-style 2D": "o2vB-2d",
+    "O2VNet": "o2vC-raw",
+    "without proj. & Lap.": "o2vC-no_proj",
+    "HairGAN-style 2D": "o2vC-2d",
+    "O2VNet, half schedule (stop 12)": "o2vB-raw",
+    "without proj., half schedule (stop 12)": "o2vB-no_proj",
     "2D raw proj., GAN from 680 (stop 10)": "o2v-2d-gan",
 }
 

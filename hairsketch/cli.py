@@ -333,7 +333,12 @@ def _configure_train(p):
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's)")
     p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N")
     p.add_argument("--restart", action="store_true", help="ignore an existing checkpoint in --out")
-    p.add_argument("--stop-after", type=int, help="end this call after N steps (the run stays resumable)")
+    p.add_argument(
+        "--stop-after",
+        type=int,
+        help="end this call after N more steps, counted from the step it starts, resumes or branches at "
+        "(the run stays resumable)",
+    )
     p.add_argument(
         "--branch-from",
         metavar="CHECKPOINT.pt",
@@ -477,7 +482,6 @@ _ABLATIONS = {
     "o2v": [
         ("HairGAN-style 2D only", "o2v_2d"),
         ("O2VNet without proj. & Lap.", "o2v_no_proj"),
-        ("O2VNet, paper's raw projection", "o2v_rawproj"),
         ("O2VNet", "o2v_full"),
     ],
 }
