@@ -2,8 +2,8 @@
 
 The paper makes O2VNet's field agree with the input view through its
 projection losses. At this project's training budget the network's field
-covers about three quarters of the drawn hair region and its visible layer
-turns some 20° away from the orientation map (docs/MODELS.md), so the
+matches the drawn hair region at about 0.8 IoU and its visible layer turns
+some 16° away from the orientation map (docs/MODELS.md), so the
 single-view build also applies the input view's mask ``I_M`` and dense map
 ``Lambda`` directly, in that view (camera at +z, arrays ``(D, H, W)``, a
 field column ``(h, w)`` covering ``k x k`` image pixels, ``k = S / W``):
