@@ -86,10 +86,10 @@ def test_hair_round_trip_positions_widths_colors_bit_exact(s):
 
 @settings(max_examples=60, deadline=None)
 @given(strand_sets())
-def test_obj_round_trip_positions_colors_bit_exact(s):
+def test_obj_round_trip_positions_bit_exact_colors_through_srgb(s):
     t = decode_obj(encode_obj(s))
     assert same_geometry(s, t)
-    assert np.array_equal(bits(t.colors), bits(s.colors))
+    np.testing.assert_allclose(t.colors, np.clip(s.colors, 0, 1), atol=2e-6)
     np.testing.assert_array_equal(t.widths, np.full(len(s), DEFAULT_WIDTH, np.float32))
     plain = decode_obj(encode_obj(s, colors=False))
     assert same_geometry(s, plain)
@@ -103,7 +103,9 @@ def test_save_load_by_extension(tmp_path, ext):
     save_strands(path, s)
     t = load_strands(str(path))
     assert same_geometry(s, t)
-    if ext != ".data":
+    if ext.lower() == ".obj":  # through sRGB text
+        np.testing.assert_allclose(t.colors, s.colors, atol=2e-6)
+    elif ext != ".data":
         np.testing.assert_array_equal(t.colors, s.colors)
 
 
@@ -165,9 +167,9 @@ def test_hair_reads_hand_built_file_all_arrays():
 
 def test_hair_defaults_and_lowercase_signature():
     pts = np.arange(18, dtype="<f4")  # 2 strands of 2 default segments
-    s = decode_hair(hair_header(2, 6, 2, dseg=2, thick=0.25, sig=b"hair") + pts.tobytes())
+    s = decode_hair(hair_header(2, 6, 2, dseg=2, thick=0.0025, sig=b"hair") + pts.tobytes())
     np.testing.assert_array_equal(s.counts, [3, 3])
-    np.testing.assert_array_equal(s.widths, [0.25, 0.25])
+    np.testing.assert_array_equal(s.widths, np.float32([0.0025, 0.0025]))
     np.testing.assert_allclose(s.colors, [[0.1, 0.2, 0.3]] * 2)
 
 
@@ -197,12 +199,12 @@ def test_obj_line_by_line_path_agrees_with_vectorized_path():
     second = next(i for i, ln in enumerate(lines) if ln.startswith(b"v ")) + 1  # not a root
     lines[second] = b" ".join(lines[second].split()[:4])  # drop its color: widths now mixed
     t = decode_obj(b"\n".join(lines))
-    assert same_geometry(s, t) and np.array_equal(t.colors, s.colors)
+    assert same_geometry(s, t) and np.array_equal(t.colors, decode_obj(text).colors)
 
 
 def test_obj_mixed_colored_and_plain_vertices():
     s = decode_obj(b"v 0 0 0\nv 1 1 1 0.5 0.5 0.5\nl 1 2\nl 2 1\n")
-    np.testing.assert_allclose(s.colors, [DEFAULT_COLOR, [0.5, 0.5, 0.5]])
+    np.testing.assert_allclose(s.colors, [DEFAULT_COLOR, [0.21404114] * 3])  # sRGB 0.5, linear
     assert decode_obj(b"").n_strands == 0
     assert decode_obj(b"# nothing\n").n_strands == 0
 

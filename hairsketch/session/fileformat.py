@@ -322,19 +322,14 @@ def encode_session(doc: dict, *, source: str = "session", level: int = ZLIB_LEVE
 
 def save_session(path, doc: dict, *, level: int = ZLIB_LEVEL) -> None:
     """Write ``doc`` to ``path`` atomically: a kill mid-save leaves the previous file intact."""
-    from hairsketch.fileio import atomic_write
+    from hairsketch.fileio import OutputFileError, atomic_write
 
     chunks: list = []
     _emit_session(doc, chunks.append, os.fsdecode(path), level)  # every check before the file is touched
     try:
         atomic_write(path, lambda f: [f.write(c) for c in chunks])
-    except FileNotFoundError:
-        folder = os.path.dirname(os.fsdecode(path)) or "."
-        raise SessionFileError(path, f"cannot write: the folder {folder!r} does not exist") from None
-    except IsADirectoryError:
-        raise SessionFileError(path, "cannot write: the path is a folder") from None
-    except OSError as e:
-        raise SessionFileError(path, f"cannot write the file ({e.strerror or e})") from e
+    except OutputFileError as e:
+        raise SessionFileError(path, e.problem) from None
 
 
 # ---------------------------------------------------------------- reading

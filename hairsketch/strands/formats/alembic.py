@@ -41,17 +41,17 @@ check everything it reads.
 from __future__ import annotations
 
 import os
-import tempfile
+import shutil
 
 import numpy as np
 
 from hairsketch.strands.formats.common import (
     StrandFileError,
     StrandFileNotFoundError,
+    check_counts,
     check_writable,
     first_non_finite,
     locate,
-    read_file,
     write_file,
 )
 from hairsketch.strands.strands import Strands
@@ -119,7 +119,7 @@ def write_abc(path, strands: Strands) -> None:
 def read_abc(path) -> Strands:
     """Strands of every ICurves object in an Alembic archive (see the module notes)."""
     abc, geom, imath = _modules(path)
-    check_readable(path)
+    check_readable(path, "Alembic", (b"Ogawa", b"\x89HDF"))
     try:
         archive = abc.IArchive(os.fsdecode(path))
     except RuntimeError as e:
@@ -173,28 +173,43 @@ def check_curves(path, strands: Strands, fmt: str) -> None:
         raise StrandFileError(path, f"cannot write: {strands.n_points} vertices exceed {fmt}'s int32 counts")
 
 
-def check_readable(path) -> None:
-    """Raise the usual :class:`StrandFileError` for a missing or unreadable ``path``, or a folder."""
+def check_readable(path, what: str = "strand", magic: tuple[bytes, ...] | None = None) -> None:
+    """Raise the usual :class:`StrandFileError` for a missing, unreadable or over-budget ``path``,
+    a folder, or (with ``magic``) a file that starts with none of the signatures, reading only its head."""
+    from hairsketch.limits import limit, not_a, over
+
     if not os.path.exists(path):
         raise StrandFileNotFoundError(path)
     if os.path.isdir(path):
         raise StrandFileError(path, "is a folder, not a strand file")
     try:
-        with open(path, "rb"):
-            pass
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            head = f.read(16)
     except OSError as e:
         raise StrandFileError(path, f"cannot read the file ({e.strerror or e})") from e
+    if size > limit("file_bytes"):
+        raise StrandFileError(path, over("file_bytes", size, "the file has"))
+    if magic is not None and not any(head.startswith(m) for m in magic):
+        raise StrandFileError(path, not_a(what, head, magic[0]))
 
 
 def write_via_temp_file(path, suffix: str, write) -> None:
     """Let ``write(tmp_path)`` make the file in a temporary folder, then copy it in atomically."""
-    with tempfile.TemporaryDirectory(prefix="hairsketch-") as folder:
+    from hairsketch.fileio import check_output, temp_folder
+
+    try:
+        check_output(path)  # before the library makes anything
+    except ValueError as e:
+        raise StrandFileError(path, getattr(e, "problem", str(e))) from None
+    with temp_folder() as folder:
         tmp = os.path.join(folder, "strands" + suffix)
         try:
             write(tmp)
         except RuntimeError as e:  # the libraries report their errors as RuntimeError
             raise StrandFileError(path, f"cannot write: {e}") from None
-        write_file(path, read_file(tmp))
+        with open(tmp, "rb") as src:
+            write_file(path, lambda f: shutil.copyfileobj(src, f, 1 << 20))
 
 
 def missing_extra(path, what: str, package: str, extra: str, error: ImportError) -> StrandFileError:
@@ -256,8 +271,9 @@ def _read_curves(path, geom, abc, imath, obj, matrix) -> Strands:
     schema = geom.ICurves(obj, abc.WrapExistingFlag.kWrapExisting).getSchema()
     where = obj.getFullName()
     sample = schema.getValue()
-    points = np.array(sample.getPositions(), dtype=np.float32).reshape(-1, 3)
     counts = np.array(sample.getCurvesNumVertices(), dtype=np.int64).reshape(-1)
+    check_counts(path, counts.size, int(counts.sum()), where)
+    points = np.array(sample.getPositions(), dtype=np.float32).reshape(-1, 3)
     if counts.size and int(counts.min()) < 1:
         k = int(np.argmin(counts))
         raise StrandFileError(path, f"{where}: curve {k} has {counts[k]} vertices")

@@ -18,6 +18,9 @@ __all__ = [
     "first_non_finite",
     "locate",
     "check_writable",
+    "check_counts",
+    "linear_to_srgb",
+    "srgb_to_linear",
 ]
 
 
@@ -58,30 +61,52 @@ def file_name(path) -> str:
 
 
 def read_file(path) -> bytes:
-    """The whole file; a missing or unreadable file raises a :class:`StrandFileError`."""
-    try:
-        with open(path, "rb") as f:
-            return f.read()
-    except FileNotFoundError:
-        raise StrandFileNotFoundError(path) from None
-    except IsADirectoryError:
-        raise StrandFileError(path, "is a folder, not a strand file") from None
-    except OSError as e:
-        raise StrandFileError(path, f"cannot read the file ({e.strerror or e})") from e
+    """The whole file; a missing, unreadable or over-budget file raises a :class:`StrandFileError`."""
+    return read_input(path)
 
 
-def write_file(path, data: bytes) -> None:
-    from hairsketch.fileio import atomic_write
+def write_file(path, data) -> None:
+    """Write ``data`` (bytes, or a function writing to a binary file) atomically (``fileio``)."""
+    from hairsketch.fileio import OutputFileError, atomic_write
 
     try:
         atomic_write(path, data)
-    except FileNotFoundError:
-        folder = os.path.dirname(os.fsdecode(path)) or "."
-        raise StrandFileError(path, f"cannot write: the folder {folder!r} does not exist") from None
-    except IsADirectoryError:
-        raise StrandFileError(path, "cannot write: the path is a folder") from None
-    except OSError as e:
-        raise StrandFileError(path, f"cannot write the file ({e.strerror or e})") from e
+    except OutputFileError as e:
+        raise StrandFileError(path, e.problem) from None
+
+
+def read_input(path) -> bytes:
+    """The whole strand file, refused before reading when over ``HAIRSKETCH_MAX_FILE_BYTES``."""
+    from hairsketch.limits import read_input as read_limited
+
+    return read_limited(path, _error, "strand")
+
+
+def _error(path, problem: str) -> StrandFileError:
+    return StrandFileNotFoundError(path) if problem == "no such file" else StrandFileError(path, problem)
+
+
+def check_counts(path, strands: int, points: int, where: str = "") -> None:
+    """Refuse a strand set over the strand or point budget (``hairsketch.limits``), before allocating."""
+    from hairsketch.limits import limit, over
+
+    at = f"{where}: " if where else ""
+    if strands > limit("strands"):
+        raise StrandFileError(path, at + over("strands", strands, "holds"))
+    if points > limit("points"):
+        raise StrandFileError(path, at + over("points", points, "holds"))
+
+
+def linear_to_srgb(c: np.ndarray) -> np.ndarray:
+    """Linear RGB in [0, 1] (..., 3) to sRGB-encoded values, the IEC 61966-2-1 curve (float32)."""
+    c = np.clip(np.asarray(c, np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055).astype(np.float32)
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    """sRGB-encoded values (..., 3) to linear RGB (float64); the inverse of :func:`linear_to_srgb`."""
+    c = np.asarray(c, np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.0) + 0.055) / 1.055) ** 2.4)
 
 
 def first_non_finite(values: np.ndarray) -> int:

@@ -11,7 +11,10 @@ Layout, all little-endian: a 128-byte header
 then the arrays that the flags name, in flag order: uint16 segments per strand
 (a strand has segments + 1 points), P x 3 float32 points, P float32
 thickness, P float32 transparency, P x 3 float32 colors. A missing segments,
-thickness or color array means every strand uses the header's default.
+thickness or color array means every strand uses the header's default; a
+default thickness outside ``PLAUSIBLE_WIDTH`` (real files hold 1.0, a 0.82 m
+strand) is not used: the strands get ``DEFAULT_WIDTH`` and an
+:class:`~hairsketch.limits.InputWarning` says so.
 
 Reading: a strand's width is the thickness of its first point, its color the
 color of its first point; transparency is ignored. The points array is
@@ -33,6 +36,7 @@ import numpy as np
 
 from hairsketch.strands.formats.common import (
     StrandFileError,
+    check_counts,
     check_writable,
     file_name,
     first_non_finite,
@@ -50,10 +54,15 @@ SEGMENTS, POINTS, THICKNESS, TRANSPARENCY, COLORS = 1, 2, 4, 8, 16
 _ALL_FLAGS = SEGMENTS | POINTS | THICKNESS | TRANSPARENCY | COLORS
 _INFO = b"hairsketch strands"
 _UINT32_MAX = 2**32 - 1
+#: Widths a header's default thickness may give, world units (0.8 um to 8 mm); others fall back.
+PLAUSIBLE_WIDTH = (1e-6, 1e-2)
 
 
 def read_hair(path) -> Strands:
-    """Strands of a cyHair ``.hair`` file, with widths and colors."""
+    """Strands of a cyHair ``.hair`` file, with widths and colors (signature checked first)."""
+    from hairsketch.strands.formats.alembic import check_readable
+
+    check_readable(path, "cyHair", (b"HAIR", b"hair"))
     return decode_hair(read_file(path), path)
 
 
@@ -102,6 +111,7 @@ def decode_hair(buf: bytes, name=None) -> Strands:
         )
     if expected < size:
         raise StrandFileError(name, f"{size - expected} trailing bytes after the arrays the header describes")
+    check_counts(name, s, p)
     if counts is None:  # allocate only now that s * (d + 1) points are known to be in the file
         counts = np.full(s, default_segments + 1, dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(counts)])
@@ -110,6 +120,20 @@ def decode_hair(buf: bytes, name=None) -> Strands:
     _check_finite(name, points, offsets, "coordinate")
     first = offsets[:-1]
     widths = np.float32(thick)
+    if not flags & THICKNESS and np.isfinite(widths) and not PLAUSIBLE_WIDTH[0] <= widths <= PLAUSIBLE_WIDTH[1]:
+        import warnings
+
+        from hairsketch.limits import InputWarning
+
+        warnings.warn(
+            InputWarning(
+                f"{name}: the header's default thickness {thick:g} is not a plausible strand width "
+                f"({PLAUSIBLE_WIDTH[0]:g} to {PLAUSIBLE_WIDTH[1]:g} world units, 1 unit = 0.82 m); "
+                f"using the default width {DEFAULT_WIDTH:g}"
+            ),
+            stacklevel=2,
+        )
+        widths = np.float32(DEFAULT_WIDTH)
     if flags & THICKNESS:
         thickness = np.frombuffer(buf, dtype="<f4", count=p, offset=pos)
         pos += 4 * p

@@ -2,8 +2,9 @@
 
 Reading:
 
-- ``v`` lines have 3 numbers (x y z) or 6 (x y z r g b, colors in [0, 1] as
-  stored, not rescaled); a strand's color is the color of its first vertex,
+- ``v`` lines have 3 numbers (x y z) or 6 (x y z r g b, colors in [0, 1],
+  **sRGB-encoded** as Blender and most OBJ readers take them, turned into
+  linear RGB on reading); a strand's color is the color of its first vertex,
   or the default color when that vertex has none. The colors of other
   vertices are neither read nor checked. Widths are not stored: reading
   gives the default width.
@@ -23,7 +24,8 @@ Reading:
 
 Writing puts every coordinate (and color) as ``%.9g``, which reads back to
 the same float32 bit for bit; each vertex carries its strand's color unless
-``colors=False``.
+``colors=False``, sRGB-encoded (linear colors clipped to [0, 1] first; they
+read back within 1e-6).
 """
 
 from __future__ import annotations
@@ -35,9 +37,12 @@ import numpy as np
 
 from hairsketch.strands.formats.common import (
     StrandFileError,
+    check_counts,
     check_writable,
     file_name,
+    linear_to_srgb,
     read_file,
+    srgb_to_linear,
     write_file,
 )
 from hairsketch.strands.strands import DEFAULT_COLOR, Strands
@@ -69,7 +74,8 @@ def encode_obj(strands: Strands, name=None, *, colors: bool = True) -> bytes:
     counts = strands.counts.tolist()
     offsets = strands.offsets.tolist()
     points = strands.points.astype(np.float64)
-    rgb = [f" {r:.9g} {g:.9g} {b:.9g}\n" for r, g, b in strands.colors.astype(np.float64).tolist()]
+    srgb = linear_to_srgb(strands.colors).astype(np.float64)  # OBJ readers (Blender) take sRGB
+    rgb = [f" {r:.9g} {g:.9g} {b:.9g}\n" for r, g, b in srgb.tolist()]
     for a in range(0, s, _CHUNK):
         b = min(a + _CHUNK, s)
         if colors:
@@ -116,6 +122,7 @@ def decode_obj(data: bytes, name=None) -> Strands:
         if nv:
             raise StrandFileError(name, f"holds {nv} vertices but no 'l' lines: points, not strands")
         return Strands.empty()
+    check_counts(name, nl, nv)
     v_line = np.flatnonzero(is_v)
     l_line = np.flatnonzero(is_l)
     idx, per_line = _indices(text, lines, l_line, name)
@@ -225,12 +232,13 @@ def _vertices(text, lines, v_line, roots, name):
             colors = np.broadcast_to(np.asarray(DEFAULT_COLOR, np.float64), (roots.size, 3))
             if width == 7:
                 colors = _numbers(_ranges(sub, xyz_end[roots], ends[roots]), np.float64)
+                colors = None if colors is None else srgb_to_linear(colors)
             if colors is not None and colors.size == 3 * roots.size:
                 return _checked(xyz.reshape(nv, 3), colors.reshape(-1, 3), v_line, roots, name)
     # slow path: mixed widths or a bad line; line by line, naming the line
     all_lines = text.split(b"\n")
     values = np.zeros((nv, 6))
-    values[:, 3:] = DEFAULT_COLOR
+    values[:, 3:] = np.nan
     for i, li in enumerate(v_line.tolist()):
         line = all_lines[li]
         nums = _numbers(np.frombuffer(line[1:] + b"\n", dtype=np.uint8), np.float64)
@@ -242,7 +250,13 @@ def _vertices(text, lines, v_line, roots, name):
                 f"line {li + 1}: a vertex needs 3 numbers (x y z) or 6 (x y z r g b), found {nums.size}",
             )
         values[i, : nums.size] = nums
-    return _checked(values[:, :3], values[roots, 3:], v_line, roots, name)
+        if nums.size == 6 and not np.isfinite(nums[3:]).all():
+            values[i, 3:] = np.inf  # refused by _checked, not mistaken for "no color"
+    colors = values[roots, 3:]
+    plain = np.isnan(colors).all(axis=1)
+    colors[~plain] = srgb_to_linear(colors[~plain])
+    colors[plain] = DEFAULT_COLOR
+    return _checked(values[:, :3], colors, v_line, roots, name)
 
 
 def _checked(xyz, colors, v_line, roots, name):

@@ -25,6 +25,7 @@ import numpy as np
 
 from hairsketch.strands.formats.common import (
     StrandFileError,
+    check_counts,
     check_writable,
     file_name,
     first_non_finite,
@@ -107,12 +108,14 @@ def _parse(buf: memoryview, name: str) -> tuple[np.ndarray, np.ndarray]:
             name,
             f"claims {s} strands but the {size - 4} bytes after the count hold at most {(size - 4) // 4}",
         )
+    check_counts(name, s, 0)
     if s == 0:
         if size > 4:
             raise StrandFileError(name, f"{size - 4} trailing bytes after a strand count of 0")
         return np.zeros(0, np.int64), np.zeros((0, 3), np.float32)
     # Common case, vectorized: every strand has the first strand's vertex count.
     n0 = _COUNT.unpack_from(buf, 4)[0]
+    check_counts(name, s, (size - 4 - 4 * s) // 12)  # the most points the bytes can hold
     if n0 >= 0 and size == 4 + s * (4 + 12 * n0):
         words = np.frombuffer(buf, dtype="<i4", offset=4).reshape(s, 1 + 3 * n0)
         if (words[:, 0] == n0).all():

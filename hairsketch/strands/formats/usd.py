@@ -48,7 +48,7 @@ from hairsketch.strands.formats.alembic import (
     per_strand,
     write_via_temp_file,
 )
-from hairsketch.strands.formats.common import StrandFileError, first_non_finite, locate
+from hairsketch.strands.formats.common import StrandFileError, check_counts, first_non_finite, locate
 from hairsketch.strands.strands import Strands
 
 __all__ = ["read_usd", "write_usd", "METERS_PER_UNIT", "USD_PACKAGE"]
@@ -100,7 +100,7 @@ def write_usd(path, strands: Strands) -> None:
 def read_usd(path) -> Strands:
     """Strands of every BasisCurves prim of a USD stage (see the module notes)."""
     Sdf, Usd, UsdGeom, Vt = _modules(path)
-    check_readable(path)
+    check_readable(path, "USD", (b"PXR-USDC", b"#usda"))
     name = os.fsdecode(path)
     try:
         if Sdf.Layer.Find(name) is None:
@@ -139,8 +139,9 @@ def _modules(path):
 
 def _read_curves(path, curves, xforms, time) -> Strands:
     where = str(curves.GetPath())
-    points = np.array(curves.GetPointsAttr().Get(time) or [], dtype=np.float32).reshape(-1, 3)
     counts = np.array(curves.GetCurveVertexCountsAttr().Get(time) or [], dtype=np.int64).reshape(-1)
+    check_counts(path, counts.size, int(counts.sum()), where)
+    points = np.array(curves.GetPointsAttr().Get(time) or [], dtype=np.float32).reshape(-1, 3)
     if counts.size and int(counts.min()) < 1:
         k = int(np.argmin(counts))
         raise StrandFileError(path, f"{where}: curve {k} has {counts[k]} vertices")
