@@ -24,6 +24,8 @@ from collections.abc import Callable
 import msgpack
 import numpy as np
 
+from hairsketch.limits import LIMITS, limit, over
+
 __all__ = [
     "FORMAT",
     "VERSION",
@@ -335,17 +337,23 @@ def save_session(path, doc: dict, *, level: int = ZLIB_LEVEL) -> None:
 # ---------------------------------------------------------------- reading
 
 
-def read_bytes(path, what: str) -> bytes:
-    """The whole file; a missing file, a folder or an unreadable file is a :class:`SessionFileError`."""
+def read_bytes(path, what: str, magic: bytes | None = None) -> bytes:
+    """The whole file, size and (with ``magic``) signature checked before the rest is read; a
+    missing file, a folder, an unreadable or over-budget file is a :class:`SessionFileError`."""
+    from hairsketch.limits import read_input
+
+    def error(p, problem):
+        return SessionFileNotFoundError(p) if problem == "no such file" else SessionFileError(p, problem)
+
+    if magic is None:
+        return read_input(path, error, what)
     try:
-        with open(path, "rb") as f:
-            return f.read()
-    except FileNotFoundError:
-        raise SessionFileNotFoundError(path) from None
-    except IsADirectoryError:
-        raise SessionFileError(path, f"is a folder, not a {what} file") from None
-    except OSError as e:
-        raise SessionFileError(path, f"cannot read the file ({e.strerror or e})") from e
+        return read_input(path, error, what, magic=magic)
+    except SessionFileError as e:
+        if "signature" not in e.problem:
+            raise
+    with open(path, "rb") as f:  # only the head: the decoder says what the file is instead
+        return f.read(len(magic))
 
 
 def _inflate(data: memoryview, n: int, name: str) -> bytes:
@@ -387,6 +395,9 @@ def _read_array(p: bytes, name: str, budget: list[int]) -> np.ndarray:
     if nbytes > MAX_ARRAY_BYTES:
         what = f"array of shape {list(shape)} {dtype.name}"
         raise SessionFileError(name, f"{what} is {nbytes} bytes, over the limit of {MAX_ARRAY_BYTES}")
+    if nbytes > limit("array_bytes"):
+        what = f"an array of shape {list(shape)} {dtype.name} has"
+        raise SessionFileError(name, over("array_bytes", nbytes, what))
     budget[0] -= nbytes
     if budget[0] < 0:
         raise SessionFileError(name, f"the arrays hold over {MAX_TOTAL_BYTES} bytes in all (the limit)")
@@ -421,16 +432,27 @@ def unpack_all(data: memoryview, name: str, parts: tuple[str, ...]) -> list:
         return _read_array(payload, name, budget)
 
     n = len(data)
+    cap = limit("objects")
+    count = [0]
+
+    def counted(x):  # each container, when built: its items count towards the objects limit
+        count[0] += len(x) + 1
+        if count[0] > cap:
+            raise SessionFileError(name, over("objects", count[0], "the data holds more than"))
+        return x
+
     u = msgpack.Unpacker(
         raw=False,
         strict_map_key=True,
         ext_hook=hook,
+        list_hook=counted,
+        object_hook=counted,
         max_buffer_size=max(n, 1),
         max_str_len=min(n, MAX_ARRAY_BYTES),
         max_bin_len=min(n, MAX_ARRAY_BYTES),
         max_ext_len=min(n, MAX_ARRAY_BYTES + 8 + 8 * MAX_NDIM),
-        max_array_len=n,
-        max_map_len=n // 2,
+        max_array_len=min(n, cap),
+        max_map_len=min(n // 2, cap),
     )
     u.feed(data)
     out = []
@@ -444,8 +466,14 @@ def unpack_all(data: memoryview, name: str, parts: tuple[str, ...]) -> list:
         except msgpack.StackError:
             raise SessionFileError(name, f"the {part} is nested too deeply") from None
         except (ValueError, TypeError, msgpack.UnpackException) as e:
-            how = "truncated or damaged" if "exceeds max_" in str(e) else "damaged"
-            raise SessionFileError(name, f"the {part} is {how} ({e})") from None
+            text = str(e)
+            if "exceeds max_array_len" in text or "exceeds max_map_len" in text:
+                if len(data) // 2 > cap:  # the container is larger than the objects limit allows
+                    raise SessionFileError(name, f"the {part} holds a list or map over the limit of {cap:,} "
+                                           f"items (raise it with {LIMITS['objects'].env})") from None
+            how = "truncated or damaged" if "exceeds max_" in text else "damaged"
+            detail = f" ({text})" if text.strip() else f" ({type(e).__name__})"
+            raise SessionFileError(name, f"the {part} is {how}{detail}") from None
     if u.tell() != n:
         raise SessionFileError(name, f"{n - u.tell()} bytes of trailing data after the {parts[-1]}")
     return out
@@ -462,7 +490,11 @@ def decode_session(data: bytes, source: str = "session") -> dict:
             raise SessionFileError(name, "truncated: the file ends inside the signature")
         if bytes(view[:8]) == b"HAIRJRNL":
             raise SessionFileError(name, "is a hairsketch journal, not a session file (use recover_journal)")
-        raise SessionFileError(name, f"not a hairsketch session file (it does not start with {MAGIC!r})")
+        from hairsketch.limits import sniff
+
+        found = sniff(bytes(view[:8]))
+        why = f"it is {found}" if found else f"it does not start with {MAGIC!r}"
+        raise SessionFileError(name, f"not a hairsketch session file ({why})")
     header, body = unpack_all(view[8:], name, ("header", "body"))
     version = _check_header(header, name)
     for v in range(version, VERSION):
@@ -528,7 +560,7 @@ def _check_body(body, name: str, *, verify: bool) -> dict:
 
 def load_session(path) -> dict:
     """The document in the ``.hairsession`` file at ``path``."""
-    return decode_session(read_bytes(path, "session"), os.fsdecode(path))
+    return decode_session(read_bytes(path, "session", MAGIC), os.fsdecode(path))
 
 
 def __getattr__(name: str):

@@ -77,6 +77,11 @@ def strands_outputs(strands: Strands) -> dict:
 
 
 def strands_from(outputs: dict) -> Strands:
+    from hairsketch.session.checks import check_strand_outputs
+
+    if not isinstance(outputs, dict):
+        raise OperationError(f"the recorded outputs must be a mapping, got {type(outputs).__name__}")
+    check_strand_outputs(outputs)
     try:
         return Strands(outputs["points"], outputs["offsets"], outputs["colors"], outputs["widths"])
     except (KeyError, ValueError, TypeError) as e:
@@ -112,6 +117,14 @@ def _clear_apply(state: State, params: dict, outputs: dict) -> State:
 
 
 # -- build ---------------------------------------------------------------------------
+def _check_growth_params(kind: str, params) -> None:
+    from hairsketch.session.checks import check_params
+
+    if not isinstance(params, dict):
+        raise OperationError(f"{kind}: params must be a mapping, got {type(params).__name__}")
+    check_params(kind, params, kind)
+
+
 def _build_compute(state: State, params: dict, progress=None) -> dict:
     from hairsketch.models.contour import ContourConfig
     from hairsketch.pipeline import build_single_view
@@ -120,6 +133,7 @@ def _build_compute(state: State, params: dict, progress=None) -> dict:
     sketch = state.sketch
     if sketch is None:
         raise OperationError("build: there is no sketch in this view; draw the hair contour first")
+    _check_growth_params("build", params)
     growth = GrowthConfig(n_roots=int(params.get("roots", 10000)), seed=int(params.get("seed", 0)))
     res = build_single_view(
         sketch,
@@ -139,6 +153,8 @@ def _build_compute(state: State, params: dict, progress=None) -> dict:
 
 
 def _build_apply(state: State, params: dict, outputs: dict) -> State:
+    if not isinstance(outputs, dict):
+        raise OperationError(f"build: the recorded outputs must be a mapping, got {type(outputs).__name__}")
     try:
         return replace(
             state,
@@ -166,6 +182,7 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
     sketch = state.sketch
     if sketch is None:
         raise OperationError("edit: there is no sketch in this view; sketch the change first")
+    _check_growth_params("edit", params)
     growth = GrowthConfig(n_roots=int(params.get("roots", 10000)), seed=int(params.get("seed", 0)))
     res = update_view(
         state.strands,

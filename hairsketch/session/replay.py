@@ -7,12 +7,21 @@ compared with the stored one:
 
 * arrays (maps, fields): the largest absolute difference, within
   ``Tolerances.array``;
-* strands: the strand count, within ``Tolerances.count`` (relative), and
-  the mean distance between matching vertices (strand by strand when the
-  counts agree, else matched by nearest root; resampled to 16 vertices),
-  within ``Tolerances.points``
-  (world units; 0.1 cell by default);
+* strands: the strand count, within ``Tolerances.count`` (relative); the
+  strands matched (strand by strand when the counts agree, else each strand
+  of the smaller set with its nearest by root and first segment, so the
+  strands one side lacks stay unmatched: a count within the tolerance passes);
+  the mean distance between matching vertices (resampled to 16), averaged
+  over the matched strands within ``Tolerances.points`` (0.1 cell) and at
+  its largest within ``Tolerances.max_points`` (2 cells), so one moved
+  strand shows; the largest color difference (``Tolerances.colors``) and
+  relative width difference (``Tolerances.widths``) of matched strands;
+* an output recorded but not recomputed, or the reverse (deleted strands
+  too): a failure;
 * anything else: exact equality (timings are never compared).
+
+Before an operation is recomputed, its kind, params and outputs are checked
+(``checks.py``): a crafted file meets an :class:`OperationError`.
 
 The report names each operation and every figure that moved.
 """
@@ -26,7 +35,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from hairsketch.core.frame import FULL
-from hairsketch.session.operations import KINDS, State, strands_from
+from hairsketch.session.checks import check_op
+from hairsketch.session.operations import KINDS, OperationError, State, strands_from
 
 __all__ = ["Figure", "OpReport", "Tolerances", "compare_outputs", "replay", "strand_distance"]
 
@@ -42,6 +52,12 @@ class Tolerances:
     """Relative difference of the strand count."""
     points: float = 0.1 * FULL.cell
     """Mean vertex distance of matched strands, world units."""
+    max_points: float = 2.0 * FULL.cell
+    """Largest mean vertex distance of any one matched strand, world units."""
+    colors: float = 1e-3
+    """Largest absolute difference of a matched strand's color (linear RGB)."""
+    widths: float = 1e-3
+    """Largest relative difference of a matched strand's width."""
 
 
 @dataclass(frozen=True)
@@ -73,30 +89,87 @@ class OpReport:
         return f"{self.index:>3} {self.kind:<8} {'ok  ' if self.ok else 'FAIL'} {self.seconds:6.2f} s  {figs}"
 
 
+def match_strands(a, b, n: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """Indices ``(ia, ib)`` pairing strands of ``a`` and ``b``, each strand used at most once.
+
+    Strand i with strand i when the counts agree (growth is ordered); else each
+    strand of the smaller set with the nearest strand of the larger one by
+    root *and* first segment (roots are shared by the strands of one scalp
+    point, their first segments tell them apart), so the strands that one
+    side lacks stay unmatched.
+    """
+    if len(a) == len(b):
+        i = np.arange(len(a))
+        return i, i
+    small, large = (a, b) if len(a) < len(b) else (b, a)
+    ks, kl = _root_keys(small, n), _root_keys(large, n)
+    _, j = cKDTree(kl).query(ks)
+    j = np.asarray(j, np.int64)
+    i = np.arange(len(small))
+    keep = np.unique(j, return_index=True)[1]  # the first claim of each strand of the larger set
+    i, j = i[keep], j[keep]
+    return (i, j) if len(a) < len(b) else (j, i)
+
+
+def _root_keys(s, n: int) -> np.ndarray:
+    """(S, 6): the root and the second of ``n`` resampled vertices (the start of the first segment)."""
+    r = s.resampled(n).points.reshape(-1, n, 3)
+    return np.concatenate([r[:, 0], r[:, 1]], axis=1)
+
+
+def strand_distances(a, b, n: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per matched pair (:func:`match_strands`): the mean distance of the ``n`` resampled vertices,
+    and the pairs ``(ia, ib)``."""
+    if len(a) == 0 or len(b) == 0:
+        return np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    ia, ib = match_strands(a, b, n)
+    pa = a.resampled(n).points.reshape(-1, n, 3)[ia]
+    pb = b.resampled(n).points.reshape(-1, n, 3)[ib]
+    return np.linalg.norm(pa - pb, axis=2).mean(axis=1), ia, ib
+
+
 def strand_distance(a, b, n: int = 16) -> float:
-    """Mean distance of matching vertices after resampling to ``n``: strand i with
-    strand i when the counts agree (growth is ordered), else by nearest root (a to b)."""
+    """Mean distance of matching vertices after resampling to ``n`` (see :func:`match_strands`)."""
     if len(a) == 0 or len(b) == 0:
         return 0.0 if len(a) == len(b) else float("inf")
-    ra, rb = a.resampled(n), b.resampled(n)
-    if len(a) == len(b):
-        j = np.arange(len(b))
-    else:
-        _, j = cKDTree(rb.roots).query(ra.roots)
-    pa = ra.points.reshape(-1, n, 3)
-    pb = rb.points.reshape(-1, n, 3)[j]
-    return float(np.linalg.norm(pa - pb, axis=2).mean())
+    d, _, _ = strand_distances(a, b, n)
+    return float(d.mean())
+
+
+def _strand_figures(stored: dict, new: dict, tol: Tolerances) -> list[Figure]:
+    present = [k in stored for k in _STRAND_KEYS], [k in new for k in _STRAND_KEYS]
+    if not any(present[0]) and not any(present[1]):
+        return []
+    if not all(present[0]) or not all(present[1]):
+        side = "recorded" if not all(present[0]) else "recomputed"
+        return [Figure(f"{side} strands missing", float("inf"), 0.0)]
+    a, b = strands_from(stored), strands_from(new)
+    figs = [Figure("strand count", abs(len(a) - len(b)) / max(len(a), 1), tol.count)]
+    if len(a) == 0 or len(b) == 0:
+        if len(a) != len(b):
+            figs.append(Figure("strand distance", float("inf"), tol.points))
+        return figs
+    d, ia, ib = strand_distances(a, b)
+    figs.append(Figure("strand distance", float(d.mean()), tol.points))
+    figs.append(Figure("strand max distance", float(d.max()), tol.max_points))
+    dc = np.abs(a.colors[ia].astype(np.float64) - b.colors[ib].astype(np.float64))
+    figs.append(Figure("color max error", float(dc.max()), tol.colors))
+    wa, wb = a.widths[ia].astype(np.float64), b.widths[ib].astype(np.float64)
+    dw = np.abs(wa - wb) / np.maximum(np.abs(wa), 1e-12)
+    figs.append(Figure("width max error", float(dw.max()), tol.widths))
+    return figs
 
 
 def compare_outputs(stored: dict, new: dict, tol: Tolerances = Tolerances()) -> list[Figure]:
     """The figures of one operation (see the module doc)."""
-    figs: list[Figure] = []
-    if all(k in stored for k in _STRAND_KEYS):
-        a, b = strands_from(stored), strands_from(new)
-        figs.append(Figure("strand count", abs(len(a) - len(b)) / max(len(a), 1), tol.count))
-        figs.append(Figure("strand distance", strand_distance(a, b), tol.points))
+    figs = _strand_figures(stored, new, tol)
     for k in sorted(set(stored) | set(new)):
         if k in _STRAND_KEYS or k in _IGNORED:
+            continue
+        if k not in stored or k not in new:
+            figs.append(
+                Figure(f"{k} {'recorded' if k not in stored else 'recomputed'} missing", float("inf"), 0)
+            )
             continue
         x, y = stored.get(k), new.get(k)
         if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
@@ -124,12 +197,16 @@ def replay(
     at_cursor = state
     reports, ops = [], []
     for i, op in enumerate(doc["operations"]):
+        check_op(op, f"operation {i}")
         kind = KINDS[op["kind"]]
         t0 = time.perf_counter()
         outputs = kind.compute(state, op["params"])
         rep = OpReport(i, op["kind"], seconds=time.perf_counter() - t0)
         if check:
-            rep.figures = compare_outputs(op["outputs"], outputs, tolerances)
+            try:
+                rep.figures = compare_outputs(op["outputs"], outputs, tolerances)
+            except OperationError as e:
+                raise OperationError(f"operation {i} ({op['kind']}): the recorded outputs: {e}") from None
         state = kind.apply(state, op["params"], outputs)
         ops.append({"kind": op["kind"], "params": op["params"], "outputs": outputs})
         reports.append(rep)

@@ -104,15 +104,21 @@ class Session:
         cls, doc: dict, journal: str | os.PathLike | None = None, overwrite: bool = False
     ) -> Session:
         """Fold a document's operations (no recomputation)."""
+        from hairsketch.session.checks import check_op
+
         s = cls(doc.get("meta"))
         for i, op in enumerate(doc["operations"]):
-            kind = KINDS.get(op["kind"])
-            if kind is None:
-                raise OperationError(f"operation {i}: unknown kind {op['kind']!r}")
             try:
-                s._states.append(kind.apply(s._states[-1], op["params"], op["outputs"]))
-            except (OperationError, ValueError) as e:
-                raise OperationError(f"operation {i} ({op['kind']}): {e}") from None
+                check_op(op, f"operation {i}")
+                s._states.append(KINDS[op["kind"]].apply(s._states[-1], op["params"], op["outputs"]))
+            except OperationError as e:
+                raise (
+                    e
+                    if str(e).startswith(f"operation {i}")
+                    else OperationError(f"operation {i} ({op['kind']}): {e}")
+                ) from None
+            except (ValueError, TypeError, KeyError, AttributeError, IndexError) as e:
+                raise OperationError(f"operation {i} ({op['kind']}): {type(e).__name__}: {e}") from None
             s.operations.append(op)
         s.cursor = int(doc["cursor"])
         if journal is not None:
@@ -128,16 +134,24 @@ class Session:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Session:
-        from hairsketch.session.fileformat import load_session
+        from hairsketch.session.fileformat import SessionFileError, load_session
 
-        return cls.from_doc(load_session(path))
+        doc = load_session(path)
+        try:
+            return cls.from_doc(doc)
+        except OperationError as e:
+            raise SessionFileError(path, str(e)) from None
 
     @classmethod
     def recover(cls, journal: str | os.PathLike) -> Session:
         """The session rebuilt from an autosave journal left by a crash."""
-        from hairsketch.session.fileformat import recover_journal
+        from hairsketch.session.fileformat import SessionFileError, recover_journal
 
-        return cls.from_doc(recover_journal(journal))
+        doc = recover_journal(journal)
+        try:
+            return cls.from_doc(doc)
+        except OperationError as e:
+            raise SessionFileError(journal, str(e)) from None
 
     def close(self) -> None:
         if self._journal is not None:
