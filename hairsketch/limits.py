@@ -14,7 +14,6 @@ points per strand set          ``HAIRSKETCH_MAX_POINTS``       10,000,000
 strands per strand set         ``HAIRSKETCH_MAX_STRANDS``      1,000,000
 bytes of one input file        ``HAIRSKETCH_MAX_FILE_BYTES``   2 GiB (session: body)
 bytes of a sketch.json         ``HAIRSKETCH_MAX_SKETCH_BYTES`` 32 MiB
-drawing samples of a sketch    ``HAIRSKETCH_MAX_SKETCH_SAMPLES`` 20,000,000
 bytes of one decoded array     ``HAIRSKETCH_MAX_ARRAY_BYTES``  256 MiB
 msgpack objects of a session   ``HAIRSKETCH_MAX_OBJECTS``      4,000,000
 growth roots                   ``HAIRSKETCH_MAX_ROOTS``        1,000,000
@@ -50,7 +49,6 @@ LIMITS: dict[str, Limit] = {
         Limit("strands", "HAIRSKETCH_MAX_STRANDS", 1_000_000, "strands"),
         Limit("file_bytes", "HAIRSKETCH_MAX_FILE_BYTES", 2 * 2**30, "bytes"),
         Limit("sketch_bytes", "HAIRSKETCH_MAX_SKETCH_BYTES", 32 * 2**20, "bytes"),
-        Limit("sketch_samples", "HAIRSKETCH_MAX_SKETCH_SAMPLES", 20_000_000, "stroke samples"),
         Limit("array_bytes", "HAIRSKETCH_MAX_ARRAY_BYTES", 256 * 2**20, "bytes"),
         Limit("objects", "HAIRSKETCH_MAX_OBJECTS", 4_000_000, "msgpack objects"),
         Limit("roots", "HAIRSKETCH_MAX_ROOTS", 1_000_000, "roots"),

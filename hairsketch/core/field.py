@@ -68,7 +68,25 @@ OCCUPIED = 0.5
 
 
 class FieldFileError(ValueError):
-    """A field file that cannot be read: missing, malformed, or holding a bad array."""
+    """A field file that cannot be read: missing, malformed, over budget, or holding a bad array.
+
+    ``FieldFileError(path, problem)``: ``str(err)`` is ``"{path}: {problem}"``, both attributes;
+    ``FieldFileError(message)`` (older form) keeps the message whole.
+    """
+
+    def __init__(self, path, problem: str | None = None):
+        if problem is None:
+            self.path, self.problem = None, str(path)
+            super().__init__(self.problem)
+        else:
+            self.path, self.problem = str(path), problem
+            super().__init__(f"{self.path}: {problem}")
+
+    def __str__(self) -> str:
+        return self.problem if self.path is None else f"{self.path}: {self.problem}"
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.problem) if self.path is not None else (self.problem,))
 
 
 # -- trilinear sampling ----------------------------------------------------
@@ -238,17 +256,15 @@ class OrientationField:
     @classmethod
     def load(cls, path) -> OrientationField:
         """Read a field written by :meth:`save`; a bad file raises :class:`FieldFileError`."""
+        from hairsketch.safe_npz import read_npz
+
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-        except FileNotFoundError:
-            raise FieldFileError(f"{path}: no such file") from None
-        except (OSError, ValueError, EOFError, TypeError, AttributeError, zipfile.BadZipFile) as exc:
-            raise FieldFileError(f"{path}: not a hairsketch field .npz file ({exc})") from None
-        missing = {"format", "version", "data"} - set(arrays)
-        if missing:
-            raise FieldFileError(f"{path}: not a hairsketch field file, missing {sorted(missing)}")
+            arrays = read_npz(path, ("format", "version", "data"), FieldFileError, "hairsketch field")
+        except FieldFileError as e:
+            if "no array" in e.problem:
+                raise FieldFileError(path, f"not a hairsketch field file, missing {e.problem}") from None
+            raise
         if arrays["format"].shape != () or str(arrays["format"]) != FORMAT:
             raise FieldFileError(f"{path}: format is {arrays['format']!r}, expected {FORMAT!r}")
         version = arrays["version"]
@@ -278,18 +294,40 @@ class OrientationField:
         """Read a Hair-GAN / NeuralHDHair .mat field (variable ``Ori``, H x W x 3D)."""
         import scipy.io
 
+        from hairsketch.limits import limit, not_a, over
+
         path = Path(path)
+        if path.is_dir():
+            raise FieldFileError(path, "is a folder, not a .mat field file")
         if not path.is_file():
-            raise FieldFileError(f"{path}: no such file")
+            raise FieldFileError(path, "no such file")
+        if path.stat().st_size > limit("file_bytes"):
+            raise FieldFileError(path, over("file_bytes", path.stat().st_size, "the file has"))
+        with open(path, "rb") as f:
+            head = f.read(8)
+        if not head.startswith(b"MATLAB") and (found := not_a(".mat field", head)) and "it is" in found:
+            raise FieldFileError(path, found)
+        shapes = {(H, W, 3 * D): (D, H, W) for D, H, W in (FULL.grid_shape, HALF.grid_shape)}
+        try:  # the headers only, so a wrong shape is refused before anything inflates
+            listing = {name: (tuple(shape), cls) for name, shape, cls in scipy.io.whosmat(str(path))}
+        except Exception as exc:  # scipy raises many kinds for a bad file
+            raise FieldFileError(f"{path}: not a readable MATLAB .mat file ({exc})") from None
+        if "Ori" not in listing:
+            raise FieldFileError(f"{path}: no variable 'Ori' (found {sorted(listing)})")
+        if listing["Ori"][0] not in shapes:
+            raise FieldFileError(
+                f"{path}: Ori must be 128 x 128 x 288 (H x W x 3*96) or 64 x 64 x 144, got "
+                f"{' x '.join(map(str, listing['Ori'][0]))}"
+            )
         try:
-            contents = scipy.io.loadmat(str(path), verify_compressed_data_integrity=False)
+            contents = scipy.io.loadmat(
+                str(path), variable_names=["Ori"], verify_compressed_data_integrity=False
+            )
         except Exception as exc:  # scipy raises many kinds for a bad file
             raise FieldFileError(f"{path}: not a readable MATLAB .mat file ({exc})") from None
         if "Ori" not in contents:
-            found = sorted(k for k in contents if not k.startswith("__"))
-            raise FieldFileError(f"{path}: no variable 'Ori' (found {found})")
+            raise FieldFileError(f"{path}: no variable 'Ori' (found {sorted(listing)})")
         ori = np.asarray(contents["Ori"])
-        shapes = {(H, W, 3 * D): (D, H, W) for D, H, W in (FULL.grid_shape, HALF.grid_shape)}
         if ori.shape not in shapes:
             raise FieldFileError(
                 f"{path}: Ori must be 128 x 128 x 288 (H x W x 3*96) or 64 x 64 x 144, got "

@@ -56,7 +56,14 @@ _KEYS = {"format", "version", "image_size", "view", "mask", "strokes"}
 
 
 class SketchError(ValueError):
-    """A sketch (file, JSON text or arrays) is malformed; the message says where and how."""
+    """A sketch (file, JSON text or arrays) is malformed; the message says where and how.
+
+    ``path``: the sketch file, when the sketch came from one (else None).
+    """
+
+    def __init__(self, message: str, path=None):
+        super().__init__(message)
+        self.path = None if path is None else str(path)
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,16 +99,30 @@ class Sketch:
     @classmethod
     def load(cls, path: str | os.PathLike) -> Sketch:
         """Read a sketch.json file; raises :class:`SketchError` naming the file and problem."""
+        from hairsketch.limits import read_input
+
         path = Path(path)
-        try:
-            raw = path.read_bytes()
-        except OSError as e:
-            raise SketchError(f"{path}: cannot read the sketch file ({e.strerror or e})") from None
+
+        def error(p, problem):
+            if problem == "no such file":
+                problem = "cannot read the sketch file (no such file)"
+            return SketchError(f"{p}: {problem}", path=p)
+
+        raw = read_input(path, error, "sketch", key="sketch_bytes")
+        from hairsketch.limits import sniff
+
+        found = sniff(raw[:16])
+        if found or b"\0" in raw[:4096]:
+            raise error(path, f"not a sketch file (not JSON text: it is {found or 'binary data'})")
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError:
-            raise SketchError(f"{path}: not a sketch file (not UTF-8 text)") from None
-        return cls.from_json(text, source=str(path))
+            raise SketchError(f"{path}: not a sketch file (not UTF-8 text)", path=path) from None
+        try:
+            return cls.from_json(text, source=str(path))
+        except SketchError as e:
+            e.path = str(path)
+            raise
 
     def save(self, path: str | os.PathLike) -> None:
         """Write sketch.json atomically (a temporary file in the same folder, then ``os.replace``)."""
@@ -228,13 +249,17 @@ def fill_polygons(polygons, shape: tuple[int, int]) -> np.ndarray:
         n = np.maximum(r1 - r0, 0)
         if n.sum() == 0:
             continue
-        e = np.repeat(np.arange(len(p)), n)
-        row = r0[e] + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
-        yc = row + 0.5
-        t = (yc - a[e, 1]) / (b[e, 1] - a[e, 1])  # rows only exist where the edge is not horizontal
-        xi = a[e, 0] + t * (b[e, 0] - a[e, 0])
-        left = np.clip(np.ceil(xi - 0.5), 0, W).astype(np.int64)  # centres strictly left of xi
-        hist = np.bincount(row * (W + 1) + left, minlength=H * (W + 1)).reshape(H, W + 1)
+        hist = np.zeros(H * (W + 1), dtype=np.int64)
+        for lo, hi in _batches(n):  # bounded temporaries whatever the polygon's size
+            ne = n[lo:hi]
+            e = lo + np.repeat(np.arange(hi - lo), ne)
+            row = r0[e] + (np.arange(ne.sum()) - np.repeat(np.cumsum(ne) - ne, ne))
+            yc = row + 0.5
+            t = (yc - a[e, 1]) / (b[e, 1] - a[e, 1])  # rows only exist where the edge is not horizontal
+            xi = a[e, 0] + t * (b[e, 0] - a[e, 0])
+            left = np.clip(np.ceil(xi - 0.5), 0, W).astype(np.int64)  # centres strictly left of xi
+            hist += np.bincount(row * (W + 1) + left, minlength=H * (W + 1))
+        hist = hist.reshape(H, W + 1)
         right_of = np.cumsum(hist[:, ::-1], axis=1)[:, ::-1]  # crossings at index >= j
         out |= (right_of[:, 1:] & 1).astype(bool)
     return out
@@ -269,20 +294,34 @@ def draw_strokes(strokes, shape: tuple[int, int]) -> np.ndarray:
     if len(seg) == 0:
         return out
     k = np.maximum(np.ceil((t1 - t0) * length / STROKE_STEP).astype(np.int64), 1) + 1
-    i = np.repeat(np.arange(len(seg)), k)
-    j = np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)
-    t = t0[i] + (t1 - t0)[i] * (j / (k - 1)[i])
-    q = seg[i, 0] + t[:, None] * d[i]
-    c = np.floor(q[:, 0]).astype(np.int64)
-    r = np.floor(q[:, 1]).astype(np.int64)
-    ok = (c >= 0) & (c < W) & (r >= 0) & (r < H)
-    lin, src = (r * W + c)[ok], i[ok]
-    _, first_rev = np.unique(lin[::-1], return_index=True)
-    last = len(lin) - 1 - first_rev  # the last sample on each pixel
     tang = pixel_to_world_dirs(d / length[:, None])
-    out[0].reshape(-1)[lin[last]] = tang[src[last], 0]
-    out[1].reshape(-1)[lin[last]] = tang[src[last], 1]
+    for lo, hi in _batches(k):  # in drawing order, so a later batch wins as a later sample does
+        kb = k[lo:hi]
+        i = lo + np.repeat(np.arange(hi - lo), kb)
+        j = np.arange(kb.sum()) - np.repeat(np.cumsum(kb) - kb, kb)
+        t = t0[i] + (t1 - t0)[i] * (j / (k - 1)[i])
+        q = seg[i, 0] + t[:, None] * d[i]
+        c = np.floor(q[:, 0]).astype(np.int64)
+        r = np.floor(q[:, 1]).astype(np.int64)
+        ok = (c >= 0) & (c < W) & (r >= 0) & (r < H)
+        lin, src = (r * W + c)[ok], i[ok]
+        _, first_rev = np.unique(lin[::-1], return_index=True)
+        last = len(lin) - 1 - first_rev  # the last sample on each pixel
+        out[0].reshape(-1)[lin[last]] = tang[src[last], 0]
+        out[1].reshape(-1)[lin[last]] = tang[src[last], 1]
     return out
+
+
+def _batches(counts: np.ndarray, budget: int = 1 << 18):
+    """Consecutive ranges ``[lo, hi)`` of ``counts`` (K,) each summing to about ``budget`` or less
+    (a single larger count makes its own range): bounded temporaries for the kernels."""
+    ends = np.cumsum(counts)
+    lo = 0
+    while lo < len(counts):
+        base = ends[lo - 1] if lo else 0
+        hi = max(int(np.searchsorted(ends, base + budget, side="right")), lo + 1)
+        yield lo, hi
+        lo = hi
 
 
 def mask_to_polygons(mask: np.ndarray) -> tuple[np.ndarray, ...]:

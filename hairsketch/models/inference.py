@@ -62,15 +62,31 @@ def weights_info(name_or_path: str | os.PathLike) -> dict:
             "(see docs/MODELS.md)"
         )
     try:
+        if side.stat().st_size > 1 << 20:
+            raise ValueError("over 1 MiB, not a sidecar")
         info = json.loads(side.read_text())
         cfg = info["train_config"]
         cfg["network"], cfg["preset"], cfg["variant"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise WeightsError(f"{side}: missing or unreadable weights sidecar ({exc})") from None
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
+        raise WeightsError(
+            f"{side}: missing or unreadable weights sidecar ({exc or type(exc).__name__})"
+        ) from None
+    for key, allowed in (("network", NETWORKS), ("preset", PRESETS), ("variant", None)):
+        v = cfg[key]
+        if not isinstance(v, str) or (allowed is not None and v not in allowed):
+            known = f" (known: {', '.join(allowed)})" if allowed else ""
+            raise WeightsError(f"{side}: train_config.{key} {v!r} names no {key}{known}")
     return info
 
 
+#: What a sidecar may name: never an arbitrary attribute (``getattr`` on a config class).
+NETWORKS = ("s2o", "o2v", "v2v")
+PRESETS = ("cpu", "paper", "tiny")
+
+
 def _build(network: str, preset: str, variant: str) -> nn.Module:
+    if preset not in PRESETS:
+        raise WeightsError(f"unknown preset {preset!r} in weights sidecar (known: {', '.join(PRESETS)})")
     if network == "s2o":
         return S2OGenerator(getattr(S2OConfig, preset)())
     if network == "o2v":

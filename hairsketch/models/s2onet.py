@@ -226,10 +226,19 @@ def load_weights(model: nn.Module, path: str | os.PathLike) -> nn.Module:
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise WeightsError(f"{path}: weights file not found")
+    from hairsketch.limits import not_a
+
+    with open(path, "rb") as f:
+        head = f.read(8)
+    if not head.startswith(b"PK\x03\x04"):  # torch's zip format; never pass on torch's unsafe advice
+        raise WeightsError(f"{path}: {not_a('torch weights (.pt)', head, b'PK')}")
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # unpickling / zip errors vary by torch version
-        raise WeightsError(f"{path}: not a readable weights file ({exc})") from exc
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if "weights_only" in str(exc):
+            first = "it holds objects other than tensors, which are never loaded"
+        raise WeightsError(f"{path}: not a readable weights file ({first})") from None
     if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise WeightsError(f"{path}: not a state dict of tensors")
     try:
