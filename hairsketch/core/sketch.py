@@ -112,7 +112,7 @@ class Sketch:
         from hairsketch.limits import sniff
 
         found = sniff(raw[:16])
-        if found or b"\0" in raw[:4096]:
+        if found:
             raise error(path, f"not a sketch file (not JSON text: it is {found or 'binary data'})")
         try:
             text = raw.decode("utf-8")
