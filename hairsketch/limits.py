@@ -58,7 +58,7 @@ LIMITS: dict[str, Limit] = {
 
 
 def limit(key: str) -> int:
-    """The current value of limit ``key``: its environment variable when set to an integer, else the default."""
+    """The value of limit ``key``: its environment variable when set (an integer), else the default."""
     lim = LIMITS[key]
     text = os.environ.get(lim.env, "").strip().replace("_", "")
     if text:

@@ -39,7 +39,6 @@ named ``Ori3D.mat``, when present, without the sign flip; we follow the
 
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 
 import numpy as np

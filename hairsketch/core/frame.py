@@ -19,6 +19,7 @@ Nothing else in the package converts between these spaces by hand.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -238,8 +239,17 @@ class View:
         vals = {}
         for k in ("yaw", "pitch", "roll"):
             v = d.get(k, 0.0)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-                raise ValueError(f"view {k} must be a finite number, got {v!r}")
+            try:
+                ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(float(v))
+            except OverflowError:  # an int too large for a float (400 digits)
+                ok = False
+            if not ok:
+                shown = (
+                    repr(v)
+                    if not isinstance(v, int) or abs(v) < 10**20
+                    else f"an int of {len(str(v))} digits"
+                )
+                raise ValueError(f"view {k} must be a finite number, got {shown}")
             vals[k] = float(v)
         return cls(**vals)
 

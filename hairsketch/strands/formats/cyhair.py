@@ -120,7 +120,8 @@ def decode_hair(buf: bytes, name=None) -> Strands:
     _check_finite(name, points, offsets, "coordinate")
     first = offsets[:-1]
     widths = np.float32(thick)
-    if not flags & THICKNESS and np.isfinite(widths) and not PLAUSIBLE_WIDTH[0] <= widths <= PLAUSIBLE_WIDTH[1]:
+    plausible = PLAUSIBLE_WIDTH[0] <= widths <= PLAUSIBLE_WIDTH[1]
+    if not flags & THICKNESS and np.isfinite(widths) and not plausible:
         import warnings
 
         from hairsketch.limits import InputWarning
