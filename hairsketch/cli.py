@@ -32,14 +32,32 @@ def _view(text: str):
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def _load_hair(path: str):
+#: Every strand file extension, for help texts (``hairsketch.strands.io.FORMATS``).
+_HAIR_FORMATS = ".obj, .data (USC-HairSalon), .hair (cyHair), .abc (Alembic), .usd/.usda/.usdc"
+
+
+def _load_hair(path: str, fit: bool = False):
+    from hairsketch.cli_checks import warn_frame
     from hairsketch.strands.io import load_strands
 
-    return load_strands(path)
+    strands = load_strands(path)
+    if fit:
+        from hairsketch.strands.frame_check import fit_to_frame
+
+        strands = fit_to_frame(strands)
+    warn_frame(path, strands, fitted=fit)
+    return strands
+
+
+def _add_fit(p) -> None:
+    p.add_argument(
+        "--fit", action="store_true", help="align the strands to the bust by bounding box (another frame)"
+    )
 
 
 def _configure_render(p):
-    p.add_argument("file", help="strands file: .obj, .data (USC-HairSalon) or .hair (cyHair)")
+    p.add_argument("file", help=f"strands file: {_HAIR_FORMATS}")
+    _add_fit(p)
     p.add_argument("--view", type=_view, default="0,0,0", help="yaw,pitch,roll in degrees (default 0,0,0)")
     p.add_argument("-o", "--out", required=True, help="output PNG")
     p.add_argument("--size", type=int, default=512, help="image side in pixels (default 512)")
@@ -55,7 +73,7 @@ def _render(args):
 
     if not 64 <= args.size <= 4096:
         raise ValueError(f"--size must be between 64 and 4096 pixels, got {args.size}")
-    strands = _load_hair(args.file)
+    strands = _load_hair(args.file, args.fit)
     bust = None if args.no_bust else (Bust.from_obj(args.bust) if args.bust else Bust.default())
     t0 = time.perf_counter()
     img = render(strands, bust, args.view, RenderConfig(size=args.size))
@@ -64,14 +82,17 @@ def _render(args):
 
 
 def _configure_maps(p):
-    p.add_argument("file", help="strands file: .obj, .data or .hair")
+    p.add_argument("file", help=f"strands file: {_HAIR_FORMATS}")
+    _add_fit(p)
     p.add_argument("--view", type=_view, default="0,0,0", help="yaw,pitch,roll in degrees")
     p.add_argument("-o", "--out", required=True, help="output PNG: orientation, mask, depth, sketch")
     p.add_argument("--npz", help="also save the arrays (orientation, mask, depth, sketch_map) as .npz")
     p.add_argument("--sketch", help="also save the traced sketch as sketch.json")
     p.add_argument("--seed", type=int, default=0, help="seed of the sketch tracing")
     p.add_argument("--strokes", type=int, default=24, help="number of traced strokes (default 24)")
-    p.add_argument("--scale", type=int, default=3, help="pixel zoom of the 128 px maps in the PNG")
+    p.add_argument(
+        "--scale", type=int, default=3, help="pixel zoom of the 128 px maps in the PNG (1..16, default 3)"
+    )
 
 
 @command(
@@ -82,12 +103,14 @@ def _configure_maps(p):
 def _maps(args):
     import numpy as np
 
+    from hairsketch.cli_checks import check_count
     from hairsketch.core.bust import Bust
     from hairsketch.core.images import depth_to_rgb, mask_to_rgb, orientation_to_rgb, save_png, side_by_side
     from hairsketch.core.raster import hair_maps
     from hairsketch.core.trace import TraceConfig, trace_to_sketch
 
-    strands = _load_hair(args.file)
+    check_count("--scale", args.scale, "scale")
+    strands = _load_hair(args.file, args.fit)
     bust = Bust.default()
     maps = hair_maps(strands.rotated(args.view), occluder_z=bust.front_z(args.view))
     depth = bust.depth_map(args.view)
@@ -111,22 +134,28 @@ def _maps(args):
 
 
 def _configure_convert(p):
-    p.add_argument("src", help="strands file: .obj, .data or .hair")
-    p.add_argument("dst", help="output strands file: .obj, .data or .hair")
+    p.add_argument("src", help=f"strands file: {_HAIR_FORMATS}")
+    p.add_argument("dst", help=f"output strands file: {_HAIR_FORMATS}")
+    _add_fit(p)
 
 
-@command("convert", "convert a strands file between OBJ, USC .data and cyHair .hair", _configure_convert)
+@command(
+    "convert",
+    "convert a strands file between OBJ, USC .data, cyHair .hair, Alembic and USD",
+    _configure_convert,
+)
 def _convert(args):
     from hairsketch.strands.io import save_strands
 
-    strands = _load_hair(args.src)
+    strands = _load_hair(args.src, args.fit)
     save_strands(args.dst, strands)
     print(f"{args.dst}: {len(strands)} strands, {strands.n_points} points")
 
 
 def _configure_voxelize(p):
-    p.add_argument("file", help="strands file: .obj, .data or .hair")
+    p.add_argument("file", help=f"strands file: {_HAIR_FORMATS}")
     p.add_argument("-o", "--out", required=True, help="output field: .npz, or .mat (Hair-GAN layout)")
+    _add_fit(p)
     p.add_argument("--scale", choices=["full", "half"], default="full", help="volume resolution")
 
 
@@ -138,7 +167,7 @@ def _voxelize(args):
     from hairsketch.core.frame import box_for
     from hairsketch.core.raster import voxelize
 
-    strands = _load_hair(args.file)
+    strands = _load_hair(args.file, args.fit)
     box = box_for(args.scale)
     field = OrientationField(voxelize(strands, box))
     if str(args.out).lower().endswith(".mat"):
@@ -252,7 +281,7 @@ def _load_field(path: str):
 
 def _configure_grow(p):
     p.add_argument("field", help="3D orientation field: .npz (hairsketch) or .mat (Hair-GAN, NeuralHDHair)")
-    p.add_argument("-o", "--out", required=True, help="output strands file: .obj, .data or .hair")
+    p.add_argument("-o", "--out", required=True, help=f"output strands file: {_HAIR_FORMATS}")
     p.add_argument("--roots", type=int, default=10000, help="scalp roots to grow from (default 10000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the roots and the second pass (default 0)")
     p.add_argument("--step", type=float, default=0.75, help="step length in cells, below 1 (default 0.75)")
@@ -269,13 +298,16 @@ def _configure_grow(p):
 def _grow(args):
     from dataclasses import replace
 
+    from hairsketch.cli_checks import check_count, warn_field_frame
     from hairsketch.core.bust import Bust
     from hairsketch.strands.growth import GrowthConfig, grow_strands
     from hairsketch.strands.io import save_strands
     from hairsketch.strands.simple_grower import simple_config
 
+    check_count("--roots", args.roots, "roots")
     field = _load_field(args.field)
     bust = Bust.from_obj(args.bust) if args.bust else Bust.default()
+    warn_field_frame(args.field, field, bust)
     config = GrowthConfig(n_roots=args.roots, seed=args.seed, step=args.step)
     if args.no_second_pass:
         config = replace(config, second_pass=None)
@@ -572,7 +604,7 @@ def _eval_pipeline(args):
 
 def _configure_build(p):
     p.add_argument("sketch", help="sketch.json (mask polygons and strokes, with its view)")
-    p.add_argument("-o", "--out", required=True, help="strands file to write (.obj, .data, .hair)")
+    p.add_argument("-o", "--out", required=True, help=f"strands file to write: {_HAIR_FORMATS}")
     p.add_argument("--roots", type=int, default=10000, help="scalp roots to grow from (default 10000)")
     p.add_argument("--field", help="also write the predicted field (.npz)")
     p.add_argument("--maps", help="also write a PNG of the sketch, orientation map and a render")
@@ -585,6 +617,7 @@ def _configure_build(p):
 
 @command("build", "single-view pipeline: sketch.json -> S2ONet -> O2VNet -> grown strands", _configure_build)
 def _build(args):
+    from hairsketch.cli_checks import check_count
     from hairsketch.core.field import OrientationField
     from hairsketch.core.sketch import Sketch
     from hairsketch.models.contour import ContourConfig
@@ -592,6 +625,7 @@ def _build(args):
     from hairsketch.strands.growth import GrowthConfig
     from hairsketch.strands.io import save_strands
 
+    check_count("--roots", args.roots, "roots")
     sketch = Sketch.load(args.sketch)
     t0 = time.perf_counter()
     growth = GrowthConfig(n_roots=args.roots)
@@ -626,9 +660,7 @@ def _build_picture(res, path: str) -> None:
 def _configure_replay(p):
     p.add_argument("session", help="a .hairsession file")
     p.add_argument("--check", action="store_true", help="compare every recomputed output with the stored one")
-    p.add_argument(
-        "--export", metavar="OUT", help="write the final strands (.obj .abc .usd[a|c] .data .hair)"
-    )
+    p.add_argument("--export", metavar="OUT", help=f"write the final strands: {_HAIR_FORMATS}")
     p.add_argument(
         "--update", action="store_true", help="rewrite the stored outputs with the recomputed ones"
     )
@@ -636,14 +668,18 @@ def _configure_replay(p):
 
 @command("replay", "re-run a .hairsession headless; --check exits 1 when an output moved", _configure_replay)
 def _replay(args):
-    from hairsketch.session.fileformat import load_session, save_session
+    from hairsketch.session.fileformat import SessionFileError, load_session, save_session
+    from hairsketch.session.operations import OperationError
     from hairsketch.session.replay import replay
 
     doc = load_session(args.session)
     n = len(doc["operations"])
     print(f"{args.session}: {n} operations, cursor at {doc['cursor']}")
     t0 = time.perf_counter()
-    reports, ops, state = replay(doc, check=args.check, on_op=lambda r: print(r.line(), flush=True))
+    try:
+        reports, ops, state = replay(doc, check=args.check, on_op=lambda r: print(r.line(), flush=True))
+    except OperationError as e:
+        raise SessionFileError(args.session, str(e)) from None
     failed = [r for r in reports if not r.ok]
     print(
         f"replayed in {time.perf_counter() - t0:.2f} s" + (f"; {len(failed)} regression(s)" if failed else "")
@@ -667,7 +703,7 @@ def _replay(args):
 
 def _configure_export(p):
     p.add_argument("source", help="a .hairsession (its strands at the cursor) or a strands file")
-    p.add_argument("-o", "--out", required=True, help="output: .obj .abc .usd .usda .usdc .data .hair")
+    p.add_argument("-o", "--out", required=True, help=f"output: {_HAIR_FORMATS}")
 
 
 @command("export", "write the strands of a session or strands file to another format", _configure_export)
@@ -687,7 +723,7 @@ def _export(args):
 
 
 def _configure_view(p):
-    p.add_argument("file", help="a strands file (.obj .data .hair ...) or a .hairsession")
+    p.add_argument("file", help=f"a strands file ({_HAIR_FORMATS}) or a .hairsession")
     p.add_argument("--size", default="1280x800", help="window size WIDTHxHEIGHT (default 1280x800)")
     p.add_argument("--samples", type=int, default=4, help="MSAA samples (default 4, 0 for none)")
 
@@ -715,9 +751,9 @@ def _configure_app(p):
 @command("app", "the sketching window: mask and strokes on the left, 3D hair on the right", _configure_app)
 def _app_window(args):
     from hairsketch.app.main_window import AppConfig, run_app
+    from hairsketch.cli_checks import check_count
 
-    if args.roots < 1:
-        raise ValueError(f"--roots must be at least 1, got {args.roots}")
+    check_count("--roots", args.roots, "roots")
     config = AppConfig(roots=args.roots)
     if args.journal:
         from dataclasses import replace
@@ -749,16 +785,6 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    try:
-        args.func(args)
-    except KeyboardInterrupt:
-        print("hairsketch: interrupted", file=sys.stderr)
-        return 130
-    except (ValueError, OSError) as e:
-        if args.debug or os.environ.get("HAIRSKETCH_DEBUG"):
-            raise
-        where = f" ({e.filename})" if isinstance(e, OSError) and getattr(e, "filename", None) else ""
-        msg = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
-        print(f"hairsketch {args.command}: error: {msg}{where}", file=sys.stderr)
-        return 2
-    return 0
+    from hairsketch.cli_checks import guarded
+
+    return guarded(args, parser)
