@@ -271,6 +271,8 @@ def _data(args):
 def _load_field(path: str):
     from hairsketch.core.field import FieldFileError, OrientationField
 
+    if os.path.isdir(path):
+        raise FieldFileError(path, "is a folder, not a field file (.npz or .mat)")
     ext = os.path.splitext(str(path))[1].lower()
     if ext == ".npz":
         return OrientationField.load(path)

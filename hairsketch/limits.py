@@ -12,9 +12,10 @@ limit                          environment variable            default
 =============================  ==============================  ====================
 points per strand set          ``HAIRSKETCH_MAX_POINTS``       10,000,000
 strands per strand set         ``HAIRSKETCH_MAX_STRANDS``      1,000,000
-bytes of one input file        ``HAIRSKETCH_MAX_FILE_BYTES``   2 GiB (session: body)
+bytes of one input file        ``HAIRSKETCH_MAX_FILE_BYTES``   1 GiB
 bytes of a sketch.json         ``HAIRSKETCH_MAX_SKETCH_BYTES`` 32 MiB
-bytes of one decoded array     ``HAIRSKETCH_MAX_ARRAY_BYTES``  256 MiB
+bytes of one decoded array     ``HAIRSKETCH_MAX_ARRAY_BYTES``  128 MiB (10 M points)
+decoded bytes of a session     ``HAIRSKETCH_MAX_SESSION_BYTES`` 1 GiB
 msgpack objects of a session   ``HAIRSKETCH_MAX_OBJECTS``      4,000,000
 growth roots                   ``HAIRSKETCH_MAX_ROOTS``        1,000,000
 image zoom (``maps --scale``)  ``HAIRSKETCH_MAX_SCALE``        16
@@ -47,9 +48,10 @@ LIMITS: dict[str, Limit] = {
     for lim in (
         Limit("points", "HAIRSKETCH_MAX_POINTS", 10_000_000, "points"),
         Limit("strands", "HAIRSKETCH_MAX_STRANDS", 1_000_000, "strands"),
-        Limit("file_bytes", "HAIRSKETCH_MAX_FILE_BYTES", 2 * 2**30, "bytes"),
+        Limit("file_bytes", "HAIRSKETCH_MAX_FILE_BYTES", 2**30, "bytes"),
         Limit("sketch_bytes", "HAIRSKETCH_MAX_SKETCH_BYTES", 32 * 2**20, "bytes"),
-        Limit("array_bytes", "HAIRSKETCH_MAX_ARRAY_BYTES", 256 * 2**20, "bytes"),
+        Limit("array_bytes", "HAIRSKETCH_MAX_ARRAY_BYTES", 128 * 2**20, "bytes"),
+        Limit("session_bytes", "HAIRSKETCH_MAX_SESSION_BYTES", 2**30, "bytes"),
         Limit("objects", "HAIRSKETCH_MAX_OBJECTS", 4_000_000, "msgpack objects"),
         Limit("roots", "HAIRSKETCH_MAX_ROOTS", 1_000_000, "roots"),
         Limit("scale", "HAIRSKETCH_MAX_SCALE", 16, "x zoom"),
@@ -113,7 +115,14 @@ def sniff(head: bytes) -> str | None:
 
 
 def read_input(
-    path, error, what: str, *, key: str = "file_bytes", magic: bytes | tuple[bytes, ...] | None = None
+    path,
+    error,
+    what: str,
+    *,
+    key: str = "file_bytes",
+    magic: bytes | tuple[bytes, ...] | None = None,
+    max_bytes: int | None = None,
+    text: bool = False,
 ) -> bytes:
     """The bytes of the input file ``path``, refused before any large read when over limit ``key``.
 
@@ -123,7 +132,7 @@ def read_input(
     bytes, and only then the rest, read in chunks so a file that grows
     meanwhile cannot take more than the limit.
     """
-    cap = limit(key)
+    cap = limit(key) if max_bytes is None else min(limit(key), max_bytes)
     try:
         f = open(path, "rb")
     except FileNotFoundError:
@@ -139,7 +148,22 @@ def read_input(
         if not stat.S_ISREG(st.st_mode):
             raise error(path, f"is not a regular file (a device, pipe or socket), not a {what} file")
         if st.st_size > cap:
+            if cap < limit(key):  # a budget from other limits (points, strands)
+                raise error(
+                    path,
+                    f"the file has {st.st_size:,} bytes, more than the {cap:,} that the "
+                    f"points and strands limits allow (HAIRSKETCH_MAX_POINTS, HAIRSKETCH_MAX_STRANDS)",
+                )
             raise error(path, over(key, st.st_size, "the file has"))
+        if text:
+            peek = f.read(4096)
+            f.seek(0)
+            if b"\0" in peek:
+                found = sniff(peek)
+                raise error(
+                    path,
+                    f"holds binary data (NUL bytes), not {what} text" + (f": it is {found}" if found else ""),
+                )
         if magic is not None:
             magics = (magic,) if isinstance(magic, bytes) else tuple(magic)
             head = f.read(max(map(len, magics)))

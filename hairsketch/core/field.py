@@ -304,8 +304,10 @@ class OrientationField:
             raise FieldFileError(path, over("file_bytes", path.stat().st_size, "the file has"))
         with open(path, "rb") as f:
             head = f.read(8)
-        if not head.startswith(b"MATLAB") and (found := not_a(".mat field", head)) and "it is" in found:
-            raise FieldFileError(path, found)
+        if not head.startswith(b"MATLAB"):  # MATLAB 5 and 7.3 files (Hair-GAN's) start with it
+            raise FieldFileError(
+                path, "not a readable MATLAB .mat file (" + not_a("MATLAB 5", head).split("(")[1]
+            )
         shapes = {(H, W, 3 * D): (D, H, W) for D, H, W in (FULL.grid_shape, HALF.grid_shape)}
         try:  # the headers only, so a wrong shape is refused before anything inflates
             listing = {name: (tuple(shape), cls) for name, shape, cls in scipy.io.whosmat(str(path))}

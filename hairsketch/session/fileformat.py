@@ -376,7 +376,7 @@ def _inflate(data: memoryview, n: int, name: str) -> bytes:
     return out
 
 
-def _read_array(p: bytes, name: str, budget: list[int]) -> np.ndarray:
+def _read_array(p: bytes, name: str, budget: list[int]) -> np.ndarray:  # budget: [left, total]
     """Decode an EXT_NDARRAY payload, checking the declared size before inflating anything."""
     if len(p) < 8:
         raise SessionFileError(name, "array header is truncated")
@@ -400,6 +400,10 @@ def _read_array(p: bytes, name: str, budget: list[int]) -> np.ndarray:
         raise SessionFileError(name, over("array_bytes", nbytes, what))
     budget[0] -= nbytes
     if budget[0] < 0:
+        if budget[1] < MAX_TOTAL_BYTES:
+            raise SessionFileError(
+                name, over("session_bytes", budget[1] - budget[0], "the arrays hold at least")
+            )
         raise SessionFileError(name, f"the arrays hold over {MAX_TOTAL_BYTES} bytes in all (the limit)")
     data = memoryview(p)[8 + 8 * ndim :]
     if codec == RAW:
@@ -424,7 +428,8 @@ def _read_array(p: bytes, name: str, budget: list[int]) -> np.ndarray:
 
 def unpack_all(data: memoryview, name: str, parts: tuple[str, ...]) -> list:
     """The msgpack objects named ``parts`` that make up ``data`` exactly, with every size limited."""
-    budget = [MAX_TOTAL_BYTES]
+    total = min(MAX_TOTAL_BYTES, limit("session_bytes"))
+    budget = [total, total]
 
     def hook(code: int, payload: bytes):
         if code != EXT_NDARRAY:
@@ -469,8 +474,11 @@ def unpack_all(data: memoryview, name: str, parts: tuple[str, ...]) -> list:
             text = str(e)
             if "exceeds max_array_len" in text or "exceeds max_map_len" in text:
                 if len(data) // 2 > cap:  # the container is larger than the objects limit allows
-                    raise SessionFileError(name, f"the {part} holds a list or map over the limit of {cap:,} "
-                                           f"items (raise it with {LIMITS['objects'].env})") from None
+                    raise SessionFileError(
+                        name,
+                        f"the {part} holds a list or map over the limit of {cap:,} "
+                        f"items (raise it with {LIMITS['objects'].env})",
+                    ) from None
             how = "truncated or damaged" if "exceeds max_" in text else "damaged"
             detail = f" ({text})" if text.strip() else f" ({type(e).__name__})"
             raise SessionFileError(name, f"the {part} is {how}{detail}") from None

@@ -60,9 +60,10 @@ def file_name(path) -> str:
     return os.fsdecode(path) if isinstance(path, (str, bytes, os.PathLike)) else str(path)
 
 
-def read_file(path) -> bytes:
-    """The whole file; a missing, unreadable or over-budget file raises a :class:`StrandFileError`."""
-    return read_input(path)
+def read_file(path, **budget) -> bytes:
+    """The whole file; a missing, unreadable or over-budget file raises a :class:`StrandFileError`
+    (``budget``: see :func:`read_input`)."""
+    return read_input(path, **budget)
 
 
 def write_file(path, data) -> None:
@@ -75,11 +76,17 @@ def write_file(path, data) -> None:
         raise StrandFileError(path, e.problem) from None
 
 
-def read_input(path) -> bytes:
-    """The whole strand file, refused before reading when over ``HAIRSKETCH_MAX_FILE_BYTES``."""
+def read_input(path, *, per_point: int = 0, per_strand: int = 0, fixed: int = 0, text: bool = False) -> bytes:
+    """The whole strand file, refused before reading when over ``HAIRSKETCH_MAX_FILE_BYTES`` or, for a
+    binary format of ``fixed + per_strand * S + per_point * P`` bytes, over what the points and
+    strands limits allow; ``text``: binary (NUL) content is refused from the first 4 KiB."""
+    from hairsketch.limits import limit
     from hairsketch.limits import read_input as read_limited
 
-    return read_limited(path, _error, "strand")
+    cap = None
+    if per_point:
+        cap = fixed + per_strand * limit("strands") + per_point * limit("points")
+    return read_limited(path, _error, "strand" if not text else "OBJ", max_bytes=cap, text=text)
 
 
 def _error(path, problem: str) -> StrandFileError:

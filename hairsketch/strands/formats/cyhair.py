@@ -63,7 +63,7 @@ def read_hair(path) -> Strands:
     from hairsketch.strands.formats.alembic import check_readable
 
     check_readable(path, "cyHair", (b"HAIR", b"hair"))
-    return decode_hair(read_file(path), path)
+    return decode_hair(read_file(path, fixed=HEADER_SIZE, per_strand=2, per_point=32), path)
 
 
 def write_hair(path, strands: Strands) -> None:

@@ -55,7 +55,7 @@ _CHUNK = 1 << 14  # strands formatted per string template
 
 def read_obj(path) -> Strands:
     """Strands of an OBJ file of polylines."""
-    return decode_obj(read_file(path), path)
+    return decode_obj(read_file(path, text=True), path)
 
 
 def write_obj(path, strands: Strands, *, colors: bool = True) -> None:

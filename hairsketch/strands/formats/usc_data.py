@@ -47,7 +47,8 @@ def read_data(path, *, min_vertices: int = 1, return_index: bool = False):
     Returns ``Strands``, or ``(Strands, index)`` with ``index : (S,) int64``
     the file position of each kept strand when ``return_index`` is true.
     """
-    return decode_data(read_file(path), path, min_vertices=min_vertices, return_index=return_index)
+    buf = read_file(path, fixed=4, per_strand=4, per_point=12)
+    return decode_data(buf, path, min_vertices=min_vertices, return_index=return_index)
 
 
 def write_data(path, strands: Strands) -> None:

@@ -25,8 +25,11 @@ grooms only through its USD importer (not tested here).
 Reading takes every BasisCurves prim of the stage (all types, bases and
 wraps: control points are read as polyline vertices), concatenated in
 traversal order, each moved by its local-to-world transform, at the default
-time or else the earliest time sample. Points are taken as stored: no unit
-(metersPerUnit) or up-axis conversion. A strand's width is the width of its
+time or else the earliest time sample, then brought into the canonical frame
+(:func:`to_canonical`): a stage with ``upAxis = "Z"`` (Blender's) turns Y up,
+and points and widths scale by ``metersPerUnit / 0.82`` (a stage in metres,
+as Blender writes, by 1.22). Metadata the stage does not author leave the
+points as stored (Y up, our units), not USD's fallbacks. A strand's width is the width of its
 first vertex (vertex or varying interpolation), its curve's (uniform) or the
 one width (constant); the same for ``primvars:displayColor``; missing ones
 read as the defaults. Missing, unreadable and non-USD files, stages without
@@ -51,7 +54,7 @@ from hairsketch.strands.formats.alembic import (
 from hairsketch.strands.formats.common import StrandFileError, check_counts, first_non_finite, locate
 from hairsketch.strands.strands import Strands
 
-__all__ = ["read_usd", "write_usd", "METERS_PER_UNIT", "USD_PACKAGE"]
+__all__ = ["read_usd", "write_usd", "to_canonical", "METERS_PER_UNIT", "USD_PACKAGE"]
 
 #: Metres per world unit of the canonical frame (the USC-HairSalon bust), for ``metersPerUnit``.
 METERS_PER_UNIT = 0.82
@@ -125,7 +128,33 @@ def read_usd(path) -> Strands:
         raise StrandFileError(path, f"damaged USD file ({_first_line(e)})") from None
     if not parts:
         raise StrandFileError(path, "holds no curves (no USD BasisCurves prim)")
-    return Strands.concatenate(parts)
+    strands = Strands.concatenate(parts)
+    up = str(UsdGeom.GetStageUpAxis(stage)) if stage.HasAuthoredMetadata("upAxis") else "Y"
+    mpu = METERS_PER_UNIT
+    if stage.HasAuthoredMetadata("metersPerUnit"):
+        mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    return to_canonical(strands, up, mpu, path)
+
+
+def to_canonical(strands: Strands, up_axis: str, meters_per_unit: float, path=None) -> Strands:
+    """Strands of a stage with ``upAxis`` and ``metersPerUnit`` in the canonical frame (Y up, 0.82 m).
+
+    Z up (Blender, Houdini's default for USD from Blender) turns about x by -90 degrees:
+    ``(x, y, z) -> (x, z, -y)``, so Blender's front (-Y) faces +z, the bust's face.
+    Points and widths scale by ``meters_per_unit / METERS_PER_UNIT``.
+    """
+    if up_axis not in ("Y", "Z"):
+        raise StrandFileError(path, f"upAxis {up_axis!r} is neither Y nor Z")
+    if not (np.isfinite(meters_per_unit) and meters_per_unit > 0):
+        raise StrandFileError(path, f"metersPerUnit {meters_per_unit!r} is not a positive number")
+    scale = meters_per_unit / METERS_PER_UNIT
+    if up_axis == "Y" and abs(scale - 1.0) < 1e-9:
+        return strands
+    p = strands.points.astype(np.float64)
+    if up_axis == "Z":
+        p = np.stack([p[:, 0], p[:, 2], -p[:, 1]], axis=1)
+    points = (p * scale).astype(np.float32)
+    return Strands(points, strands.offsets, strands.colors, (strands.widths * scale).astype(np.float32))
 
 
 def _modules(path):
