@@ -620,15 +620,16 @@ def _configure_build(p):
 @command("build", "single-view pipeline: sketch.json -> S2ONet -> O2VNet -> grown strands", _configure_build)
 def _build(args):
     from hairsketch.cli_checks import check_count
-    from hairsketch.core.field import OrientationField
     from hairsketch.core.sketch import Sketch
+
+    check_count("--roots", args.roots, "roots")
+    sketch = Sketch.load(args.sketch)  # a bad sketch is refused before the networks load
+    from hairsketch.core.field import OrientationField
     from hairsketch.models.contour import ContourConfig
     from hairsketch.pipeline import build_single_view
     from hairsketch.strands.growth import GrowthConfig
     from hairsketch.strands.io import save_strands
 
-    check_count("--roots", args.roots, "roots")
-    sketch = Sketch.load(args.sketch)
     t0 = time.perf_counter()
     growth = GrowthConfig(n_roots=args.roots)
     contour = None if args.no_contour else ContourConfig()

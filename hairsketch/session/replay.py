@@ -200,14 +200,20 @@ def replay(
         check_op(op, f"operation {i}")
         kind = KINDS[op["kind"]]
         t0 = time.perf_counter()
-        outputs = kind.compute(state, op["params"])
+        try:
+            outputs = kind.compute(state, op["params"])
+        except OperationError as e:
+            raise OperationError(f"operation {i} ({op['kind']}): {e}") from None
         rep = OpReport(i, op["kind"], seconds=time.perf_counter() - t0)
         if check:
             try:
                 rep.figures = compare_outputs(op["outputs"], outputs, tolerances)
             except OperationError as e:
                 raise OperationError(f"operation {i} ({op['kind']}): the recorded outputs: {e}") from None
-        state = kind.apply(state, op["params"], outputs)
+        try:
+            state = kind.apply(state, op["params"], outputs)
+        except OperationError as e:
+            raise OperationError(f"operation {i} ({op['kind']}): {e}") from None
         ops.append({"kind": op["kind"], "params": op["params"], "outputs": outputs})
         reports.append(rep)
         if on_op:
