@@ -368,8 +368,10 @@ def voxelize(strands: Strands, box: Box = FULL) -> np.ndarray:
     _check_finite(strands.points)
     # segments longer than a cell would send their whole strand down the slow path;
     # cutting them (which leaves every cell's sum unchanged) keeps nearly all fast
-    strands = _split_long(strands, box)
+    strands = _split_long(_clip_to_box(strands, box), box)
     valid = strands.segment_mask
+    if not valid.any():
+        return np.zeros((3, D, H, W), dtype=np.float32)
     p = strands.points
     pc = [p[:, c].astype(np.float64) for c in range(3)]
     # frame's cell k spans grid [k - 0.5, k + 0.5): shift so cells span [k, k + 1)
@@ -399,6 +401,40 @@ def voxelize(strands: Strands, box: Box = FULL) -> np.ndarray:
     for c in range(3):
         field[c, hit] = out[c][hit] * inv
     return field.reshape(3, D, H, W)
+
+
+def _clip_to_box(strands: Strands, box: Box) -> Strands:
+    """Strands whose segments all lie in ``box`` (a cell of margin) as they are; the others have
+    their segments that leave it clipped to the box (Liang-Barsky) as separate 2-vertex strands, and
+    those wholly outside dropped. Every cell's sum is unchanged; the work no longer grows with how
+    far outside the box (another frame, centimetres) the strands reach."""
+    p = strands.points.astype(np.float64)
+    lo, hi = box.lo - box.cell, box.hi + box.cell
+    inside = np.all((p >= lo) & (p <= hi), axis=1)
+    seg = strands.segment_mask
+    out_seg = seg & ~(inside[:-1] & inside[1:])
+    if not out_seg.any():
+        return strands
+    bad = np.zeros(len(strands), dtype=bool)
+    bad[strands.strand_index[:-1][out_seg]] = True
+    keep = strands.subset(~bad) if (~bad).any() else None
+    k = np.flatnonzero(seg & bad[strands.strand_index[:-1]])  # every segment of the cut strands
+    a, d = p[k], p[k + 1] - p[k]
+    t0, t1 = np.zeros(len(k)), np.ones(len(k))
+    for axis in range(3):
+        x, dx = a[:, axis], d[:, axis]
+        moving = dx != 0
+        safe = np.where(moving, dx, 1.0)
+        ta, tb = (box.lo[axis] - x) / safe, (box.hi[axis] - x) / safe
+        t0 = np.where(moving, np.maximum(t0, np.minimum(ta, tb)), t0)
+        t1 = np.where(moving, np.minimum(t1, np.maximum(ta, tb)), t1)
+        t1 = np.where(~moving & ((x < box.lo[axis]) | (x > box.hi[axis])), -1.0, t1)
+    vis = t1 > t0
+    if not vis.any():
+        return keep if keep is not None else Strands.empty()
+    ends = np.stack([a[vis] + t0[vis, None] * d[vis], a[vis] + t1[vis, None] * d[vis]], axis=1)
+    cut = Strands.from_array(ends.astype(np.float32))
+    return cut if keep is None else Strands.concatenate([keep, cut])
 
 
 def _split_long(strands: Strands, box: Box, limit: float = 0.95) -> Strands:

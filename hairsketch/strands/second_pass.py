@@ -249,7 +249,7 @@ def _connect(guides: _Guides, cand: Strands, guide, join_i, join_j, roots, sp, c
     n_ok = near.sum(axis=1)
     made = n_ok > 0
     if not made.any():
-        return Strands.empty(), made
+        return Strands.empty(), made, np.zeros(0, bool)
     pick = (np.arange(C) + counter) % np.maximum(n_ok, 1)  # spread candidates over the roots
     rank = np.cumsum(near, axis=1) - 1
     col = np.argmax(near & (rank == pick[:, None]), axis=1)
