@@ -28,7 +28,7 @@ import os
 import stat
 from dataclasses import dataclass
 
-__all__ = ["InputWarning", "LIMITS", "Limit", "limit", "over", "read_input", "SIGNATURES", "sniff"]
+__all__ = ["brief", "InputWarning", "LIMITS", "Limit", "limit", "over", "read_input", "SIGNATURES", "sniff"]
 
 
 class InputWarning(UserWarning):
@@ -192,3 +192,17 @@ def not_a(what: str, head: bytes, magic: bytes | None = None) -> str:
     found = sniff(head)
     tail = f"it is {found}" if found else f"it does not start with {magic!r}" if magic else "unknown content"
     return f"not a {what} file (bad signature: {tail})"
+
+
+def brief(x, width: int = 60) -> str:
+    """A one-line, bounded ``repr`` of a value from a file, for error messages (arrays by shape)."""
+    import numpy as np
+
+    if isinstance(x, np.ndarray):
+        return f"an array of shape {list(x.shape)} {x.dtype}"
+    if isinstance(x, int) and not isinstance(x, bool) and abs(x) >= 10**20:
+        return f"an int of {len(str(abs(x)))} digits"
+    if isinstance(x, (list, tuple)) and any(isinstance(v, np.ndarray) for v in x):
+        return "[" + ", ".join(brief(v, width) for v in x[:4]) + (", ...]" if len(x) > 4 else "]")
+    text = " ".join(repr(x).split())
+    return text if len(text) <= width else text[: width - 3] + "..."

@@ -15,3 +15,13 @@ def train_data(tmp_path_factory):
     out = tmp_path_factory.mktemp("train_data")
     build_dataset(out, TRAIN_DATA, workers=1, progress=False)
     return out
+
+
+def pytest_collection_modifyitems(config, items):
+    """Opt-in groups: a test marked ``hostile_full`` runs only when ``-m`` names the marker."""
+    if "hostile_full" in (config.getoption("markexpr") or ""):
+        return
+    skip = pytest.mark.skip(reason="opt-in: run with -m hostile_full")
+    for item in items:
+        if "hostile_full" in item.keywords:
+            item.add_marker(skip)

@@ -244,12 +244,9 @@ class View:
             except OverflowError:  # an int too large for a float (400 digits)
                 ok = False
             if not ok:
-                shown = (
-                    repr(v)
-                    if not isinstance(v, int) or abs(v) < 10**20
-                    else f"an int of {len(str(v))} digits"
-                )
-                raise ValueError(f"view {k} must be a finite number, got {shown}")
+                from hairsketch.limits import brief
+
+                raise ValueError(f"view {k} must be a finite number, got {brief(v)}")
             vals[k] = float(v)
         return cls(**vals)
 

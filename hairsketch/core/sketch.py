@@ -27,6 +27,7 @@ import numpy as np
 
 from hairsketch.core.frame import IMAGE_SIZE, View, pixel_to_world_dirs
 from hairsketch.fileio import atomic_write
+from hairsketch.limits import brief
 
 __all__ = [
     "FORMAT",
@@ -156,13 +157,13 @@ class Sketch:
         """Check and convert a decoded sketch.json mapping."""
         if not isinstance(data, dict):
             raise SketchError(f"{source}: not a sketch file (top level is not a JSON object)")
-        if data.get("format") != FORMAT:
+        if not isinstance(data.get("format"), str) or data.get("format") != FORMAT:
             raise SketchError(
-                f"{source}: not a sketch file (format is {data.get('format')!r}, expected {FORMAT!r})"
+                f"{source}: not a sketch file (format is {brief(data.get('format'))}, expected {FORMAT!r})"
             )
         version = data.get("version")
         if isinstance(version, bool) or not isinstance(version, int):
-            raise SketchError(f"{source}: unsupported sketch version {version!r} (expected {VERSION})")
+            raise SketchError(f"{source}: unsupported sketch version {brief(version)} (expected {VERSION})")
         if version > VERSION:
             raise SketchError(
                 f"{source}: sketch version {version} was written by a newer hairsketch "
@@ -367,7 +368,7 @@ def _check_size(size, source: str) -> tuple[int, int]:
     if not ok or not all(0 < int(x) <= MAX_IMAGE_SIDE for x in size):
         raise SketchError(
             f"{source}: image_size must be two positive integers [W, H] "
-            f"(at most {MAX_IMAGE_SIDE}), got {size!r}"
+            f"(at most {MAX_IMAGE_SIDE}), got {brief(size)}"
         )
     return (int(size[0]), int(size[1]))
 
@@ -392,7 +393,7 @@ def _parse_lists(items, key: str, source: str) -> tuple[np.ndarray, ...]:
                 and len(pt) == 2
                 and all(type(x) in (int, float) and math.isfinite(x) for x in pt)
             ):
-                raise SketchError(f"{source}: {key}[{i}][{j}] is not two finite numbers [x, y]: {pt!r}")
+                raise SketchError(f"{source}: {key}[{i}][{j}] is not two finite numbers [x, y]: {brief(pt)}")
         out.append(np.array(poly, dtype=np.float64).reshape(-1, 2))
     return tuple(out)
 

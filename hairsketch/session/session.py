@@ -117,7 +117,9 @@ class Session:
                     if str(e).startswith(f"operation {i}")
                     else OperationError(f"operation {i} ({op['kind']}): {e}")
                 ) from None
-            except (ValueError, TypeError, KeyError, AttributeError, IndexError) as e:
+            except ValueError as e:
+                raise OperationError(f"operation {i} ({op['kind']}): {e}") from None
+            except (TypeError, KeyError, AttributeError, IndexError) as e:
                 raise OperationError(f"operation {i} ({op['kind']}): {type(e).__name__}: {e}") from None
             s.operations.append(op)
         s.cursor = int(doc["cursor"])
