@@ -1,4 +1,4 @@
-"""The session fuzzer of tests/test_fuzz_sessions.py; also a script: ``python tests/fuzz_sessions.py N M SEED``.
+"""The session fuzzer of test_fuzz_sessions.py; also a script: ``python tests/fuzz_sessions.py N M SEED``.
 
 Two kinds of hostile sessions, each loaded (``decode_session``), folded
 (``Session.from_doc``) and, when it has strands, exported to OBJ in memory:
