@@ -212,3 +212,21 @@ def test_help_lists_every_format():
         text = sub.choices[name].format_help()
         for ext in (".obj", ".data", ".hair", ".abc", ".usd"):
             assert ext in text, (name, ext)
+
+
+def test_usd_export_carries_unreal_groom_attributes(tmp_path, hair):
+    pytest.importorskip("pxr")
+    from pxr import Usd, UsdGeom
+
+    save_strands(tmp_path / "h.usdc", hair)
+    stage = Usd.Stage.Open(str(tmp_path / "h.usdc"))
+    prim = stage.GetPrimAtPath("/hair/strands")
+    assert "GroomAPI" in prim.GetAppliedSchemas()
+    pv = UsdGeom.PrimvarsAPI(prim)
+    assert len(pv.GetPrimvar("groom_color").Get()) == hair.n_points
+    assert len(pv.GetPrimvar("groom_root_uv").Get()) == len(hair)
+    assert list(pv.GetPrimvar("groom_id").Get())[:3] == [0, 1, 2]
+    assert stage.GetPrimAtPath("/hair").GetCustomDataByKey("groom_version_major") == 1
+    assert UsdGeom.GetStageUpAxis(stage) == "Y" and UsdGeom.GetStageMetersPerUnit(stage) == 0.82
+    back = load_strands(tmp_path / "h.usdc")  # our own metadata: no conversion on the way back
+    np.testing.assert_array_equal(back.points, hair.points)

@@ -18,9 +18,22 @@ Writing makes one stage::
                            strand color (linear RGB) at each vertex
       extent               float3[2], from USD's own curve extent rule
 
+      groom attributes     for Unreal's groom import, the names of its Alembic
+                           groom schema: ``apiSchemas = ["GroomAPI"]`` on the
+                           curves (the applied schema Unreal's USD importer
+                           turns into a groom), ``primvars:groom_color``
+                           (vertex), ``primvars:groom_root_uv`` (uniform
+                           texCoord2f, :func:`alembic.groom_root_uv`),
+                           ``primvars:groom_id`` (uniform int) and, as
+                           customData of ``/hair``, groom_version_major/minor
+                           and groom_tool
+
 ``.usd`` is always written as binary crate, whatever USD_DEFAULT_FILE_FORMAT
-says. Blender imports BasisCurves as a Curves object; Unreal reads USD
-grooms only through its USD importer (not tested here).
+says. Blender imports BasisCurves as a Curves object and applies upAxis and
+metersPerUnit (the hair arrives at 0.82 m per unit, head up). The groom
+attributes are checked here only with usd-core (the stage opens, the
+primvars read back); Unreal itself was not available to verify that its
+importer takes them.
 
 Reading takes every BasisCurves prim of the stage (all types, bases and
 wraps: control points are read as polyline vertices), concatenated in
@@ -92,12 +105,35 @@ def write_usd(path, strands: Strands) -> None:
         curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
         colors = np.repeat(strands.colors, counts, axis=0).astype(np.float32)
         curves.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex).Set(Vt.Vec3fArray.FromNumpy(colors))
+        _groom_attributes(Sdf, UsdGeom, Vt, stage, curves, strands, colors)
         extent = UsdGeom.Boundable.ComputeExtentFromPlugins(curves, Usd.TimeCode.Default())
         if extent is not None:
             curves.CreateExtentAttr(extent)
         layer.Save()
 
     write_via_temp_file(path, suffix, write)
+
+
+def _groom_attributes(Sdf, UsdGeom, Vt, stage, curves, strands: Strands, colors: np.ndarray) -> None:
+    """What Unreal's groom import looks for, as far as it can be written without Unreal (module notes)."""
+    from hairsketch.strands.formats.alembic import GROOM_VERSION, groom_root_uv
+
+    prim = curves.GetPrim()
+    prim.AddAppliedSchema("GroomAPI")
+    pv = UsdGeom.PrimvarsAPI(prim)
+    pv.CreatePrimvar("groom_color", Sdf.ValueTypeNames.Color3fArray, UsdGeom.Tokens.vertex).Set(
+        Vt.Vec3fArray.FromNumpy(colors)
+    )
+    pv.CreatePrimvar("groom_root_uv", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.uniform).Set(
+        Vt.Vec2fArray.FromNumpy(groom_root_uv(strands.roots))
+    )
+    pv.CreatePrimvar("groom_id", Sdf.ValueTypeNames.IntArray, UsdGeom.Tokens.uniform).Set(
+        Vt.IntArray.FromNumpy(np.arange(len(strands), dtype=np.int32))
+    )
+    root = stage.GetPrimAtPath("/hair")
+    root.SetCustomDataByKey("groom_version_major", GROOM_VERSION[0])
+    root.SetCustomDataByKey("groom_version_minor", GROOM_VERSION[1])
+    root.SetCustomDataByKey("groom_tool", "hairsketch")
 
 
 def read_usd(path) -> Strands:
