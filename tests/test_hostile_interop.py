@@ -221,7 +221,7 @@ def test_usd_export_carries_unreal_groom_attributes(tmp_path, hair):
     save_strands(tmp_path / "h.usdc", hair)
     stage = Usd.Stage.Open(str(tmp_path / "h.usdc"))
     prim = stage.GetPrimAtPath("/hair/strands")
-    assert "GroomAPI" in prim.GetMetadata("apiSchemas").prependedItems  # unregistered here: not in GetAppliedSchemas
+    assert "GroomAPI" in prim.GetPrimTypeInfo().GetAppliedAPISchemas()  # unregistered in usd-core
     pv = UsdGeom.PrimvarsAPI(prim)
     assert len(pv.GetPrimvar("groom_color").Get()) == hair.n_points
     assert len(pv.GetPrimvar("groom_root_uv").Get()) == len(hair)
