@@ -18,10 +18,12 @@ def train_data(tmp_path_factory):
 
 
 def pytest_collection_modifyitems(config, items):
-    """Opt-in groups: a test marked ``hostile_full`` runs only when ``-m`` names the marker."""
-    if "hostile_full" in (config.getoption("markexpr") or ""):
-        return
-    skip = pytest.mark.skip(reason="opt-in: run with -m hostile_full")
-    for item in items:
-        if "hostile_full" in item.keywords:
-            item.add_marker(skip)
+    """Opt-in groups: a test marked ``hostile_full`` or ``blender`` runs only when ``-m`` names it."""
+    chosen = config.getoption("markexpr") or ""
+    for marker in ("hostile_full", "blender"):
+        if marker in chosen:
+            continue
+        skip = pytest.mark.skip(reason=f"opt-in: run with -m {marker}")
+        for item in items:
+            if marker in item.keywords:
+                item.add_marker(skip)

@@ -176,3 +176,15 @@ def mat5_compressed(name: str, shape: tuple[int, ...], chunk: int = 1 << 24) -> 
         b"MATLAB 5.0 MAT-file, hostile test".ljust(116, b" ") + bytes(8) + struct.pack("<H", 0x0100) + b"IM"
     )
     return header + struct.pack("<II", 15, len(body)) + body
+
+
+def cli(capsys, *args):
+    """``hairsketch ARGS`` in this process (where memory is not the point): exit code and stderr."""
+    import types
+
+    from hairsketch.cli import main
+
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return types.SimpleNamespace(returncode=code, stderr=out.err, stdout=out.out)

@@ -19,6 +19,7 @@ from hostile_util import (
     ROOT,
     assert_one_line_error,
     build_op,
+    cli,
     doc_of,
     ext_array,
     mat5_compressed,
@@ -68,12 +69,14 @@ def test_2m_strands_within_the_array_limit_meet_the_strand_limit(tmp_path):
     assert_one_line_error(res, str(path), "2,000,000 strands", "HAIRSKETCH_MAX_STRANDS")
 
 
-def test_the_point_limit_can_be_lowered_and_raised(tmp_path):
+def test_the_point_limit_can_be_lowered_and_raised(capsys, tmp_path, monkeypatch):
     pts, off = small_strands(50, 20)
     path = _session(tmp_path, build_op(pts, off))
-    res = run_cli("export", path, "-o", tmp_path / "x.obj", env={"HAIRSKETCH_MAX_POINTS": "999"})
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", "999")
+    res = cli(capsys, "export", path, "-o", tmp_path / "x.obj")
     assert_one_line_error(res, "1,000 points", "over the limit of 999", "HAIRSKETCH_MAX_POINTS")
-    res = run_cli("export", path, "-o", tmp_path / "x.obj", env={"HAIRSKETCH_MAX_POINTS": "1000"})
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", "1000")
+    res = cli(capsys, "export", path, "-o", tmp_path / "x.obj")
     assert res.returncode == 0, res.stderr
 
 
@@ -206,24 +209,24 @@ def test_roots_and_scale_have_a_cap(tmp_path):
     assert not (tmp_path / "m.png").exists()
 
 
-def test_roots_inside_a_session_meet_the_same_cap_in_replay(tmp_path):
+def test_roots_inside_a_session_meet_the_same_cap_in_replay(capsys, tmp_path):
     sketch = json.loads(SKETCH.read_text())
     ops = [
         {"kind": "sketch", "params": {"sketch": sketch}, "outputs": {}},
         {"kind": "build", "params": {"roots": 1_000_000_000, "seed": 0}, "outputs": {}},
     ]
     path = _session(tmp_path, *ops)
-    res = run_cli("replay", path)
+    res = cli(capsys, "replay", path)
     assert_one_line_error(res, str(path), "operation 1", "params.roots", "HAIRSKETCH_MAX_ROOTS")
 
 
 # -- tracebacks instead of one-line errors -------------------------------------------------------
 @pytest.mark.parametrize("outputs", [[1, 2], "text", None, 7], ids=["list", "str", "None", "int"])
-def test_build_outputs_of_the_wrong_type(tmp_path, outputs):
+def test_build_outputs_of_the_wrong_type(capsys, tmp_path, outputs):
     op = {"kind": "build", "params": {}, "outputs": outputs}
     path = _session(tmp_path, op)
     for cmd in (["export", path, "-o", tmp_path / "x.obj"], ["replay", path, "--check"]):
-        res = run_cli(*cmd)
+        res = cli(capsys, *cmd)
         assert_one_line_error(res, str(path), "operation 0", "outputs must be a mapping")
     from hairsketch.session.fileformat import Journal, SessionFileError
     from hairsketch.session.session import Session
@@ -248,18 +251,18 @@ def test_build_outputs_of_the_wrong_type(tmp_path, outputs):
     ],
     ids=["unknown-kind", "params-list", "roots-list", "s2o-int", "yaw-inf"],
 )
-def test_replay_meets_bad_operations_with_one_line(tmp_path, op, words):
+def test_replay_meets_bad_operations_with_one_line(capsys, tmp_path, op, words):
     path = _session(tmp_path, op)
-    res = run_cli("replay", path, "--check")
+    res = cli(capsys, "replay", path, "--check")
     assert_one_line_error(res, str(path), "operation 0", *words)
 
 
-def test_a_sketch_with_a_400_digit_yaw(tmp_path):
+def test_a_sketch_with_a_400_digit_yaw(capsys, tmp_path):
     sk = json.loads(SKETCH.read_text())
     sk["view"]["yaw"] = 10**400
     path = tmp_path / "sketch.json"
     path.write_text(json.dumps(sk))
-    res = run_cli("build", path, "-o", tmp_path / "x.obj")
+    res = cli(capsys, "build", path, "-o", tmp_path / "x.obj")
     assert_one_line_error(res, str(path), "yaw", "401 digits")
 
 
@@ -280,27 +283,27 @@ def test_a_weights_sidecar_naming_no_preset(tmp_path, preset):
 
 
 # -- unclear errors ------------------------------------------------------------------------------
-def test_outputs_are_named_not_their_temporary_files(tmp_path):
+def test_outputs_are_named_not_their_temporary_files(capsys, tmp_path):
     for cmd in (
         ["voxelize", WAVY, "-o", tmp_path / "missing" / "f.npz"],
         ["render", WAVY, "-o", tmp_path / "missing" / "r.png", "--size", "64"],
         ["build", SKETCH, "-o", tmp_path / "missing" / "x.obj"],
     ):
-        res = run_cli(*cmd)
+        res = cli(capsys, *cmd)
         line = assert_one_line_error(res, str(tmp_path / "missing"), "does not exist")
         assert ".tmp" not in line and "()" not in line
 
 
-def test_grow_on_a_folder(tmp_path):
+def test_grow_on_a_folder(capsys, tmp_path):
     (tmp_path / "d.npz").mkdir()
-    res = run_cli("grow", tmp_path / "d.npz", "-o", tmp_path / "x.obj")
+    res = cli(capsys, "grow", tmp_path / "d.npz", "-o", tmp_path / "x.obj")
     assert_one_line_error(res, "is a folder")
 
 
-def test_a_png_as_npz_or_pt_is_named_and_never_loaded_unsafely(tmp_path):
+def test_a_png_as_npz_or_pt_is_named_and_never_loaded_unsafely(capsys, tmp_path):
     png = next((ROOT / "docs" / "images").glob("*.png")).read_bytes()
     (tmp_path / "f.npz").write_bytes(png)
-    line = assert_one_line_error(run_cli("grow", tmp_path / "f.npz", "-o", tmp_path / "x.obj"), "PNG")
+    line = assert_one_line_error(cli(capsys, "grow", tmp_path / "f.npz", "-o", tmp_path / "x.obj"), "PNG")
     from hairsketch.models.s2onet import S2OConfig, S2OGenerator, WeightsError, load_weights
 
     (tmp_path / "w.pt").write_bytes(png)
@@ -310,24 +313,24 @@ def test_a_png_as_npz_or_pt_is_named_and_never_loaded_unsafely(tmp_path):
         assert "unsafe" not in text.lower() and "allow_pickle" not in text and "weights_only" not in text
 
 
-def test_a_session_with_nan_strands_is_refused_at_load(tmp_path):
+def test_a_session_with_nan_strands_is_refused_at_load(capsys, tmp_path):
     pts, off = small_strands()
     pts[5, 1] = np.nan
     path = _session(tmp_path, build_op(pts, off))
-    res = run_cli("export", path, "-o", tmp_path / "x.obj")
+    res = cli(capsys, "export", path, "-o", tmp_path / "x.obj")
     line = assert_one_line_error(res, str(path), "NaN", "vertex 5")
     assert "x.obj" not in line
 
 
 # -- partial outputs -----------------------------------------------------------------------------
-def test_maps_with_a_missing_sketch_folder_leaves_no_png(tmp_path):
-    res = run_cli("maps", WAVY, "-o", tmp_path / "m.png", "--sketch", tmp_path / "missing" / "s.json")
+def test_maps_with_a_missing_sketch_folder_leaves_no_png(capsys, tmp_path):
+    res = cli(capsys, "maps", WAVY, "-o", tmp_path / "m.png", "--sketch", tmp_path / "missing" / "s.json")
     assert_one_line_error(res, "missing")
     assert not (tmp_path / "m.png").exists()
 
 
-def test_build_with_a_missing_field_folder_leaves_no_strands(tmp_path):
-    res = run_cli("build", SKETCH, "-o", tmp_path / "ok.obj", "--field", tmp_path / "missing" / "f.npz")
+def test_build_with_a_missing_field_folder_leaves_no_strands(capsys, tmp_path):
+    res = cli(capsys, "build", SKETCH, "-o", tmp_path / "ok.obj", "--field", tmp_path / "missing" / "f.npz")
     assert_one_line_error(res, "missing")
     assert not (tmp_path / "ok.obj").exists()
 

@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hostile_util import ROOT, run_cli
+from hostile_util import ROOT, cli
 
 from hairsketch.core.frame import FULL
 from hairsketch.session.operations import strands_outputs
@@ -180,26 +180,26 @@ def test_a_hair_file_with_an_implausible_default_thickness(tmp_path):
         assert load_strands(plausible).widths[0] == np.float32(0.002)
 
 
-def test_strands_in_another_frame_warn_and_fit(tmp_path, hair):
+def test_strands_in_another_frame_warn_and_fit(capsys, tmp_path, hair):
     cm = Strands(hair.points * 100 + np.float32([0, 0, 50]), hair.offsets, hair.colors, hair.widths)
     save_strands(tmp_path / "cm.data", cm)
-    res = run_cli("voxelize", tmp_path / "cm.data", "-o", tmp_path / "f.npz")
+    res = cli(capsys, "voxelize", tmp_path / "cm.data", "-o", tmp_path / "f.npz")
     assert res.returncode == 0, res.stderr
     assert "warning" in res.stderr and "outside the volume box" in res.stderr and "bounding box" in res.stderr
     assert "from the scalp" in res.stderr and "--fit" in res.stderr and "0 occupied" in res.stdout
-    res = run_cli("voxelize", tmp_path / "cm.data", "-o", tmp_path / "f.npz", "--fit")
+    res = cli(capsys, "voxelize", tmp_path / "cm.data", "-o", tmp_path / "f.npz", "--fit")
     assert res.returncode == 0 and "warning" not in res.stderr, res.stderr
     occupied = int(res.stdout.split(": ")[1].split()[0])
     assert occupied > 1000
-    res = run_cli("grow", tmp_path / "f.npz", "-o", tmp_path / "g.obj", "--roots", "50")
+    res = cli(capsys, "grow", tmp_path / "f.npz", "-o", tmp_path / "g.obj", "--roots", "50")
     assert res.returncode == 0 and "warning" not in res.stderr, res.stderr
 
 
-def test_an_empty_field_warns(tmp_path):
+def test_an_empty_field_warns(capsys, tmp_path):
     from hairsketch.core.field import OrientationField
 
     OrientationField.zeros(FULL).save(tmp_path / "z.npz")
-    res = run_cli("grow", tmp_path / "z.npz", "-o", tmp_path / "g.obj", "--roots", "20")
+    res = cli(capsys, "grow", tmp_path / "z.npz", "-o", tmp_path / "g.obj", "--roots", "20")
     assert "warning" in res.stderr and "no occupied cell" in res.stderr, res.stderr
 
 
