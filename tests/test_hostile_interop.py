@@ -230,3 +230,12 @@ def test_usd_export_carries_unreal_groom_attributes(tmp_path, hair):
     assert UsdGeom.GetStageUpAxis(stage) == "Y" and UsdGeom.GetStageMetersPerUnit(stage) == 0.82
     back = load_strands(tmp_path / "h.usdc")  # our own metadata: no conversion on the way back
     np.testing.assert_array_equal(back.points, hair.points)
+
+
+def test_rendering_strands_in_another_frame_stays_bounded(tmp_path, hair):
+    from hostile_util import run_cli
+
+    far = Strands(hair.points * 100 + np.float32([0, 0, 50]), hair.offsets, hair.colors, hair.widths)
+    save_strands(tmp_path / "cm.data", far)
+    res = run_cli("render", tmp_path / "cm.data", "-o", tmp_path / "r.png", "--size", "128")
+    assert res.returncode == 0 and "outside the volume box" in res.stderr, res.stderr[-2000:]

@@ -133,10 +133,18 @@ def _line_samples(strands: Strands, box: Box, size: int, step_px: float = 0.6):
     a = a.astype(np.float64)
     b = b.astype(np.float64)
     pa, pb = box.world_to_pixel(a, size), box.world_to_pixel(b, size)
-    n = np.maximum(np.ceil(np.linalg.norm(pb - pa, axis=1) / step_px).astype(np.int64), 1)
+    # only the part of a segment over the image is sampled (a margin of 2 px): strands far outside
+    # (another frame, centimetres) cost nothing, however long their segments in pixels
+    from hairsketch.core.sketch import _clip_segments
+
+    t0, t1 = _clip_segments(pa + 2.0, pb - pa, size + 4, size + 4)
+    t0, t1 = np.clip(t0, 0.0, 1.0), np.clip(t1, 0.0, 1.0)
+    span = np.where(t1 > t0, t1 - t0, 0.0)
+    n = np.ceil(np.linalg.norm(pb - pa, axis=1) * span / step_px).astype(np.int64)
+    n = np.where(t1 >= t0, np.maximum(n, 1), 0)
     seg = np.repeat(np.arange(len(a)), n)
     start = np.repeat(np.cumsum(n) - n, n)
-    t = (np.arange(seg.size) - start + 0.5) / n[seg]
+    t = t0[seg] + span[seg] * (np.arange(seg.size) - start + 0.5) / np.maximum(n[seg], 1)
     uv = pa[seg] + (pb - pa)[seg] * t[:, None]
     z = a[seg, 2] + (b - a)[seg, 2] * t
     return uv, z, seg, t
