@@ -62,6 +62,20 @@ def test_one_strand_of_44m_points_is_refused_before_inflating(tmp_path):
     assert not (tmp_path / "x.obj").exists()
 
 
+def test_20m_strands_in_31_mib_are_refused_before_inflating(tmp_path):
+    n = 20_000_000
+    op = build_op(*small_strands())
+    op["outputs"]["points"] = ext_array((n, 3), "<f4", zlib_zeros(12 * n))
+    op["outputs"]["offsets"] = ext_array((n + 1,), "<i8", zlib_zeros(8 * (n + 1)))
+    op["hash"] = "0" * 64
+    body = {"meta": {}, "cursor": 1, "operations": [op], "hash": "0" * 64}
+    path = tmp_path / "many.hairsession"
+    packed = msgpack.packb(body, default=lambda a: ext_array(a.shape, a.dtype.str, zlib.compress(a.tobytes())))
+    path.write_bytes(raw_session({}, packed))
+    res = run_cli("export", path, "-o", tmp_path / "x.obj")
+    assert_one_line_error(res, str(path), "HAIRSKETCH_MAX_ARRAY_BYTES", "[20000000, 3]")
+
+
 def test_2m_strands_within_the_array_limit_meet_the_strand_limit(tmp_path):
     n = 2_000_000
     path = _session(tmp_path, build_op(np.zeros((n, 3)), np.arange(n + 1)))
