@@ -37,6 +37,10 @@ SKETCH = ROOT / "samples" / "sketches" / "front_long_wavy.json"
 WAVY = ROOT / "samples" / "hair" / "wavy.data"
 
 
+def _as_ext(a: np.ndarray):
+    return ext_array(a.shape, a.dtype.str, zlib.compress(a.tobytes()))
+
+
 def _session(tmp_path, *ops, name="s.hairsession"):
     path = tmp_path / name
     save_session(path, doc_of(*ops))  # hashes recomputed: only the meaning is hostile
@@ -70,7 +74,7 @@ def test_20m_strands_in_31_mib_are_refused_before_inflating(tmp_path):
     op["hash"] = "0" * 64
     body = {"meta": {}, "cursor": 1, "operations": [op], "hash": "0" * 64}
     path = tmp_path / "many.hairsession"
-    packed = msgpack.packb(body, default=lambda a: ext_array(a.shape, a.dtype.str, zlib.compress(a.tobytes())))
+    packed = msgpack.packb(body, default=_as_ext)
     path.write_bytes(raw_session({}, packed))
     res = run_cli("export", path, "-o", tmp_path / "x.obj")
     assert_one_line_error(res, str(path), "HAIRSKETCH_MAX_ARRAY_BYTES", "[20000000, 3]")
