@@ -1,0 +1,5 @@
+"""The editing tools (issue 15): pure numpy/scipy functions on :class:`Strands`.
+
+Every 2D input is in the sketch.json pixel frame of a view (see ``project.py``);
+strands stay in the world frame. See docs/ARCHITECTURE.md and notes in each module.
+"""
