@@ -160,7 +160,9 @@ def test_hair_reads_hand_built_file_all_arrays():
     np.testing.assert_array_equal(s.counts, [3, 1])
     np.testing.assert_array_equal(s.points, pts.reshape(4, 3))
     np.testing.assert_array_equal(s.widths, thick[[0, 3]])
-    np.testing.assert_array_equal(s.colors, cols.reshape(4, 3)[[0, 3]])
+    assert s.per_vertex_colors  # the points' colors differ along strand 0: kept per point
+    np.testing.assert_array_equal(s.colors, cols.reshape(4, 3))
+    np.testing.assert_array_equal(s.strand_colors[1], cols.reshape(4, 3)[3])
 
 
 def test_hair_defaults_and_lowercase_signature():
@@ -187,7 +189,9 @@ def test_obj_reads_hand_written_file():
     np.testing.assert_array_equal(s.points[:3], [[0, 0, 0], [1, 0, 0], [2, 0, 0]])
     np.testing.assert_array_equal(s.strand(1), [[2, 0, 0], [1, 0, 0]])
     np.testing.assert_array_equal(s.strand(2), [[1, 0, 0], [0, 0, 0]])
-    np.testing.assert_array_equal(s.colors, [[1, 0, 0], [0, 0, 1], [0, 1, 0], [0, 0, 1], [1, 0, 0]])
+    # every vertex has a color: read per vertex (the strands' first vertices give the strand colors)
+    assert s.per_vertex_colors
+    np.testing.assert_array_equal(s.colors, np.eye(3)[[0, 1, 2, 2, 1, 1, 0, 2, 0]])
 
 
 def test_obj_line_by_line_path_agrees_with_vectorized_path():

@@ -419,7 +419,8 @@ def _split_long(strands: Strands, box: Box, limit: float = 0.95) -> Strands:
     counts = strands.counts + np.bincount(strands.strand_index[seg], extra, minlength=len(strands)).astype(
         np.int64
     )
-    return Strands(pts, np.concatenate([[0], np.cumsum(counts)]), strands.colors, strands.widths)
+    colors = strands.strand_colors  # geometry only: a per-vertex gradient is not needed here
+    return Strands(pts, np.concatenate([[0], np.cumsum(counts)]), colors, strands.widths)
 
 
 def _visits(strands: Strands, pc: list[np.ndarray], fast: _Fast, slow: np.ndarray, min_len: float):

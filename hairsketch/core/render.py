@@ -73,7 +73,7 @@ def render(
     if bust is not None:
         hair_color = None
         if strands is not None and len(strands) and config.scalp_tint > 0:
-            hair_color = strands.colors.mean(axis=0)
+            hair_color = strands.strand_colors.mean(axis=0)
         _draw_bust(rgb, zbuf, bust, view, config, box, light, hair_color)
     if strands is not None and len(strands):
         _draw_hair(rgb, zbuf, strands.rotated(view, box), config, box, light)
@@ -178,7 +178,12 @@ def _draw_hair(rgb, zbuf, strands: Strands, config: RenderConfig, box: Box, ligh
     sid = strand_of_seg[seg_w]
     frac = _segment_fraction(strands)[seg_w] + t[front] * 0.0
 
-    base = strands.colors[sid].astype(np.float64)
+    if strands.per_vertex_colors:  # interpolated along the segment
+        start = np.flatnonzero(strands.segment_mask)[seg_w]
+        c, tt = strands.colors.astype(np.float64), t[front][:, None]
+        base = c[start] * (1.0 - tt) + c[start + 1] * tt
+    else:
+        base = strands.colors[sid].astype(np.float64)
     jitter = 1.0 + config.color_jitter * (_hash01(sid) * 2.0 - 1.0)
     base = base * jitter[:, None] * (1.0 + config.tip_lighten * frac)[:, None]
 

@@ -79,7 +79,8 @@ def resample_spacing(strands: Strands, spacing: float) -> Strands:
     seg = s.arclength[hi] - s.arclength[lo]
     f = np.clip((target - s.arclength[lo]) / np.where(seg > 0, seg, 1.0), 0.0, 1.0)[:, None]
     p = s.points.astype(np.float64)
-    return Strands(p[lo] * (1.0 - f) + p[hi] * f, np.concatenate([[0], np.cumsum(n)]), s.colors, s.widths)
+    offsets = np.concatenate([[0], np.cumsum(n)])
+    return Strands(p[lo] * (1.0 - f) + p[hi] * f, offsets, s.strand_colors, s.widths)
 
 
 def _occupied(field_: np.ndarray) -> np.ndarray:

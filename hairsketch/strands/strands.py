@@ -1,4 +1,15 @@
-"""The strand container: packed vertices plus offsets, per-strand color and width."""
+"""The strand container: packed vertices plus offsets, colors (per strand or per vertex) and widths.
+
+Colors come in one array, ``colors``, whose row count says what it holds:
+(S, 3) one color per strand, or (N, 3) one color per vertex (a root-to-tip
+gradient, a texture). When ``N == S`` every strand has one vertex and the two
+readings coincide, so the rule is never ambiguous. ``vertex_colors`` (N, 3) and
+``strand_colors`` (S, 3) give either form whatever is stored; the operations
+below (subset, truncated, resampled, concatenate, with_points) carry
+per-vertex colors along. Code that builds a new ``Strands`` with a different
+vertex count must not pass ``colors`` blindly: pass
+``vertex_colors[source_vertex]`` or ``strand_colors[source_strand]``.
+"""
 
 from __future__ import annotations
 
@@ -21,7 +32,7 @@ class Strands:
 
     points : (N, 3) float32, all vertices, strand after strand
     offsets : (S + 1,) int64, strand ``i`` is ``points[offsets[i]:offsets[i + 1]]``
-    colors : (S, 3) float32 linear RGB in [0, 1]
+    colors : (S, 3) per strand or (N, 3) per vertex, float32 linear RGB in [0, 1]
     widths : (S,) float32 world units
 
     Arrays are read-only; operations return new containers. Derived values
@@ -38,7 +49,10 @@ class Strands:
         if np.any(np.diff(offsets) < 1):
             raise ValueError("every strand needs at least one vertex")
         n = offsets.size - 1
-        colors = _per_strand(colors, n, 3, DEFAULT_COLOR, "colors")
+        if colors is not None and np.ndim(colors) == 2 and len(colors) == len(points) != n:
+            colors = _per_strand(colors, len(points), 3, DEFAULT_COLOR, "colors")  # per vertex
+        else:
+            colors = _per_strand(colors, n, 3, DEFAULT_COLOR, "colors")
         widths = _per_strand(widths, n, None, DEFAULT_WIDTH, "widths")
         for a in (points, offsets, colors, widths):
             a.flags.writeable = False
@@ -109,6 +123,35 @@ class Strands:
 
     def __repr__(self) -> str:
         return f"Strands({len(self)} strands, {self.n_points} points)"
+
+    # -- colors ----------------------------------------------------------------
+    @property
+    def per_vertex_colors(self) -> bool:
+        """``colors`` holds one row per vertex (and some strand has more than one vertex)."""
+        return len(self.colors) != len(self)
+
+    @property
+    def vertex_colors(self) -> np.ndarray:
+        """(N, 3) float32 color of every vertex (strand colors repeated when per strand)."""
+        if self.per_vertex_colors:
+            return self.colors
+        return self._cached("vertex_colors", lambda: np.repeat(self.colors, self.counts, axis=0))
+
+    @property
+    def strand_colors(self) -> np.ndarray:
+        """(S, 3) float32 color of every strand (the mean along it when per vertex)."""
+        if not self.per_vertex_colors:
+            return self.colors
+
+        def make():
+            total = np.add.reduceat(self.colors.astype(np.float64), self.offsets[:-1], axis=0)
+            return (total / self.counts[:, None]).astype(np.float32)
+
+        return self._cached("strand_colors", make)
+
+    def _vertex_color_rows(self, rows: np.ndarray, strands: np.ndarray) -> np.ndarray:
+        """Colors for a new container made of vertices ``rows`` of strands ``strands``."""
+        return self.colors[rows] if self.per_vertex_colors else self.colors[strands]
 
     # -- derived geometry --------------------------------------------------
     @property
@@ -213,6 +256,7 @@ class Strands:
         return Strands(points, self.offsets, self.colors, self.widths)
 
     def with_colors(self, colors) -> Strands:
+        """Same geometry and widths; ``colors`` (S, 3) per strand or (N, 3) per vertex."""
         return Strands(self.points, self.offsets, colors, self.widths)
 
     def subset(self, index) -> Strands:
@@ -222,7 +266,8 @@ class Strands:
         offsets = np.concatenate([[0], np.cumsum(counts)])
         starts = np.repeat(self.offsets[:-1][idx], counts)
         within = np.arange(offsets[-1]) - np.repeat(offsets[:-1], counts)
-        return Strands(self.points[starts + within], offsets, self.colors[idx], self.widths[idx])
+        rows = starts + within
+        return Strands(self.points[rows], offsets, self._vertex_color_rows(rows, idx), self.widths[idx])
 
     def truncated(self, keep, min_vertices: int = 2) -> Strands:
         """Each strand cut to its first ``keep[i]`` vertices (S,) (at most its own count);
@@ -235,7 +280,8 @@ class Strands:
         within = np.arange(self.n_points) - np.repeat(self.offsets[:-1], self.counts)
         kept = (within < np.repeat(keep, self.counts)) & np.repeat(stays, self.counts)
         offsets = np.concatenate([[0], np.cumsum(keep[stays])])
-        return Strands(self.points[kept], offsets, self.colors[stays], self.widths[stays])
+        colors = self._vertex_color_rows(kept, stays)
+        return Strands(self.points[kept], offsets, colors, self.widths[stays])
 
     def rotated(self, view: View, box: Box = FULL) -> Strands:
         """Rotate all strands into ``view`` about the box centre."""
@@ -269,7 +315,11 @@ class Strands:
         f = np.clip(f, 0.0, 1.0)[:, None]
         p = self.points.astype(np.float64)
         out = p[lo] * (1.0 - f) + p[hi] * f
-        return Strands(out, np.arange(s + 1, dtype=np.int64) * n, self.colors, self.widths)
+        colors = self.colors
+        if self.per_vertex_colors:
+            c = self.colors.astype(np.float64)
+            colors = c[lo] * (1.0 - f) + c[hi] * f
+        return Strands(out, np.arange(s + 1, dtype=np.int64) * n, colors, self.widths)
 
     @staticmethod
     def concatenate(items: Sequence[Strands]) -> Strands:
@@ -278,10 +328,11 @@ class Strands:
             return Strands.empty()
         pts = np.concatenate([s.points for s in items])
         counts = np.concatenate([s.counts for s in items])
+        per_vertex = any(s.per_vertex_colors for s in items)
         return Strands(
             pts,
             np.concatenate([[0], np.cumsum(counts)]),
-            np.concatenate([s.colors for s in items]),
+            np.concatenate([s.vertex_colors if per_vertex else s.colors for s in items]),
             np.concatenate([s.widths for s in items]),
         )
 

@@ -17,7 +17,8 @@ Writing makes one Ogawa archive::
                           vertex, world units of the canonical frame (a
                           diameter, like every Alembic width)
       .arbGeomParams
-        groom_color       C3f (N,) vertex scope: the strand color at each vertex
+        groom_color       C3f (N,) vertex scope: the color at each vertex (the
+                          strand color repeated, or ``Strands.colors`` per vertex)
         groom_root_uv     V2f (S,) uniform scope: :func:`groom_root_uv`
         groom_id          int32 (S,) uniform scope: 0 .. S-1
 
@@ -31,7 +32,9 @@ each moved by its Xform parents (their first sample; ``inheritsXforms``
 false restarts from identity). Control points are read as polyline vertices
 whatever the curve type. A strand's width is the width of its first vertex
 (vertex scope), its curve's (uniform) or the one width (constant); the same
-for ``groom_color`` (C3f or V3f); missing ones read as the defaults.
+for ``groom_color`` (C3f or V3f), except that vertex-scope colors that vary
+along a curve read as per-vertex ``Strands.colors``; missing ones read as the
+defaults.
 Missing, non-Alembic and damaged archives, archives without curves, counts
 that do not add up and non-finite numbers raise :class:`StrandFileError`.
 The Alembic library itself may crash on some damaged archives: it does not
@@ -49,6 +52,7 @@ from hairsketch.strands.formats.common import (
     StrandFileError,
     StrandFileNotFoundError,
     check_writable,
+    colors_from_vertices,
     first_non_finite,
     locate,
     read_file,
@@ -99,7 +103,7 @@ def write_abc(path, strands: Strands) -> None:
         )
         schema.set(sample)
         arb = schema.getArbGeomParams()
-        colors = np.repeat(strands.colors, counts, axis=0).astype(np.float32)
+        colors = np.ascontiguousarray(strands.vertex_colors, np.float32)
         params = (
             (geom.OC3fGeomParam, geom.OC3fGeomParamSample, "groom_color", vertex,
              imath.C3fArray(imath.V3fArrayFromBuffer(colors))),
@@ -221,6 +225,18 @@ def per_strand(path, where, name, values: np.ndarray, offsets: np.ndarray) -> np
     return values.astype(np.float32)
 
 
+def vertex_or_strand_colors(path, where, name, values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """``Strands.colors`` from per-vertex (N, 3), per-strand (S, 3) or constant (1, 3) colors:
+    per vertex only where some strand's vertices differ (see ``colors_from_vertices``)."""
+    if len(values) == int(offsets[-1]) != offsets.size - 1:
+        k = first_non_finite(values)
+        if k >= 0:
+            c, j = locate(offsets, k)
+            raise StrandFileError(path, f"{where}: curve {c} vertex {j} has a non-finite {name}")
+        return colors_from_vertices(values, offsets)
+    return per_strand(path, where, name, values, offsets)
+
+
 # -- reading -----------------------------------------------------------------
 def _modules(path):
     """(Abc, AbcGeom, imath), imported now; a :class:`StrandFileError` naming the package if missing."""
@@ -293,4 +309,4 @@ def _read_color(path, where, geom, arb, header, offsets) -> np.ndarray:
         raise StrandFileError(path, f"{where}: groom_color is {header.getDataType()}, not 3 float32")
     if values is None:
         values = np.zeros((0, 3), np.float32)
-    return per_strand(path, where, "groom_color", values.reshape(-1, 3), offsets)
+    return vertex_or_strand_colors(path, where, "groom_color", values.reshape(-1, 3), offsets)

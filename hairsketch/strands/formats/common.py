@@ -18,6 +18,7 @@ __all__ = [
     "first_non_finite",
     "locate",
     "check_writable",
+    "colors_from_vertices",
 ]
 
 
@@ -106,5 +107,22 @@ def check_writable(path, strands: Strands, *, colors: bool, widths: bool) -> Non
         raise StrandFileError(path, f"cannot write: strand {k} vertex {j} has a non-finite coordinate")
     for on, name, values in ((colors, "color", strands.colors), (widths, "width", strands.widths)):
         k = first_non_finite(values) if on else -1
+        if k >= 0 and name == "color" and strands.per_vertex_colors:
+            k, j = locate(strands.offsets, k)
+            raise StrandFileError(path, f"cannot write: strand {k} vertex {j} has a non-finite color")
         if k >= 0:
             raise StrandFileError(path, f"cannot write: strand {k} has a non-finite {name}")
+
+
+def colors_from_vertices(values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """The ``Strands.colors`` of per-vertex colors read from a file.
+
+    values : (N, 3) one color per vertex; offsets : (S + 1,)
+    returns : (S, 3) when every strand's vertices share one color (files that
+    hold one color per strand read back per strand), else ``values`` (N, 3)
+    """
+    values = np.asarray(values, dtype=np.float32).reshape(-1, 3)
+    first = offsets[:-1]
+    if len(values) == 0 or np.array_equal(values, np.repeat(values[first], np.diff(offsets), axis=0)):
+        return values[first]
+    return values

@@ -13,15 +13,16 @@ then the arrays that the flags name, in flag order: uint16 segments per strand
 thickness, P float32 transparency, P x 3 float32 colors. A missing segments,
 thickness or color array means every strand uses the header's default.
 
-Reading: a strand's width is the thickness of its first point, its color the
-color of its first point; transparency is ignored. The points array is
+Reading: a strand's width is the thickness of its first point; colors read
+per strand when every strand's points share one, else per point (per-vertex
+``Strands.colors``); transparency is ignored. The points array is
 required. The file size must be exactly what the header describes: missing
 bytes are "truncated", extra bytes are "trailing bytes", both errors.
 Unknown flag bits, a bad signature and non-finite points, thickness or
 colors are errors too.
 
 Writing stores segments, points, thickness (the strand width at every point)
-and colors (the strand color at every point); no transparency. A strand may
+and colors (the color of every point: ``Strands.vertex_colors``); no transparency. A strand may
 have at most 65536 points (uint16 segments).
 """
 
@@ -34,6 +35,7 @@ import numpy as np
 from hairsketch.strands.formats.common import (
     StrandFileError,
     check_writable,
+    colors_from_vertices,
     file_name,
     first_non_finite,
     locate,
@@ -123,7 +125,7 @@ def decode_hair(buf: bytes, name=None) -> Strands:
     if flags & COLORS:
         point_colors = np.frombuffer(buf, dtype="<f4", count=3 * p, offset=pos).reshape(-1, 3)
         _check_finite(name, point_colors, offsets, "color")
-        colors = point_colors[first]
+        colors = colors_from_vertices(point_colors, offsets)
     elif not np.isfinite(colors).all():
         raise StrandFileError(name, f"the header's default color is not finite ({[r, g, b]})")
     return Strands(points, offsets, colors, widths)
@@ -141,7 +143,7 @@ def encode_hair(strands: Strands, name=None) -> bytes:
         )
     if s > _UINT32_MAX or p > _UINT32_MAX:
         raise StrandFileError(name, "cannot write: cyHair counts are uint32, and a count exceeds 2^32 - 1")
-    color0 = strands.colors[0] if s else DEFAULT_COLOR
+    color0 = strands.vertex_colors[0] if s else DEFAULT_COLOR
     header = _HEADER.pack(
         b"HAIR",
         s,
@@ -159,7 +161,7 @@ def encode_hair(strands: Strands, name=None) -> bytes:
             (counts - 1).astype("<u2").tobytes(),
             strands.points.astype("<f4").tobytes(),
             np.repeat(strands.widths, counts).astype("<f4").tobytes(),
-            np.repeat(strands.colors, counts, axis=0).astype("<f4").tobytes(),
+            strands.vertex_colors.astype("<f4").tobytes(),
         ]
     )
 

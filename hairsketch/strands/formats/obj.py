@@ -3,10 +3,12 @@
 Reading:
 
 - ``v`` lines have 3 numbers (x y z) or 6 (x y z r g b, colors in [0, 1] as
-  stored, not rescaled); a strand's color is the color of its first vertex,
-  or the default color when that vertex has none. The colors of other
-  vertices are neither read nor checked. Widths are not stored: reading
-  gives the default width.
+  stored, not rescaled). When every ``v`` line has a color, each vertex's
+  color is read: a strand whose vertices share one color reads as that
+  strand color, otherwise the strands get per-vertex colors. When some have
+  none, a strand's color is the color of its first vertex, or the default
+  color when that vertex has none. Widths are not stored: reading gives the
+  default width.
 - ``l`` indices count from 1; negative indices count back from the last
   vertex defined before the line (-1 is that vertex). ``i/j`` index pairs
   keep the vertex index. Lines may reuse vertices; vertices that no ``l``
@@ -22,8 +24,8 @@ Reading:
   ``\\r``; a trailing backslash continues a line.
 
 Writing puts every coordinate (and color) as ``%.9g``, which reads back to
-the same float32 bit for bit; each vertex carries its strand's color unless
-``colors=False``.
+the same float32 bit for bit; each vertex carries its color (its strand's, or
+its own when ``Strands.colors`` is per vertex) unless ``colors=False``.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ import numpy as np
 from hairsketch.strands.formats.common import (
     StrandFileError,
     check_writable,
+    colors_from_vertices,
     file_name,
     read_file,
     write_file,
@@ -64,19 +67,24 @@ def encode_obj(strands: Strands, name=None, *, colors: bool = True) -> bytes:
     s, n = len(strands), strands.n_points
     parts = [
         f"# hairsketch strands: {s} strands, {n} vertices\n",
-        f"# v x y z{' r g b (the strand color)' if colors else ''}; a single-vertex strand is 'l i i'\n",
+        f"# v x y z{' r g b (the vertex color)' if colors else ''}; a single-vertex strand is 'l i i'\n",
     ]
     counts = strands.counts.tolist()
     offsets = strands.offsets.tolist()
     points = strands.points.astype(np.float64)
-    rgb = [f" {r:.9g} {g:.9g} {b:.9g}\n" for r, g, b in strands.colors.astype(np.float64).tolist()]
-    for a in range(0, s, _CHUNK):
+    per_vertex = colors and strands.per_vertex_colors
+    strand_rgb = np.zeros((0, 3)) if per_vertex else strands.colors.astype(np.float64)
+    rgb = [f" {r:.9g} {g:.9g} {b:.9g}\n" for r, g, b in strand_rgb.tolist()]
+    for a in range(0, 0 if per_vertex else s, _CHUNK):
         b = min(a + _CHUNK, s)
         if colors:
             template = "".join([("v %.9g %.9g %.9g" + rgb[i]) * counts[i] for i in range(a, b)])
         else:
             template = "v %.9g %.9g %.9g\n" * (offsets[b] - offsets[a])
         parts.append(template % tuple(points[offsets[a] : offsets[b]].ravel().tolist()))
+    if per_vertex:  # x y z r g b of every vertex
+        xyzrgb = np.concatenate([points, strands.colors.astype(np.float64)], axis=1)
+        parts.append(("v %.9g %.9g %.9g %.9g %.9g %.9g\n" * n) % tuple(xyzrgb.ravel().tolist()))
     if s:
         parts.append(_l_lines(strands.counts))
     return "".join(parts).encode("ascii")
@@ -138,9 +146,12 @@ def decode_obj(data: bytes, name=None) -> Strands:
         keep[first[single] + 1] = False
         rows, per_line = rows[keep], per_line - single
         first = np.concatenate([[0], np.cumsum(per_line)[:-1]])
-    roots, root_of_strand = np.unique(rows[first], return_inverse=True)
-    verts, root_colors = _vertices(text, lines, v_line, roots, name)
-    return Strands(verts[rows], np.concatenate([[0], np.cumsum(per_line)]), root_colors[root_of_strand])
+    used, used_of_row = np.unique(rows, return_inverse=True)
+    verts, used_colors, all_colored = _vertices(text, lines, v_line, used, name)
+    offsets = np.concatenate([[0], np.cumsum(per_line)])
+    colors = used_colors[used_of_row]
+    colors = colors_from_vertices(colors, offsets) if all_colored else colors[offsets[:-1]]
+    return Strands(verts[rows], offsets, colors)
 
 
 # -- text scanning ------------------------------------------------------------
@@ -208,9 +219,10 @@ def _numbers(sub: np.ndarray, dtype) -> np.ndarray | None:
 
 
 def _vertices(text, lines, v_line, roots, name):
-    """Positions (V, 3) float32 of the ``v`` lines ``v_line``, and colors (R, 3) of vertices ``roots``.
+    """Positions (V, 3) float32 of the ``v`` lines ``v_line``, colors (R, 3) of vertices ``roots``,
+    and whether every ``v`` line has a color.
 
-    Only the colors of ``roots`` (the strands' first vertices) are read; vertices
+    Only the colors of ``roots`` (sorted unique vertex rows) are read; vertices
     without a color give the default color.
     """
     nv = v_line.size
@@ -226,11 +238,12 @@ def _vertices(text, lines, v_line, roots, name):
             if width == 7:
                 colors = _numbers(_ranges(sub, xyz_end[roots], ends[roots]), np.float64)
             if colors is not None and colors.size == 3 * roots.size:
-                return _checked(xyz.reshape(nv, 3), colors.reshape(-1, 3), v_line, roots, name)
+                return (*_checked(xyz.reshape(nv, 3), colors.reshape(-1, 3), v_line, roots, name), width == 7)
     # slow path: mixed widths or a bad line; line by line, naming the line
     all_lines = text.split(b"\n")
     values = np.zeros((nv, 6))
     values[:, 3:] = DEFAULT_COLOR
+    all_colored = True
     for i, li in enumerate(v_line.tolist()):
         line = all_lines[li]
         nums = _numbers(np.frombuffer(line[1:] + b"\n", dtype=np.uint8), np.float64)
@@ -242,7 +255,8 @@ def _vertices(text, lines, v_line, roots, name):
                 f"line {li + 1}: a vertex needs 3 numbers (x y z) or 6 (x y z r g b), found {nums.size}",
             )
         values[i, : nums.size] = nums
-    return _checked(values[:, :3], values[roots, 3:], v_line, roots, name)
+        all_colored &= nums.size == 6
+    return (*_checked(values[:, :3], values[roots, 3:], v_line, roots, name), all_colored)
 
 
 def _checked(xyz, colors, v_line, roots, name):

@@ -15,7 +15,8 @@ Writing makes one stage::
       widths               float[] (N,), interpolation "vertex": the strand
                            width at each vertex, world units (a diameter)
       primvars:displayColor  color3f[] (N,), interpolation "vertex": the
-                           strand color (linear RGB) at each vertex
+                           color (linear RGB) at each vertex (``Strands.colors``
+                           per vertex, or the strand's repeated)
       extent               float3[2], from USD's own curve extent rule
 
 ``.usd`` is always written as binary crate, whatever USD_DEFAULT_FILE_FORMAT
@@ -28,8 +29,9 @@ traversal order, each moved by its local-to-world transform, at the default
 time or else the earliest time sample. Points are taken as stored: no unit
 (metersPerUnit) or up-axis conversion. A strand's width is the width of its
 first vertex (vertex or varying interpolation), its curve's (uniform) or the
-one width (constant); the same for ``primvars:displayColor``; missing ones
-read as the defaults. Missing, unreadable and non-USD files, stages without
+one width (constant); the same for ``primvars:displayColor``, except that
+vertex colors that vary along a curve read as per-vertex ``Strands.colors``;
+missing ones read as the defaults. Missing, unreadable and non-USD files, stages without
 BasisCurves, counts that do not add up and non-finite numbers raise
 :class:`StrandFileError`.
 """
@@ -46,6 +48,7 @@ from hairsketch.strands.formats.alembic import (
     check_readable,
     missing_extra,
     per_strand,
+    vertex_or_strand_colors,
     write_via_temp_file,
 )
 from hairsketch.strands.formats.common import StrandFileError, first_non_finite, locate
@@ -87,7 +90,7 @@ def write_usd(path, strands: Strands) -> None:
         widths = np.repeat(strands.widths, counts).astype(np.float32)
         curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy(widths))
         curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
-        colors = np.repeat(strands.colors, counts, axis=0).astype(np.float32)
+        colors = np.ascontiguousarray(strands.vertex_colors, np.float32)
         curves.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex).Set(Vt.Vec3fArray.FromNumpy(colors))
         extent = UsdGeom.Boundable.ComputeExtentFromPlugins(curves, Usd.TimeCode.Default())
         if extent is not None:
@@ -164,7 +167,7 @@ def _read_curves(path, curves, xforms, time) -> Strands:
     primvar = curves.GetDisplayColorPrimvar()
     c = primvar.ComputeFlattened(time) if primvar and primvar.HasValue() else None
     if c is not None and len(c):
-        colors = per_strand(
+        colors = vertex_or_strand_colors(
             path, where, "displayColor", np.array(c, dtype=np.float32).reshape(-1, 3), offsets
         )
     return Strands(points, offsets, colors, widths)
