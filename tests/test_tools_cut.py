@@ -151,3 +151,68 @@ def test_stroke_crossing_nothing():
     hair = _random_hair(np.random.default_rng(0), View())
     with pytest.raises(ToolError, match="crosses no strand"):
         cut_strands(hair, [[0, 5], [30, 5]], View(), SIZE)
+
+
+# -- trim -------------------------------------------------------------------------
+def _disc(size, centre, radius):
+    h, w = size[1], size[0]
+    r, c = np.mgrid[0:h, 0:w] + 0.5
+    return np.hypot(c - centre[0], r - centre[1]) < radius
+
+
+@pytest.mark.parametrize("view", [View(), View(-60, 10)])
+def test_trim_leaves_no_vertex_outside_the_new_mask(view):
+    from hairsketch.tools.trim import trim_strands
+
+    rng = np.random.default_rng(5)
+    hair = _random_hair(rng, view, n=60, m=20)
+    mask = _disc(SIZE, (250, 250), 170) & ~_disc(SIZE, (330, 330), 60)
+    res = trim_strands(hair, mask, view)
+    xy, _ = project_points(res.strands.points, view, SIZE)
+    c = np.floor(xy).astype(int)
+    assert np.all((c >= 0) & (c < 512))
+    assert mask[c[:, 1], c[:, 0]].all()  # no vertex outside
+    assert res.n_cut > 10 and res.n_removed < res.n_cut
+    # each cut strand ends within a thousandth of a pixel of the mask edge, on its old segment
+    for i, t in zip(res.cut_index, res.cut_t, strict=True):
+        a = hair.offsets[i] + res.keep[i] - 1
+        p = hair.points[a] + t * (hair.points[a + 1].astype(np.float64) - hair.points[a])
+        q = hair.points[a] + min(1.0, t + 3e-3 / np.linalg.norm(np.diff(xy_of(hair, a, view), axis=0))) * (
+            hair.points[a + 1].astype(np.float64) - hair.points[a]
+        )
+        pq = np.floor(project_points(np.stack([p, q]), view, SIZE)[0]).astype(int)
+        inside = [bool(mask[r, c]) for c, r in pq]
+        assert inside == [True, False]
+    # vertices before the first outside one are kept bit-identical; strands never outside are unchanged
+    assert apply_cut(hair, res.keep, res.cut_index, res.cut_t).equals(res.strands)
+
+
+def xy_of(hair, a, view):
+    return project_points(hair.points[a : a + 2], view, SIZE)[0]
+
+
+def test_trim_grown_mask_needs_an_update():
+    from hairsketch.tools.trim import check_mask_change
+
+    old = _disc(SIZE, (250, 250), 100)
+    check_mask_change(old, old & ~_disc(SIZE, (250, 330), 30))  # smaller: fine
+    with pytest.raises(ToolError, match=r"needs an Update \(V2VNet\)"):
+        check_mask_change(old, _disc(SIZE, (250, 250), 101))
+
+
+def test_trim_by_lasso_removes_hair_in_the_lasso_only():
+    from hairsketch.tools.trim import hair_silhouette, trim_by_lasso
+
+    view = View()
+    hair = _random_hair(np.random.default_rng(6), view, n=50, m=20)
+    lasso = [[0, 330], [512, 330], [512, 512], [0, 512]]
+    res = trim_by_lasso(hair, lasso, view, SIZE)
+    xy, _ = project_points(res.strands.points, view, SIZE)
+    assert xy[:, 1].max() < 330 + 0.5  # pixel centres below 330.5 are in the lasso
+    sil = hair_silhouette(hair, view, SIZE)
+    new_sil = hair_silhouette(res.strands, view, SIZE)
+    assert not (new_sil & ~sil).any()
+    with pytest.raises(ToolError, match="needs an Update"):
+        trim_by_lasso(hair, [[0, 0], [512, 0], [512, 40], [0, 40]], view, SIZE, mode="add")
+    with pytest.raises(ToolError, match="removes no hair"):
+        trim_by_lasso(hair, [[0, 0], [50, 0], [50, 20]], view, SIZE)
