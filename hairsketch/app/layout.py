@@ -12,6 +12,7 @@ import os
 
 import dearpygui.dearpygui as dpg
 
+from hairsketch.app.edit_tools import BRUSH_RANGE, RADIUS_RANGE, SELECT_MODES, EditTools
 from hairsketch.app.sketch_panel import SketchPanel
 from hairsketch.app.strand_panel import StrandPanel
 from hairsketch.core.frame import View
@@ -19,7 +20,7 @@ from hairsketch.core.frame import View
 __all__ = ["fill_recent", "make_ui", "relayout"]
 
 FONT = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
-CHROME_H = 156  # menu, two toolbar rows, the hint line, status bar and padding, pixels
+CHROME_H = 190  # menu, three toolbar rows, the hint line, status bar and padding, pixels
 HINT_H = 24
 PAD = 8
 
@@ -74,6 +75,17 @@ def _on_key(app, key: int) -> None:
         app.build()
     elif not ctrl and dpg.is_item_hovered(app.strand_panel.image) and key in (dpg.mvKey_F, dpg.mvKey_R):
         app.strand_panel.key("f" if key == dpg.mvKey_F else "r")
+    elif not ctrl and not _typing(app):
+        tool = next((t for t, (_, k, _) in EDIT_TOOLS.items() if key == getattr(dpg, f"mvKey_{k}")), None)
+        if tool is not None:
+            app.set_tool(tool)
+        elif key in (dpg.mvKey_Open_Brace, dpg.mvKey_Close_Brace):
+            app.grow_size(1 / 1.25 if key == dpg.mvKey_Open_Brace else 1.25)
+
+
+def _typing(app) -> bool:
+    """Whether a text or number field has the keyboard (tool keys are then text)."""
+    return any(dpg.is_item_active(w) for w in app._edit_widgets.values())
 
 
 def _dialog(app, name: str, label: str, exts, action):
@@ -102,6 +114,14 @@ def make_ui(app) -> None:
     app._dialogs = {}
     _dialog(app, "open", "Open a session", (".hairsession",), app.open_path)
     _dialog(app, "save", "Save the session as", (".hairsession",), app.save_path)
+    _dialog(
+        app,
+        "texture",
+        "Colour the hair from a texture image",
+        (".png", ".jpg", ".jpeg"),
+        lambda p: app.apply_texture_path(p),
+    )
+    app._accent_theme = _accent()
     _dialog(
         app,
         "export",
@@ -173,6 +193,7 @@ def make_ui(app) -> None:
             dpg.add_button(label="Front", callback=lambda: app.set_view(View()))
             dpg.add_button(label="Side", callback=lambda: app.set_view(View(90.0)))
             dpg.add_button(label="Sketch from viewer angle", callback=lambda: app.sketch_from_viewer())
+        _edit_row(app)
         with dpg.group(horizontal=True):
             app._sketch_child = dpg.add_child_window(
                 width=side, height=side + HINT_H, border=False, no_scrollbar=True
@@ -209,7 +230,116 @@ def make_ui(app) -> None:
     fill_recent(app)
 
 
+def _edit_row(app) -> None:
+    """The third toolbar row: one button per edit tool (key and tooltip), then the active tool's settings."""
+    app._edit_buttons, app._edit_groups, app._edit_widgets = {}, {}, {}
+    e = EditTools()  # the defaults (the sketch panel's tools are made after this row)
+    with dpg.group(horizontal=True):
+        dpg.add_text("Edit hair:")
+        for tool, (label, key, tip) in EDIT_TOOLS.items():
+            b = dpg.add_button(
+                label=f"{label} ({key})", callback=lambda s, a, u: app.set_tool(u), user_data=tool
+            )
+            with dpg.tooltip(b):
+                dpg.add_text(f"{tip}  Key: {key}", wrap=360)
+            app._edit_buttons[tool] = b
+        dpg.add_spacer(width=6)
+        w = app._edit_widgets
+        with dpg.group(horizontal=True, show=False) as app._edit_groups["cut"]:
+            w["front_only"] = dpg.add_checkbox(
+                label="front layer only", callback=lambda s, v: app.set_edit_option("front_only", bool(v))
+            )
+        with dpg.group(horizontal=True, show=False) as g:
+            w["mode"] = dpg.add_combo(
+                list(SELECT_MODES),
+                default_value="replace",
+                width=90,
+                callback=lambda s, v: app.set_edit_option("mode", v),
+            )
+            with dpg.tooltip(w["mode"]):
+                dpg.add_text("How a new selection combines with the current one (Shift adds, Ctrl subtracts)")
+            dpg.add_button(label="Invert", callback=lambda: app.select_all("invert"))
+            dpg.add_button(label="Clear selection", callback=lambda: app.select_all("clear"))
+        app._edit_groups["select_stroke"] = g
+        with dpg.group(horizontal=True, show=False) as app._edit_groups["select"]:
+            w["brush"] = dpg.add_slider_float(
+                label="brush px",
+                min_value=BRUSH_RANGE[0],
+                max_value=BRUSH_RANGE[1],
+                default_value=e.brush,
+                width=110,
+                format="%.0f",
+                callback=lambda s, v: app.set_brush(v),
+            )
+        with dpg.group(horizontal=True, show=False) as app._edit_groups["deform"]:
+            w["radius"] = dpg.add_slider_float(
+                label="handle radius px",
+                min_value=RADIUS_RANGE[0],
+                max_value=RADIUS_RANGE[1],
+                default_value=e.radius,
+                width=120,
+                format="%.0f",
+                callback=lambda s, v: app.set_radius(v),
+            )
+        with dpg.group(horizontal=True, show=False) as app._edit_groups["lengthen"]:
+            w["factor"] = dpg.add_input_float(
+                label="factor",
+                default_value=e.factor,
+                width=110,
+                step=0.05,
+                format="%.2f",
+                callback=lambda s, v: app.set_edit_option("factor", float(v)),
+            )
+            dpg.add_button(label="Apply", callback=lambda: app.apply_edit())
+        with dpg.group(horizontal=True, show=False) as app._edit_groups["color"]:
+            for name, label in (("root_rgb", "root"), ("tip_rgb", "tip")):
+                w[name] = dpg.add_color_edit(
+                    [int(round(255 * c ** (1 / 2.2))) for c in getattr(e, name)],
+                    label=label,
+                    no_inputs=True,
+                    no_alpha=True,
+                    callback=lambda s, v, u: app.set_edit_option(u, _linear(v)),
+                    user_data=name,
+                )
+            dpg.add_button(label="Apply", callback=lambda: app.apply_edit())
+            dpg.add_button(label="Texture...", callback=lambda: dpg.show_item(app._dialogs["texture"]))
+
+
+def _linear(rgba) -> tuple:
+    """dearpygui's colour (0..255 sRGB, or 0..1) -> linear rgb in [0, 1]."""
+    c = [float(v) for v in rgba[:3]]
+    if max(c) > 1.0:
+        c = [v / 255.0 for v in c]
+    return tuple(min(max(v, 0.0), 1.0) ** 2.2 for v in c)
+
+
+def show_edit_tool(app, tool: str | None) -> None:
+    """Show the settings of edit ``tool`` (None: a sketch tool is active) and mark its button."""
+    for name, g in app._edit_groups.items():
+        dpg.configure_item(g, show=name == tool or (tool == "select" and name == "select_stroke"))
+    for name, b in app._edit_buttons.items():
+        dpg.bind_item_theme(b, app._accent_theme if name == tool else 0)
+
+
 TOOLS = {"Mask +": "mask_add", "Mask -": "mask_sub", "Stroke": "stroke", "Eraser": "eraser"}
+EDIT_TOOLS = {
+    "cut": ("Cut", "X", "Scissors: draw a stroke across the hair; every strand it crosses is cut there."),
+    "trim": ("Trim", "T", "Mask - on the hair's own outline: loop around a part; the hair in it is trimmed."),
+    "select": ("Select", "P", "Paint over the scalp: strands rooted under the brush are selected."),
+    "select_stroke": ("Wisp", "W", "Draw along a wisp: strands shaped like the stroke are selected."),
+    "deform": ("Deform", "D", "Drag the selected wisp: strands near the handle follow; roots stay."),
+    "lengthen": ("Lengthen", "L", "Scale the length of the selected strands (or all) by a factor."),
+    "color": ("Colour", "K", "Dye the selected strands (or all): root and tip colours, or a texture."),
+}
+EDIT_HINTS = {
+    "cut": "Cut: draw a stroke across the strands to cut (front layer only: hidden strands stay)",
+    "trim": "Trim: loop around a part of the hair's outline to trim it away",
+    "select": "Select: paint over the scalp ([ ] brush size; Shift adds, Ctrl subtracts)",
+    "select_stroke": "Wisp: draw one stroke along a wisp to select the strands shaped like it",
+    "deform": "Deform: drag the selected wisp from a handle point ([ ] handle radius); roots stay",
+    "lengthen": "Lengthen: set the factor (below 1 shortens) and Apply, to the selection or all",
+    "color": "Colour: pick root and tip colours and Apply, or colour from a texture by the root UV",
+}
 HINTS = {
     "mask_add": "Mask +: drag a loop around where the hair should be",
     "mask_sub": "Mask -: drag a loop around a part to cut out of the mask",

@@ -24,6 +24,8 @@ import numpy as np
 from hairsketch.app import layout
 from hairsketch.app.camera import OrbitCamera
 from hairsketch.app.documents import DocumentActions
+from hairsketch.app.edit_actions import EditActions
+from hairsketch.app.edit_tools import EDIT_TOOLS
 from hairsketch.app.recent import RecentFiles
 from hairsketch.app.worker import Worker, format_timings
 from hairsketch.core.bust import Bust
@@ -87,7 +89,7 @@ def view_from_camera(camera: OrbitCamera) -> View:
     return View(yaw=round(-camera.yaw, 1), pitch=round(camera.pitch, 1), roll=0.0)
 
 
-class App(DocumentActions):
+class App(DocumentActions, EditActions):
     """The window and its session; build it after ``dpg.create_context()`` (``run_app`` does)."""
 
     def __init__(self, config: AppConfig = AppConfig(), path=None):
@@ -142,6 +144,13 @@ class App(DocumentActions):
         self._do("clear")
 
     def set_tool(self, name: str) -> None:
+        """Make ``name`` the sketch panel's tool: a sketch tool (mask, stroke, eraser) or an edit tool."""
+        if name in EDIT_TOOLS:
+            self.set_edit_tool(name)
+            return
+        self.strand_panel.end_preview()
+        self.sketch_panel.editing = False
+        layout.show_edit_tool(self, None)
         self.sketch_panel.tools.set_tool(name)
         label = next(k for k, v in layout.TOOLS.items() if v == name)
         dpg.set_value(self._tool_radio, label)
@@ -163,11 +172,10 @@ class App(DocumentActions):
         dpg.set_value(self._orient_box, self.show_orientation)
         self._refresh()
 
-    def sketch_event(self, what: str, x: float, y: float) -> None:
-        """One tool event in sketch-panel pixels (``press``, ``drag``, ``release``)."""
-        new = self.sketch_panel.event(what, x, y)
-        if new is not None:
-            self._do("sketch", {"sketch": new.to_dict()})
+    def sketch_event(self, what: str, x: float, y: float, mode: str | None = None) -> None:
+        """One tool event in sketch-panel pixels (``press``, ``drag``, ``release``); ``mode``: the
+        selection mode of an edit tool's press (add, subtract)."""
+        self._panel_event(lambda: self.sketch_panel.event(what, x, y, mode))
 
     def build(self) -> None:
         """The Build / Update button: a first build, or, once there is hair and the view
@@ -286,9 +294,7 @@ class App(DocumentActions):
                 self._progress, overlay=f"{stage} {time.perf_counter() - self.worker.started:.1f} s"
             )
         if not self.message_shown and not any(dpg.is_item_shown(d) for d in self._dialogs.values()):
-            new = self.sketch_panel.poll_mouse()
-            if new is not None:
-                self._do("sketch", {"sketch": new.to_dict()})
+            self._panel_event(self.sketch_panel.poll_mouse)
             self.strand_panel.poll_mouse()
         if self._pending_view is not None and not dpg.is_mouse_button_down(dpg.mvMouseButton_Left):
             self.set_view(self._pending_view)
@@ -325,8 +331,9 @@ class App(DocumentActions):
         orient = None
         if self.show_orientation and st.orientation is not None and st.field_view == st.view:
             orient = st.orientation
-        self.sketch_panel.show(st.sketch, st.view, orient, st.strands)
-        self.strand_panel.set_strands(st.strands)
+        selection = getattr(st, "selection", None)
+        self.sketch_panel.show(st.sketch, st.view, orient, st.strands, selection)
+        self.strand_panel.set_strands(st.strands, selection)
         for tag, v in zip(self._sliders, (st.view.yaw, st.view.pitch, st.view.roll), strict=True):
             dpg.set_value(tag, v)
         self._build_label()

@@ -5,8 +5,9 @@ element ``i`` at texel ``(i % TEX_WIDTH, i / TEX_WIDTH)``:
 
 * ``u_points``   per vertex: xyz world position, w = arclength / strand length (0 root, 1 tip)
 * ``u_tangents`` per vertex: xyz unit root-to-tip tangent, w = strand index (as float)
-* ``u_strands``  per strand: rgb linear colour, w = width in world units
-* ``u_shade``    per vertex: r = occlusion factor in [0, 1] (1 = lit), gba unused
+* ``u_strands``  per strand: r = 1 when selected (drawn highlighted), gb unused, w = width in world units
+* ``u_shade``    per vertex: r = occlusion factor in [0, 1] (1 = lit), gba = linear rgb colour
+  (``Strands.vertex_colors``: per-vertex colours, or each strand's colour repeated)
 
 Each strand is a triangle strip of two GL vertices per strand vertex (all
 strands in one strip, joined by repeated indices = degenerate triangles; see
@@ -36,6 +37,7 @@ uniform vec3 u_fill;
 uniform float u_ambient;
 uniform vec4 u_spec;  // primary strength, exponent, secondary strength, exponent
 uniform vec2 u_shift; // tangent shifts of the two lobes along the fibre normal
+uniform vec4 u_highlight; // rgb of selected strands, how far their colour moves to it
 const int TW = @TEX_WIDTH@;
 
 out vec3 v_color;
@@ -79,8 +81,10 @@ void main() {
     float bright = 1.0 + u_jitter * (2.0 * hash01(id, 0u) - 1.0);
     vec3 hue = 1.0 + 0.5 * u_jitter * (2.0 * vec3(hash01(id, 1u), hash01(id, 2u), 0.5) - 1.0);
     float root = mix(1.0 - u_root_dark, 1.0, smoothstep(0.0, 0.4, p.w));
-    float occ = fetch(u_shade, i).r;
-    vec3 base = s.rgb * bright * hue * root * occ;
+    vec4 shade = fetch(u_shade, i);
+    float occ = shade.r;
+    vec3 base = shade.gba * bright * hue * root * occ;
+    if (s.r > 0.5) base = mix(base, u_highlight.rgb * (0.55 + 0.45 * occ), u_highlight.a);
 
     // Kajiya-Kay: diffuse sin(T, L); specular sin(T', H)^e on two shifted tangents
     float diffuse = sin_angle(T, u_light) * (0.6 + 0.4 * max(dot(N, u_light), 0.0));

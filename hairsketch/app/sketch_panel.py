@@ -4,8 +4,12 @@ The backdrop (bust and hair drawn by the CPU renderer, the hair on a
 thread; optional orientation map of the last build, the mask in
 translucent red with a solid outline) is one RGBA texture composited with
 numpy; strokes are drawn as blue polylines with arrowheads at their tips.
-Input goes to a :class:`~hairsketch.app.sketch_tools.SketchTools`; the
-window records what it returns. The panel never touches the session.
+Input goes to a :class:`~hairsketch.app.sketch_tools.SketchTools`, or, while
+an edit tool is active (:attr:`SketchPanel.editing`), to an
+:class:`~hairsketch.app.edit_tools.EditTools`, whose gestures are drawn here
+too, with the selected wisp's strands as orange lines (moving with a deform's
+preview); the window records what either returns. The panel never touches
+the session.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import time
 import dearpygui.dearpygui as dpg
 import numpy as np
 
+from hairsketch.app.edit_tools import IMAGE_SIZE, EditOp, EditTools
 from hairsketch.app.sketch_tools import ERASER_RADIUS, SKETCH_SIZE, SketchTools, arrowhead
 from hairsketch.core.frame import View
 from hairsketch.core.images import orientation_to_rgb
@@ -31,6 +36,16 @@ PREVIEW_RGBA = {
     "mask_sub": (255, 200, 60, 255),
     "stroke": (120, 190, 255, 255),
 }
+EDIT_RGBA = {
+    "cut": (255, 90, 90, 255),
+    "trim": (255, 200, 60, 255),
+    "select": (255, 150, 40, 110),
+    "select_stroke": (120, 230, 140, 255),
+    "deform": (255, 255, 255, 230),
+}
+WISP_RGBA = (255, 140, 30, 150)
+WISP_LINES = 240  # most selected strands drawn over the sketch
+WISP_POINTS = 16  # most vertices per drawn strand
 BACKDROP_SIZE = 512  # sketch pixels per texture pixel: SKETCH_SIZE / BACKDROP_SIZE
 OVERLAY_GRID = 512
 QUICK_SIZE = 256  # the bust drawn at once while the full backdrop renders
@@ -72,6 +87,10 @@ class SketchPanel:
     def __init__(self, parent, bust, size: int = 512):
         self.bust, self.size = bust, int(size)
         self.tools = SketchTools(panel_size=self.size)
+        self.edit = EditTools(panel_size=self.size)
+        self.editing = False
+        """Input goes to :attr:`edit` (an edit tool is active) instead of :attr:`tools`."""
+        self._wisp: tuple | None = None  # (key, strand index drawn, their vertex rows)
         self.orientation: np.ndarray | None = None
         self.strands = None
         self.show_hair = True
@@ -141,13 +160,20 @@ class SketchPanel:
         self.poll()
 
     def show(
-        self, sketch: Sketch | None, view: View, orientation: np.ndarray | None = None, strands=None
+        self,
+        sketch: Sketch | None,
+        view: View,
+        orientation: np.ndarray | None = None,
+        strands=None,
+        selection: np.ndarray | None = None,
     ) -> None:
         """Show the session's sketch of ``view`` over the bust and the current hair ``strands``.
 
         orientation : the map to show under the sketch (or None)
+        selection : (S,) bool selected strands (the edit tools' wisp), or None
         """
         self.tools.show(sketch, view)
+        self.edit.show(strands, selection, view)
         self.orientation = orientation
         self.strands = strands if self.show_hair else None
         self._shown_view = view
@@ -186,15 +212,74 @@ class SketchPanel:
             dpg.draw_polyline(
                 pre.tolist(), color=PREVIEW_RGBA[tool], thickness=2, closed=closed, parent=self.layer
             )
-        if tool == "eraser" and self._cursor is not None:
+        if tool == "eraser" and self._cursor is not None and not self.editing:
             dpg.draw_circle(
                 self._cursor, ERASER_RADIUS * k, color=(255, 255, 255, 200), thickness=1.5, parent=self.layer
             )
+        if self.editing:
+            self._draw_edit(k)
+
+    def _draw_edit(self, k: float) -> None:
+        """The selected wisp (moved by a deform in progress), the gesture, the brush or handle."""
+        e = self.edit
+        for line in self.wisp_lines(e.preview_strands):
+            dpg.draw_polyline((line * k).tolist(), color=WISP_RGBA, thickness=1.5, parent=self.layer)
+        pre, rgba = e.preview * k, EDIT_RGBA.get(e.tool)
+        if e.tool == "select" and len(pre):
+            width = 2 * e.brush * k
+            if len(pre) == 1:
+                dpg.draw_circle(pre[0].tolist(), width / 2, color=rgba, fill=rgba, parent=self.layer)
+            else:
+                dpg.draw_polyline(pre.tolist(), color=rgba, thickness=width, parent=self.layer)
+        elif e.tool == "deform" and len(pre):
+            ring = (255, 255, 255, 150)
+            dpg.draw_circle(pre[0].tolist(), e.radius * k, color=ring, thickness=1.5, parent=self.layer)
+            if len(pre) == 2:
+                dpg.draw_arrow(pre[1].tolist(), pre[0].tolist(), color=rgba, thickness=2.5, parent=self.layer)
+        elif len(pre) >= 2 and rgba is not None:
+            closed = e.tool == "trim"
+            dpg.draw_polyline(pre.tolist(), color=rgba, thickness=2.5, closed=closed, parent=self.layer)
+        if self._cursor is not None and not e.active and e.tool in ("select", "deform"):
+            r = (e.brush if e.tool == "select" else e.radius) * k
+            dpg.draw_circle(self._cursor, r, color=(255, 255, 255, 160), thickness=1.2, parent=self.layer)
+
+    def wisp_lines(self, moved=None) -> list[np.ndarray]:
+        """(m, 2) sketch-pixel polylines of up to WISP_LINES selected strands in the current view.
+
+        moved : a deformed copy of the hair (same strands) to draw instead, or None
+        """
+        e = self.edit
+        if e.strands is None or e.selection is None or not e.selection.any():
+            return []
+        key = (id(e.strands), id(e.selection), e.view)
+        if self._wisp is None or self._wisp[0] != key:
+            idx = np.flatnonzero(e.selection)
+            if len(idx) > WISP_LINES:
+                idx = idx[np.linspace(0, len(idx) - 1, WISP_LINES).round().astype(int)]
+            counts = e.strands.counts[idx]
+            picks = [
+                e.strands.offsets[i]
+                + np.unique(np.linspace(0, c - 1, min(c, WISP_POINTS)).round().astype(int))
+                for i, c in zip(idx, counts, strict=True)
+            ]
+            self._wisp = (key, picks)
+        from hairsketch.tools.project import project_points
+
+        points = (e.strands if moved is None else moved).points
+        rows = self._wisp[1]
+        if not rows:
+            return []
+        xy, _ = project_points(points[np.concatenate(rows)], e.view, IMAGE_SIZE)
+        return np.split(xy, np.cumsum([len(r) for r in rows])[:-1])
 
     # -- input ---------------------------------------------------------------------------------
-    def event(self, what: str, x: float, y: float) -> Sketch | None:
-        """Feed one ``press`` / ``drag`` / ``release`` in panel pixels; returns a sketch to record."""
+    def event(self, what: str, x: float, y: float, mode: str | None = None) -> Sketch | EditOp | None:
+        """Feed one ``press`` / ``drag`` / ``release`` in panel pixels; returns a sketch or, with an
+        edit tool, an :class:`EditOp` to record. ``mode``: the selection mode of a press (add,
+        subtract; Shift / Ctrl). An edit tool's ToolError passes through, the gesture dropped."""
         self._cursor = (x, y)
+        if self.editing:
+            return self._edit_event(what, x, y, mode)
         if what == "press":
             self.tools.press(x, y)
         elif what == "drag":
@@ -209,7 +294,23 @@ class SketchPanel:
             self.redraw()
         return None
 
-    def poll_mouse(self) -> Sketch | None:
+    def _edit_event(self, what: str, x: float, y: float, mode: str | None) -> EditOp | None:
+        e = self.edit
+        try:
+            if what == "press":
+                e.press(x, y, mode)
+            elif what == "drag":
+                e.drag(x, y)
+            else:
+                return e.release(x, y)
+        except Exception:
+            e.cancel()
+            raise
+        finally:
+            self.redraw()
+        return None
+
+    def poll_mouse(self) -> Sketch | EditOp | None:
         """Turn the real mouse over the drawlist into events (called once per frame)."""
         x0, y0 = dpg.get_item_rect_min(self.drawlist)
         mx, my = dpg.get_mouse_pos(local=False)
@@ -218,13 +319,13 @@ class SketchPanel:
         inside = 0 <= x < self.size and 0 <= y < self.size
         if down and not self._down and inside and dpg.is_item_hovered(self.drawlist):
             self._down = True
-            self.event("press", x, y)
+            self.event("press", x, y, _modifier_mode() if self.editing else None)
         elif down and self._down:
             self.event("drag", x, y)
         elif not down and self._down:
             self._down = False
             return self.event("release", x, y)
-        elif self.tools.tool == "eraser" and inside and self._cursor != (x, y):
+        elif (self.editing or self.tools.tool == "eraser") and inside and self._cursor != (x, y):
             self._cursor = (x, y)
             self.redraw()
         return None
@@ -235,6 +336,16 @@ class SketchPanel:
             return
         self.size = size
         self.tools.panel_size = size
+        self.edit.panel_size = size
         dpg.configure_item(self.drawlist, width=size, height=size)
         dpg.configure_item(self.backdrop, pmax=(size, size))
         self.redraw()
+
+
+def _modifier_mode() -> str | None:
+    """The selection mode the held keys ask for: Shift adds, Ctrl subtracts, neither: None."""
+    if dpg.is_key_down(dpg.mvKey_LShift) or dpg.is_key_down(dpg.mvKey_RShift):
+        return "add"
+    if dpg.is_key_down(dpg.mvKey_LControl) or dpg.is_key_down(dpg.mvKey_RControl):
+        return "subtract"
+    return None

@@ -68,6 +68,8 @@ class StrandStyle:
     """Key light direction in eye space (toward the light), normalized on use."""
     fill: tuple = (0.6, -0.2, 0.4)
     """Fill light direction in eye space."""
+    highlight: tuple = (1.0, 0.42, 0.05, 0.7)
+    """Linear RGB of selected strands and how far their colour moves to it (0..1)."""
     bust_color: tuple = (0.2, 0.19, 0.185)
     """Linear RGB of the bust."""
     background: tuple = (0.16, 0.16, 0.17)
@@ -87,25 +89,46 @@ def _texture_rows(data: np.ndarray) -> np.ndarray:
     return out.reshape(rows, TEX_WIDTH, 4)
 
 
-def strand_textures(strands: Strands, occlusion: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+def strand_textures(
+    strands: Strands, occlusion: np.ndarray | None = None, selection: np.ndarray | None = None
+) -> tuple[np.ndarray, ...]:
     """The four texture arrays of ``strands`` (layout in shaders.py).
 
     occlusion : (N,) float in [0, 1] per vertex, 1 = unoccluded (all ones when None)
-    returns : points, tangents, occlusion (R, TEX_WIDTH, 4) and per strand (R', TEX_WIDTH, 4), float32,
-        in the order points, tangents, per strand, occlusion
+    selection : (S,) bool strands to highlight (none when None)
+    returns : points, tangents, per strand (selected flag, width) and per vertex (occlusion, linear rgb
+        colour: ``strands.vertex_colors``, so per-vertex colours show), each (R, TEX_WIDTH, 4) float32
     """
     n = strands.n_points
-    lengths = np.repeat(strands.lengths, strands.counts)
-    u = np.where(lengths > 0, strands.arclength / np.where(lengths > 0, lengths, 1.0), 0.0)
     occ = np.ones(n) if occlusion is None else np.asarray(occlusion, np.float64).reshape(-1)
     if occ.shape != (n,):
         raise ValueError(f"occlusion needs one value per vertex ({n}), got {occ.shape}")
+    points, tangents = _vertex_rows(strands)
+    per_strand = np.zeros((len(strands), 4), np.float32)
+    per_strand[:, 0] = _selection_flags(selection, len(strands))
+    per_strand[:, 3] = strands.widths
+    shade = np.empty((n, 4), np.float32)
+    shade[:, 0] = np.clip(occ, 0.0, 1.0)
+    shade[:, 1:] = strands.vertex_colors
+    return tuple(_texture_rows(a) for a in (points, tangents, per_strand, shade))
+
+
+def _vertex_rows(strands: Strands) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 4) float32 points (xyz, arclength / length) and tangents (xyz, strand index as float)."""
+    lengths = np.repeat(strands.lengths, strands.counts)
+    u = np.where(lengths > 0, strands.arclength / np.where(lengths > 0, lengths, 1.0), 0.0)
     points = np.column_stack([strands.points, u]).astype(np.float32)
     tangents = np.column_stack([strands.tangents, strands.strand_index]).astype(np.float32)
-    per_strand = np.column_stack([strands.colors, strands.widths]).astype(np.float32)
-    shade = np.zeros((n, 4), np.float32)
-    shade[:, 0] = np.clip(occ, 0.0, 1.0)
-    return tuple(_texture_rows(a) for a in (points, tangents, per_strand, shade))
+    return points, tangents
+
+
+def _selection_flags(selection, n: int) -> np.ndarray:
+    if selection is None:
+        return np.zeros(n, np.float32)
+    sel = np.asarray(selection, bool).reshape(-1)
+    if sel.shape != (n,):
+        raise ValueError(f"selection needs one flag per strand ({n}), got {sel.shape}")
+    return sel.astype(np.float32)
 
 
 def bust_occlusion(points: np.ndarray, bust, reach: float = 0.035, floor: float = 0.35) -> np.ndarray:
@@ -158,6 +181,7 @@ class StrandRenderer:
         self._strand_prog = ctx.program(vertex_shader=STRAND_VS, fragment_shader=STRAND_FS)
         self._bust_prog = ctx.program(vertex_shader=BUST_VS, fragment_shader=BUST_FS)
         self._strand_vao = None
+        self._rows = None
         self._textures: list[moderngl.Texture] = []
         self._n_segments = 0
         self._bust_vao = None
@@ -195,36 +219,77 @@ class StrandRenderer:
         return self._resolved
 
     # -- scene ------------------------------------------------------------------------
-    def set_strands(self, strands: Strands | None, occlusion: np.ndarray | None = None) -> None:
+    def set_strands(
+        self,
+        strands: Strands | None,
+        occlusion: np.ndarray | None = None,
+        selection: np.ndarray | None = None,
+    ) -> None:
         """Upload ``strands`` (replacing any before); None or empty draws no hair.
 
         occlusion : optional (N,) per-vertex darkening in [0, 1] (see :func:`bust_occlusion`)
+        selection : optional (S,) bool strands drawn highlighted (``StrandStyle.highlight``)
         """
         for t in self._textures:
             t.release()
         if self._strand_vao is not None:
             self._strand_vao.release()
             self._index.release()
-        self._textures, self._n_segments, self._strand_vao = [], 0, None
+        self._textures, self._n_segments, self._strand_vao, self._rows = [], 0, None, None
         if strands is None or strands.n_points < 2:
             return
         index = strip_indices(strands.offsets)
         if len(index) == 0:
             return
-        for unit, (name, data) in enumerate(
-            zip(
-                ("u_points", "u_tangents", "u_strands", "u_shade"),
-                strand_textures(strands, occlusion),
-                strict=True,
-            )
-        ):
-            tex = self.ctx.texture((data.shape[1], data.shape[0]), 4, data.tobytes(), dtype="f4")
+        data = strand_textures(strands, occlusion, selection)
+        names = ("u_points", "u_tangents", "u_strands", "u_shade")
+        for unit, (name, a) in enumerate(zip(names, data, strict=True)):
+            tex = self.ctx.texture((a.shape[1], a.shape[0]), 4, a.tobytes(), dtype="f4")
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self._strand_prog[name].value = unit
             self._textures.append(tex)
+        self._rows = (data[0].reshape(-1, 4), data[1].reshape(-1, 4), strands.offsets)
+        self._widths = np.asarray(strands.widths, np.float32)
         self._index = self.ctx.buffer(index.tobytes())
         self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
         self._n_segments = len(index) - 2
+
+    def set_selection(self, selection: np.ndarray | None) -> None:
+        """Highlight the (S,) bool ``selection`` of the strands shown (None: none); one small upload."""
+        if self._rows is None:
+            return
+        flags = np.zeros((len(self._rows[2]) - 1, 4), np.float32)
+        flags[:, 0] = _selection_flags(selection, len(flags))
+        flags[:, 3] = self._widths
+        self._textures[2].write(_texture_rows(flags).tobytes())
+
+    def update_points(self, strands: Strands, changed: np.ndarray | None = None) -> None:
+        """Move the vertices shown to those of ``strands`` (same offsets): a deform preview.
+
+        changed : (S,) bool strands that moved (all when None); only their
+        vertices are recomputed and only the texture rows holding them are
+        uploaded. Occlusion, colours and selection stay as uploaded.
+        """
+        if self._rows is None:
+            self.set_strands(strands)
+            return
+        points, tangents, offsets = self._rows
+        if not np.array_equal(offsets, strands.offsets):
+            raise ValueError("update_points needs the same strands (offsets) as were uploaded")
+        idx = np.arange(len(strands)) if changed is None else np.flatnonzero(changed)
+        if len(idx) == 0:
+            return
+        sub = strands.subset(idx)
+        p, t = _vertex_rows(sub)
+        t[:, 3] = idx[sub.strand_index]
+        counts = strands.counts[idx]
+        within = np.arange(sub.n_points) - np.repeat(sub.offsets[:-1], counts)
+        rows = np.repeat(offsets[:-1][idx], counts) + within
+        points[rows], tangents[rows] = p, t
+        r0, r1 = int(rows.min()) // TEX_WIDTH, int(rows.max()) // TEX_WIDTH + 1
+        for tex, a in zip(self._textures[:2], (points, tangents), strict=True):
+            band = a[r0 * TEX_WIDTH : r1 * TEX_WIDTH]  # whole rows: the arrays are padded as the textures
+            tex.write(band.tobytes(), viewport=(0, r0, TEX_WIDTH, r1 - r0))
 
     def set_bust(self, vertices: np.ndarray | None, faces: np.ndarray | None = None, normals=None) -> None:
         """Upload a triangle mesh: vertices (V, 3), faces (F, 3) int, optional normals (V, 3); None clears."""
@@ -283,6 +348,7 @@ class StrandRenderer:
             p["u_ambient"].value = float(st.ambient)
             p["u_spec"].value = tuple(float(x) for x in st.specular)
             p["u_shift"].value = tuple(float(x) for x in st.shift)
+            p["u_highlight"].value = tuple(float(x) for x in st.highlight)
             for unit, tex in enumerate(self._textures):
                 tex.use(unit)
             self._strand_vao.render(moderngl.TRIANGLE_STRIP)

@@ -33,6 +33,11 @@ class StrandPanel:
         home = OrbitCamera()
         self.control = OrbitControl(home, home)
         self.strands: Strands | None = None
+        self.selection: np.ndarray | None = None
+        """(S,) bool strands drawn highlighted, or None."""
+        self._preview_changed = None
+        self.previewing = False
+        """A moved copy of the hair is shown (:meth:`preview`) instead of :attr:`strands`."""
         self.error: str | None = None
         self.frame_ms = 0.0
         """Smoothed milliseconds of a full (MSAA) frame: render, read back, upload."""
@@ -67,7 +72,7 @@ class StrandPanel:
             self.renderer.set_bust(self.bust.vertices, self.bust.faces, self.bust.vertex_normals)
             self.ctx.screen.use()
             strands, self.strands = self.strands, None
-            self.set_strands(strands)
+            self.set_strands(strands, self.selection)
         except Exception as e:  # no GL 3.3: the app still sketches and builds
             self.error = f"GPU strand view unavailable: {e}"
             dpg.add_text(self.error, parent=self.group, color=(255, 120, 120), wrap=self.size[0])
@@ -89,21 +94,61 @@ class StrandPanel:
         self._dirty = True
 
     # -- content --------------------------------------------------------------------------
-    def set_strands(self, strands: Strands | None) -> None:
-        """Show ``strands`` (None: the bust alone); shading follows from a thread."""
+    def set_strands(self, strands: Strands | None, selection: np.ndarray | None = None) -> None:
+        """Show ``strands`` (None: the bust alone), ``selection`` ((S,) bool) highlighted; shading
+        follows from a thread (meanwhile the shading of the hair shown before, when it has the same
+        strands, as after a deform)."""
         if strands is self.strands:
+            self.set_selection(selection)
+            if self.previewing:
+                self.end_preview()
             return
-        self.strands = strands
+        old = self.strands
+        self.strands, self.selection, self.previewing = strands, selection, False
         if self.renderer is None:
             return
         occ = self._occlusion.get(id(strands)) if strands is not None else None
-        self.renderer.set_strands(strands, None if occ is None else occ[1])
+        interim = None
+        if occ is None and strands is not None and old is not None:
+            prev = self._occlusion.get(id(old))
+            if prev is not None and np.array_equal(old.offsets, strands.offsets):
+                interim = prev[1]
+        self.renderer.set_strands(strands, interim if occ is None else occ[1], selection)
         self._dirty = True
         if strands is not None and occ is None and len(strands):
             self.control.bounds = strands.bounds
             t = threading.Thread(target=self._shade, args=(strands,), daemon=True)
             t.start()
             self._pending = t
+
+    def set_selection(self, selection: np.ndarray | None) -> None:
+        """Highlight ``selection`` ((S,) bool over the strands shown, or None)."""
+        same = (selection is None and self.selection is None) or (
+            selection is not None and self.selection is not None and np.array_equal(selection, self.selection)
+        )
+        if same:
+            return
+        self.selection = selection
+        if self.renderer is not None:
+            self.renderer.set_selection(selection)
+            self._dirty = True
+
+    def preview(self, strands: Strands, changed: np.ndarray | None = None) -> None:
+        """Show ``strands``, a moved copy of :attr:`strands` (same offsets), during a drag; only the
+        ``changed`` ((S,) bool) strands are uploaded. :meth:`end_preview` or the next
+        :meth:`set_strands` ends it."""
+        if self.renderer is None or self.strands is None:
+            return
+        self.renderer.update_points(strands, changed)
+        self._preview_changed = changed
+        self.previewing, self._dirty = True, True
+
+    def end_preview(self) -> None:
+        """Show :attr:`strands` again after a :meth:`preview` that was not recorded."""
+        if self.previewing and self.renderer is not None and self.strands is not None:
+            self.renderer.update_points(self.strands, self._preview_changed)
+            self._dirty = True
+        self.previewing = False
 
     def _shade(self, strands: Strands) -> None:
         from hairsketch.app.strand_gl import bust_occlusion
@@ -168,12 +213,12 @@ class StrandPanel:
         cached = self._occlusion.get(id(self.strands)) if self.strands is not None else None
         if cached is not None and self._pending is not None and not self._pending.is_alive():
             self._pending = None
-            self.renderer.set_strands(self.strands, cached[1])
+            self.renderer.set_strands(self.strands, cached[1], self.selection)
             self._dirty = True
         if not (self._dirty or force):
             return False
         # dragging with slow MSAA frames (software GL): aliased frames, one smooth frame on release
-        fast = self.control.dragging and self.frame_ms > SLOW_FRAME_MS
+        fast = (self.control.dragging or self.previewing) and self.frame_ms > SLOW_FRAME_MS
         t = time.perf_counter()
         self.renderer.render(self.control.camera, antialias=not fast)
         pixels = self.renderer.read()
