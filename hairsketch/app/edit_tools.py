@@ -17,7 +17,8 @@ Conventions
   panel pixels scale by ``SKETCH_SIZE / panel_size``.
 * ``cut``: one stroke (``front_only`` keeps strands hidden behind others).
   ``trim``: a lasso subtracted from the hair's own silhouette (Mask - on the
-  hair). ``select``: a paint brush of ``brush`` sketch pixels over the scalp.
+  hair; with Shift held, ``mode`` add, which the trim refuses: a larger mask
+  needs an Update). ``select``: a paint brush of ``brush`` sketch pixels over the scalp.
   ``select_stroke``: one stroke traced along a wisp. Both selections combine
   with the current one by ``mode`` (``replace``, ``add``, ``subtract``; a
   gesture's own ``mode`` overrides it, e.g. Shift / Ctrl held);
@@ -36,7 +37,6 @@ import numpy as np
 
 from hairsketch.app.sketch_tools import MIN_LASSO_AREA, MIN_STEP, SKETCH_SIZE, _polygon_area
 from hairsketch.core.frame import View
-from hairsketch.core.sketch import draw_strokes
 from hairsketch.tools.errors import ToolError
 
 __all__ = [
@@ -46,7 +46,6 @@ __all__ = [
     "EditTools",
     "GESTURE_TOOLS",
     "RADIUS_RANGE",
-    "paint_region",
 ]
 
 EDIT_TOOLS = ("cut", "trim", "select", "select_stroke", "deform", "lengthen", "color")
@@ -67,20 +66,6 @@ class EditOp:
 
     kind: str
     params: dict
-
-
-def paint_region(paths, radius: float, image_size=IMAGE_SIZE) -> np.ndarray:
-    """(H, W) bool: the pixels within ``radius`` of the brush ``paths`` (list of (K, 2) sketch-px arrays).
-
-    A path of one sample paints a disk.
-    """
-    from scipy.ndimage import distance_transform_edt
-
-    w, h = int(image_size[0]), int(image_size[1])
-    lines = draw_strokes([np.asarray(p, np.float64).reshape(-1, 2) for p in paths], (h, w))
-    if not lines.any():
-        return lines
-    return distance_transform_edt(~lines) <= float(radius)
 
 
 def _rgb(value, what: str) -> list[float]:
@@ -206,7 +191,10 @@ class EditTools:
         if tool == "trim":
             if len(pts) < 3 or _polygon_area(pts) < MIN_LASSO_AREA:
                 return None
-            return EditOp("trim", {"lasso": pts, "image_size": size})
+            params = {"lasso": pts, "image_size": size}
+            if mode == "add":  # Shift: an enlarged mask, which the trim refuses (it needs an Update)
+                params["mode"] = "add"
+            return EditOp("trim", params)
         if tool == "select":
             return EditOp(
                 "select",

@@ -288,8 +288,8 @@ class StrandRenderer:
         points[rows], tangents[rows] = p, t
         r0, r1 = int(rows.min()) // TEX_WIDTH, int(rows.max()) // TEX_WIDTH + 1
         for tex, a in zip(self._textures[:2], (points, tangents), strict=True):
-            band = a[r0 * TEX_WIDTH : r1 * TEX_WIDTH]  # whole rows: the arrays are padded as the textures
-            tex.write(band.tobytes(), viewport=(0, r0, TEX_WIDTH, r1 - r0))
+            band = a[r0 * TEX_WIDTH : r1 * TEX_WIDTH]  # whole rows (padded as the textures), contiguous
+            tex.write(memoryview(band), viewport=(0, r0, TEX_WIDTH, r1 - r0))
 
     def set_bust(self, vertices: np.ndarray | None, faces: np.ndarray | None = None, normals=None) -> None:
         """Upload a triangle mesh: vertices (V, 3), faces (F, 3) int, optional normals (V, 3); None clears."""

@@ -1,0 +1,270 @@
+"""The app's edit tools: the pure state machines (no window), then cut, select and deform in the window.
+
+The hair is the shipped ``with_undo`` sample (4,019 strands, front view).
+The state machines are fed panel pixels and their operations done with
+``Session.do``; the window tests drive the same gestures through
+``App.sketch_event`` under Xvfb and check the strand view's pixels.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_app import _FakeMouse, _strand_region, _window, app, display  # noqa: F401  (the window's fixtures)
+
+from hairsketch.app.edit_tools import EditOp, EditTools
+from hairsketch.session.fileformat import load_session
+from hairsketch.session.session import Session
+from hairsketch.tools.errors import ToolError
+from hairsketch.tools.project import project_points
+
+SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "sessions" / "with_undo.hairsession"
+PANEL = 256  # panel pixels; sketch pixels are twice these
+
+
+@pytest.fixture(scope="module")
+def doc():
+    return load_session(SAMPLE)
+
+
+@pytest.fixture
+def session(doc):
+    return Session.from_doc(doc)
+
+
+def _tools(state, **kw) -> EditTools:
+    t = EditTools(panel_size=PANEL, **kw)
+    t.show(state.strands, getattr(state, "selection", None), state.view)
+    return t
+
+
+def _gesture(tools, points, mode=None):
+    """press, drag..., release in panel pixels; returns what release returns."""
+    tools.press(*points[0], mode)
+    for p in points[1:-1]:
+        tools.drag(*p)
+    return tools.release(*points[-1])
+
+
+def _hair_xy(state) -> np.ndarray:
+    """(N, 2) sketch-pixel projection of the hair's vertices in the state's view."""
+    return project_points(state.strands.points, state.view, (512, 512))[0]
+
+
+def _cut_line(state) -> list:
+    """Panel-pixel samples of a horizontal stroke across the hair at its vertices' median height."""
+    xy = _hair_xy(state)
+    y = float(np.median(xy[:, 1]))
+    x0, x1 = xy[:, 0].min() - 10, xy[:, 0].max() + 10
+    return [(x / 2, y / 2) for x in np.linspace(x0, x1, 12)]
+
+
+def _scalp_spot(state) -> tuple:
+    """Panel pixels of the root nearest the camera (a root on the front of the scalp)."""
+    xy, depth = project_points(state.strands.roots, state.view, (512, 512))
+    i = int(np.argmax(depth))
+    return xy[i, 0] / 2, xy[i, 1] / 2
+
+
+# -- state machines, no window ---------------------------------------------------------------
+
+
+def test_gestures_give_operations_in_sketch_pixels(session):
+    st = session.state
+    t = _tools(st, front_only=True)
+    t.set_tool("cut")
+    op = _gesture(t, [(10, 20), (60, 22), (120, 25)])
+    assert op.kind == "cut" and op.params["front_only"] is True and op.params["image_size"] == [512, 512]
+    assert np.allclose(op.params["stroke"], [(20, 40), (120, 44), (240, 50)])
+    assert not t.active and len(t.preview) == 0
+    t.set_tool("trim")
+    assert _gesture(t, [(10, 10), (11, 10), (10, 11)]) is None  # a slip, not a lasso
+    op = _gesture(t, [(10, 10), (80, 10), (80, 80), (10, 80)])
+    assert op.kind == "trim" and "mode" not in op.params and len(op.params["lasso"]) == 4
+    assert _gesture(t, [(10, 10), (80, 10), (80, 80), (10, 80)], "add").params["mode"] == "add"
+    t.set_tool("select")
+    t.set_brush(500.0)  # clamped
+    assert t.brush == 120.0
+    t.set_brush(12.0)
+    op = _gesture(t, [(30, 30), (40, 30)], "add")
+    assert op.kind == "select" and op.params["how"] == "scalp" and op.params["mode"] == "add"
+    assert op.params["radius"] == 12.0 and np.allclose(op.params["paint"][0], [(60, 60), (80, 60)])
+    assert _gesture(t, [(30, 30), (40, 30)]).params["mode"] == "replace"  # the tool's own mode
+    t.set_tool("select_stroke")
+    op = _gesture(t, [(30, 30), (30, 60), (32, 90)])
+    assert op.params["how"] == "stroke" and len(op.params["stroke"]) == 3
+    with pytest.raises(ValueError, match="unknown edit tool"):
+        t.set_tool("glue")
+
+
+def test_bad_input_raises_a_clear_message_and_starts_nothing(session):
+    empty = EditTools(panel_size=PANEL)
+    for tool in ("cut", "trim", "select", "select_stroke", "deform"):
+        empty.set_tool(tool)
+        with pytest.raises(ToolError, match="no hair yet"):
+            empty.press(10, 10)
+        assert not empty.active
+    for tool in ("lengthen", "color"):
+        empty.set_tool(tool)
+        with pytest.raises(ToolError, match="no hair yet"):
+            empty.apply()
+    t = _tools(session.state)
+    t.set_tool("deform")
+    with pytest.raises(ToolError, match="nothing is selected"):
+        t.press(100, 100)
+    assert not t.active and t.release(120, 100) is None
+    t.set_tool("lengthen")
+    for f in (0.0, -1.0, float("nan")):
+        t.factor = f
+        with pytest.raises(ToolError, match="factor must be above 0"):
+            t.apply()
+    t.factor = 1.5
+    assert t.apply() == EditOp("lengthen", {"factor": 1.5})
+    t.set_tool("color")
+    t.root_rgb = (1.2, 0.0, 0.0)
+    with pytest.raises(ToolError, match="root colour must be three values in"):
+        t.apply()
+    t.root_rgb, t.tip_rgb = (0.2, 0.1, 0.0), None
+    assert t.apply().params == {"root": [0.2, 0.1, 0.0], "tip": None}
+    with pytest.raises(ToolError, match="texture's values"):
+        t.apply(np.full((4, 4, 3), 2.0))
+    with pytest.raises(ToolError, match="nothing is selected"):
+        t.selection_op("clear")
+    assert t.selection_op("invert").params == {"mode": "invert"}
+
+
+def _wisp(state, brush=24.0):
+    """(S,) bool: the strands a brush at the front-most root selects (T1's select_on_scalp)."""
+    from hairsketch.tools.select import paint_mask, select_on_scalp
+
+    spot = np.array(_scalp_spot(state)) * 2
+    return select_on_scalp(state.strands, paint_mask([spot[None]], brush, (512, 512)), state.view)
+
+
+def _handle(state, sel) -> np.ndarray:
+    """Panel pixels of the selected strands' middle vertices, averaged."""
+    s = state.strands
+    mids = s.offsets[:-1][sel] + s.counts[sel] // 2
+    return project_points(s.points[mids], state.view, (512, 512))[0].mean(axis=0) / 2
+
+
+def test_deform_previews_each_drag_and_records_the_release(session):
+    from hairsketch.tools.deform import deform_wisp
+
+    st = session.state
+    sel = _wisp(st)
+    assert 20 < sel.sum() < len(sel) // 2
+    t = _tools(st)
+    t.selection = sel
+    t.set_tool("deform")
+    t.set_radius(60.0)
+    h = _handle(st, sel)
+    t.press(*h)
+    assert t.active and t.preview_strands is None
+    t.drag(h[0] - 10, h[1])
+    first = t.preview_strands
+    t.drag(h[0] - 25, h[1] - 8)
+    moved = t.preview_strands
+    assert moved is not first and np.array_equal(moved.offsets, st.strands.offsets)
+    assert np.array_equal(moved.roots, st.strands.roots)
+    rows = np.repeat(~sel, st.strands.counts)
+    assert np.array_equal(moved.points[rows], st.strands.points[rows])  # unselected: bit-identical
+    assert np.abs(moved.points[~rows] - st.strands.points[~rows]).max() > 0.005  # the wisp moved
+    op = t.release(h[0] - 25, h[1] - 8)
+    assert op.kind == "deform" and t.preview_strands is None and not t.active
+    assert np.allclose(op.params["handle"], h * 2) and np.allclose(op.params["target"], (h + [-25, -8]) * 2)
+    assert op.params["radius"] == 60.0
+    one_shot = deform_wisp(
+        st.strands, sel, st.view, (512, 512), **{k: op.params[k] for k in ("handle", "target", "radius")}
+    )
+    assert np.allclose(one_shot.points, moved.points, atol=1e-6)  # what is recorded is what was previewed
+    t.press(*h)
+    assert t.release(*h) is None  # a click without a drag moves nothing
+
+
+# -- the window (Xvfb) --------------------------------------------------------------------------
+
+
+def _drag(app, points, mode=None):  # noqa: F811
+    app.sketch_event("press", *points[0], mode)
+    for p in points[1:-1]:
+        app.sketch_event("drag", *p)
+    app.sketch_event("release", *points[-1])
+
+
+def _orange(img) -> np.ndarray:
+    """(h, w) bool: the selection's highlight colour (orange) in an (h, w, 3) screenshot region."""
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return (r - b > 90) & (r > 150) & (g > 60)
+
+
+def test_window_cut_select_deform(app, display):  # noqa: F811
+    import dearpygui.dearpygui as dpg
+
+    from hairsketch.app import layout
+    from hairsketch.tools.select import paint_mask, select_on_scalp
+
+    assert app.open_path(SAMPLE)
+    k = app.sketch_panel.size / PANEL  # the helpers' panel pixels -> this window's
+    scaled = lambda pts: [(x * k, y * k) for x, y in pts]  # noqa: E731
+    n0 = len(app.session)
+
+    # every tool has a button with its key in the label and a tooltip; the key selects it
+    mouse = _FakeMouse(display)
+    for tool, (label, key, _) in layout.EDIT_TOOLS.items():
+        assert dpg.get_item_label(app._edit_buttons[tool]) == f"{label} ({key})"
+        mouse.key(key.lower(), True)
+        mouse.key(key.lower(), False)
+        for _ in range(3):
+            app.frame()
+        assert app.edit_tool == tool and layout.EDIT_HINTS[tool] in app.messages[-1][1]
+    assert len({key for _, key, _ in layout.EDIT_TOOLS.values()}) == len(layout.EDIT_TOOLS)
+
+    # cut: a stroke that crosses nothing says so and changes nothing; one across the hair cuts
+    app.set_tool("cut")
+    _drag(app, scaled([(2, 2), (20, 2), (40, 3)]))
+    assert app.message_shown and "crosses no strand" in app.errors[-1] and len(app.session) == n0
+    app.close_message()
+    before = app.session.state.strands
+    _drag(app, scaled(_cut_line(app.session.state)))
+    assert app.session.operations[-1]["kind"] == "cut" and not app.message_shown, app.errors
+    cut = app.session.state.strands
+    assert cut.n_points < before.n_points and "cut:" in app.messages[-1][1]
+
+    # select on the scalp: the session's selection is the brush's, and the strand view shows it
+    plain = _strand_region(app, app.screenshot())
+    app.set_tool("select")
+    app.set_brush(24.0)
+    spot = np.array(_scalp_spot(app.session.state))
+    _drag(app, scaled([spot, spot]))
+    st = app.session.state
+    want = select_on_scalp(cut, paint_mask([(spot * 2)[None]], 24.0, (512, 512)), st.view)
+    assert st.selection is not None and np.array_equal(st.selection, want) and want.any()
+    lit = _strand_region(app, app.screenshot())
+    assert _orange(lit).sum() > _orange(plain).sum() + 200, "the selection is not highlighted"
+
+    # deform: nothing selected says so; the drag previews without recording; the release records it
+    app.select_all("clear")
+    app.set_tool("deform")
+    n = len(app.session)
+    app.sketch_event("press", *(np.array(_handle(st, want)) * k))
+    assert "nothing is selected" in app.errors[-1] and len(app.session) == n
+    app.close_message()
+    app.undo()  # the selection is back
+    h = np.array(_handle(app.session.state, want)) * k
+    app.set_radius(60.0)
+    app.sketch_event("press", *h)
+    for t in np.linspace(0.25, 1.0, 4):
+        app.sketch_event("drag", *(h + t * np.array([-25.0, -10.0]) * k))
+        app.frame()
+    assert app.strand_panel.previewing and len(app.session) == n
+    preview = app.sketch_panel.edit.preview_strands
+    moving = _strand_region(app, app.screenshot())
+    assert (np.abs(moving - lit).max(axis=2) > 40).sum() > 100, "the strand view does not show the drag"
+    app.sketch_event("release", *(h + np.array([-25.0, -10.0]) * k))
+    assert app.session.operations[app.session.cursor - 1]["kind"] == "deform", app.errors
+    done = app.session.state.strands
+    assert not app.strand_panel.previewing and np.allclose(done.points, preview.points, atol=1e-6)
+    assert "deform: moved" in app.messages[-1][1]
+    app.undo()
+    assert app.session.state.strands.equals(cut)
