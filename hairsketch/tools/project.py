@@ -19,7 +19,7 @@ import numpy as np
 from hairsketch.core.frame import FULL, Box, View
 from hairsketch.tools.errors import ToolError
 
-__all__ = ["project_points", "unproject", "pixel_scale", "check_image_size"]
+__all__ = ["project_points", "unproject", "pixel_scale", "check_image_size", "mask_lookup"]
 
 
 def check_image_size(image_size, tool: str = "tool") -> tuple[int, int]:
@@ -48,13 +48,15 @@ def project_points(points, view: View, image_size, box: Box = FULL) -> tuple[np.
     returns : xy (N, 2) float64 pixel ``(u, v)``, origin top left, ``v`` down;
       depth (N,) float64 rotated world z, larger = nearer the camera
     """
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    q = view.apply(p, box)
+    p = np.asarray(points).reshape(-1, 3)
     s = pixel_scale(image_size, box)
-    xy = np.empty((len(q), 2))
-    xy[:, 0] = (q[:, 0] - box.lo[0]) / s[0]
-    xy[:, 1] = (box.hi[1] - q[:, 1]) / s[1]
-    return xy, q[:, 2].copy()
+    m, c = view.matrix, box.center
+    t = c - m @ c  # view.apply(p) = p @ m.T + t, by columns (no BLAS call: fast on a busy machine)
+    x, y, z = (p[:, k].astype(np.float64) for k in range(3))
+    xy = np.empty((len(p), 2))
+    xy[:, 0] = (x * m[0, 0] + y * m[0, 1] + z * m[0, 2] + (t[0] - box.lo[0])) / s[0]
+    xy[:, 1] = ((box.hi[1] - t[1]) - (x * m[1, 0] + y * m[1, 1] + z * m[1, 2])) / s[1]
+    return xy, x * m[2, 0] + y * m[2, 1] + z * m[2, 2] + t[2]
 
 
 def unproject(xy, depth, view: View, image_size, box: Box = FULL) -> np.ndarray:
@@ -70,3 +72,14 @@ def unproject(xy, depth, view: View, image_size, box: Box = FULL) -> np.ndarray:
     s = pixel_scale(image_size, box)
     q = np.stack([box.lo[0] + xy[:, 0] * s[0], box.hi[1] - xy[:, 1] * s[1], depth], axis=1)
     return view.unapply(q, box)
+
+
+def mask_lookup(mask: np.ndarray, xy, off_image: bool = False) -> np.ndarray:
+    """(N,) bool: the pixel each point (N, 2) falls in is set in ``mask`` (H, W) (off it: ``off_image``)."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    h, w = mask.shape
+    c = np.floor(xy).astype(np.int64)
+    ok = (c[:, 0] >= 0) & (c[:, 0] < w) & (c[:, 1] >= 0) & (c[:, 1] < h)
+    out = np.full(len(xy), off_image, dtype=bool)
+    out[ok] = mask[c[ok, 1], c[ok, 0]]
+    return out

@@ -31,7 +31,7 @@ from hairsketch.core.sketch import fill_polygons
 from hairsketch.strands.strands import Strands
 from hairsketch.tools.cut import MIN_PIECE, CutResult, apply_cut, check_polyline
 from hairsketch.tools.errors import ToolError
-from hairsketch.tools.project import check_image_size, project_points
+from hairsketch.tools.project import check_image_size, mask_lookup, project_points
 
 __all__ = [
     "ITERATIONS",
@@ -50,16 +50,6 @@ ITERATIONS = 30
 BACKOFF = 1e-3
 
 TrimResult = CutResult
-
-
-def _inside(mask: np.ndarray, xy: np.ndarray, off_image: bool = False) -> np.ndarray:
-    """(N,) bool: the pixel each point (N, 2) falls in is set in ``mask`` (H, W) (off it: ``off_image``)."""
-    h, w = mask.shape
-    c = np.floor(xy).astype(np.int64)
-    ok = (c[:, 0] >= 0) & (c[:, 0] < w) & (c[:, 1] >= 0) & (c[:, 1] < h)
-    out = np.full(len(xy), off_image, dtype=bool)
-    out[ok] = mask[c[ok, 1], c[ok, 0]]
-    return out
 
 
 def _check_mask(mask, tool: str) -> np.ndarray:
@@ -82,7 +72,7 @@ def trim_strands(strands: Strands, mask, view: View, *, off_image: bool = False)
     if len(strands) == 0:
         raise ToolError("trim: there is no hair to trim")
     xy, _ = project_points(strands.points, view, (w, h))
-    outside = ~_inside(mask, xy, off_image)
+    outside = ~mask_lookup(mask, xy, off_image)
     # the first outside vertex of each strand (its count when none)
     big = np.iinfo(np.int64).max
     idx = np.where(outside, np.arange(strands.n_points), big)
@@ -97,7 +87,7 @@ def trim_strands(strands: Strands, mask, view: View, *, off_image: bool = False)
     p0, d = xy[a], xy[a + 1] - xy[a]
     for _ in range(ITERATIONS):
         mid = 0.5 * (lo + hi)
-        ins = _inside(mask, p0 + mid[:, None] * d, off_image)
+        ins = mask_lookup(mask, p0 + mid[:, None] * d, off_image)
         lo = np.where(ins, mid, lo)
         hi = np.where(ins, hi, mid)
     # back off BACKOFF pixels from the edge so the float32 end point still falls inside
@@ -105,7 +95,7 @@ def trim_strands(strands: Strands, mask, view: View, *, off_image: bool = False)
     lo = np.maximum(lo - BACKOFF / seg_px, 0.0)
     p3 = strands.points[a].astype(np.float64)
     end = (p3 + lo[:, None] * (strands.points[a + 1].astype(np.float64) - p3)).astype(np.float32)
-    lo[~_inside(mask, project_points(end, view, (w, h))[0], off_image)] = 0.0
+    lo[~mask_lookup(mask, project_points(end, view, (w, h))[0], off_image)] = 0.0
     ends = lo * strands.segment_lengths[a] > MIN_PIECE
     cut_index, cut_t = s[ends], lo[ends]
     out = apply_cut(strands, keep, cut_index, cut_t)
