@@ -14,7 +14,8 @@ Kinds: ``view`` (turn the bust), ``sketch`` (the sketch of the current
 view), ``clear`` (drop the current view's sketch), ``build`` (the
 single-view pipeline on the current sketch), ``edit`` (the multi-view
 step: V2VNet updates the current hair from the current view's sketch;
-its outputs add ``rotated``, R(Y)). Later issues add the tools.
+its outputs add ``rotated``, R(Y)). The editing tools ``cut``, ``trim``,
+``select``, ``deform``, ``lengthen`` and ``color`` are in ``tool_ops.py``.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ class State:
     field : (3, D, H, W) float32 field of the last build, in ``field_view``
     strands : the current hair in the world frame, or None
     edited : the hair has been edited (``edit``) since its last ``build``
+    selection : (S,) bool selected strands, or None
     """
 
     view: View = View()
@@ -54,6 +56,8 @@ class State:
     strands: Strands | None = None
     edited: bool = False
     """Whether the current hair went through a V2VNet edit since its last build."""
+    selection: np.ndarray | None = None
+    """(S,) bool over the current strands: the selected wisp (``select``), or None for nothing."""
 
     @property
     def sketch(self) -> Sketch | None:
@@ -147,6 +151,7 @@ def _build_apply(state: State, params: dict, outputs: dict) -> State:
             field_view=_view_params(outputs["field_view"]),
             strands=strands_from(outputs),
             edited=False,
+            selection=None,
         )
     except KeyError as e:
         raise OperationError(f"build: the recorded outputs lack {e}") from None
@@ -212,8 +217,17 @@ KINDS: dict[str, OpKind] = {
 }
 
 
+def _register_tools() -> None:
+    from hairsketch.session.tool_ops import TOOL_KINDS
+
+    KINDS.update({k.name: k for k in TOOL_KINDS})
+
+
 def make_op(kind: str, params: dict | None = None, outputs: dict | None = None) -> dict:
     """A plain operation record; ``kind`` must be registered."""
     if kind not in KINDS:
         raise OperationError(f"unknown operation {kind!r}; known: {', '.join(KINDS)}")
     return {"kind": kind, "params": params or {}, "outputs": outputs or {}}
+
+
+_register_tools()

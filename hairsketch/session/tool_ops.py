@@ -1,0 +1,332 @@
+"""The editing tools as session operations: cut, trim, select, deform, lengthen, color.
+
+Each is a ``compute``/``apply`` pair like the other kinds (``operations.py``).
+``params`` hold what the user did, in the sketch.json pixel frame of a view:
+``"image_size": [W, H]`` (default 512 x 512) and ``"view"`` (default: the
+state's view) frame every stroke, lasso and drag. ``outputs`` hold the result
+compactly, enough for ``apply`` to rebuild the hair exactly without the tool:
+
+* cut, trim: ``keep`` (S,) vertices kept per strand, ``cut_index`` (C,) the
+  strands that end at a new point and ``cut_t`` (C,) its parameter on the
+  crossed segment (``tools.cut.apply_cut``), ``n_cut``, ``n_removed``;
+* select: ``selection`` (S,) bool;
+* deform: ``wisp_points`` the new vertices of the selected strands;
+* lengthen: ``wisp_counts`` and ``wisp_points`` (and ``wisp_colors`` when the
+  colours are per vertex) of the strands it changed, in order;
+* color: ``wisp_colors``, the colour rows of the strands it changed (one per
+  vertex when ``per_vertex``, else one per strand).
+
+Every bad input raises :class:`~hairsketch.tools.errors.ToolError` from
+``compute`` (a one-line message); nothing is recorded then. The selection is
+part of the state: a cut or trim re-indexes it to the strands that remain,
+a build or a V2VNet edit clears it. The ``edit`` after a tool starts from the
+edited strands (``State.strands``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from hairsketch.core.frame import View
+from hairsketch.session.operations import OperationError, State
+from hairsketch.strands.strands import Strands
+from hairsketch.tools.errors import ToolError
+
+__all__ = ["TOOL_KINDS", "DEFAULT_IMAGE_SIZE", "splice_strands"]
+
+#: The image a tool's 2D input refers to when params give no ``image_size`` (the app's sketch size).
+DEFAULT_IMAGE_SIZE = (512, 512)
+
+
+def _hair(state: State, tool: str) -> Strands:
+    from hairsketch.tools.checks import check_hair
+
+    return check_hair(state.strands, tool)
+
+
+def _frame(state: State, params: dict, tool: str) -> tuple[View, tuple[int, int]]:
+    from hairsketch.tools.project import check_image_size
+
+    if not isinstance(params, dict):
+        raise ToolError(f"{tool}: params must be a mapping")
+    view = state.view
+    if params.get("view") is not None:
+        try:
+            view = View.from_dict(params["view"])
+        except (ValueError, TypeError) as e:
+            raise ToolError(f"{tool}: view: {e}") from None
+    size = params.get("image_size", DEFAULT_IMAGE_SIZE)
+    return view, check_image_size(tuple(size) if isinstance(size, list) else size, tool)
+
+
+def _need(params: dict, key: str, tool: str):
+    if key not in params or params[key] is None:
+        raise ToolError(f"{tool}: params need {key!r}")
+    return params[key]
+
+
+def _recorded(outputs: dict, key: str, kind: str):
+    try:
+        return outputs[key]
+    except (KeyError, TypeError):
+        raise OperationError(f"{kind}: the recorded outputs lack {key!r}") from None
+
+
+# -- cut and trim -------------------------------------------------------------------
+def _cut_outputs(res) -> dict:
+    return {
+        "keep": np.asarray(res.keep, dtype=np.int64),
+        "cut_index": np.asarray(res.cut_index, dtype=np.int64),
+        "cut_t": np.asarray(res.cut_t, dtype=np.float64),
+        "n_cut": int(res.n_cut),
+        "n_removed": int(res.n_removed),
+    }
+
+
+def _cut_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.tools.cut import cut_strands
+
+    strands = _hair(state, "cut")
+    view, size = _frame(state, params, "cut")
+    front = params.get("front_only", False)
+    if not isinstance(front, bool):
+        raise ToolError(f"cut: front_only must be true or false, got {front!r}")
+    return _cut_outputs(cut_strands(strands, _need(params, "stroke", "cut"), view, size, front_only=front))
+
+
+def _trim_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.tools.trim import trim_by_lasso
+
+    strands = _hair(state, "trim")
+    view, size = _frame(state, params, "trim")
+    mode = params.get("mode", "subtract")
+    return _cut_outputs(trim_by_lasso(strands, _need(params, "lasso", "trim"), view, size, mode=mode))
+
+
+def _make_cut_apply(kind: str):
+    def apply(state: State, params: dict, outputs: dict) -> State:
+        from hairsketch.tools.cut import apply_cut
+
+        if state.strands is None:
+            raise OperationError(f"{kind}: there is no hair to {kind}")
+        keep = np.asarray(_recorded(outputs, "keep", kind))
+        idx = np.asarray(_recorded(outputs, "cut_index", kind))
+        try:
+            strands = apply_cut(state.strands, keep, idx, _recorded(outputs, "cut_t", kind))
+        except ValueError as e:
+            raise OperationError(f"{kind}: the recorded cut does not fit the hair ({e})") from None
+        total = keep.astype(np.int64).copy()
+        total[idx.astype(np.int64)] += 1
+        return replace(state, strands=strands, selection=_reindexed(state.selection, total >= 2))
+
+    return apply
+
+
+def _reindexed(selection, stays: np.ndarray):
+    if selection is None:
+        return None
+    sel = np.asarray(selection)[stays]
+    return sel if sel.any() else None
+
+
+# -- select -------------------------------------------------------------------------
+def _select_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.tools.select import (
+        MODES,
+        combine_selection,
+        paint_mask,
+        select_by_stroke,
+        select_on_scalp,
+    )
+    from hairsketch.tools.trim import lasso_mask
+
+    strands = _hair(state, "select")
+    if not isinstance(params, dict):
+        raise ToolError("select: params must be a mapping")
+    mode = params.get("mode", "replace")
+    if mode not in MODES:
+        raise ToolError(f"select: mode must be one of {', '.join(MODES)}; got {mode!r}")
+    old = state.selection if state.selection is not None else np.zeros(len(strands), dtype=bool)
+    if mode in ("invert", "clear"):
+        return {"selection": combine_selection(old, None, mode)}
+    view, size = _frame(state, params, "select")
+    how = params.get("how")
+    if how == "scalp":
+        region = np.zeros(size[::-1], dtype=bool)
+        if params.get("lasso") is not None:
+            region |= lasso_mask(params["lasso"], size, "select")
+        if params.get("paint") is not None:
+            region |= paint_mask(params["paint"], params.get("radius", 12.0), size)
+        if params.get("lasso") is None and params.get("paint") is None:
+            raise ToolError("select: a scalp selection needs a 'lasso' or 'paint' region")
+        if not region.any():
+            raise ToolError("select: the painted region covers no pixel")
+        new = select_on_scalp(strands, region, view)
+        if not new.any():
+            raise ToolError("select: no root facing the camera lies in the painted region")
+    elif how == "stroke":
+        new = select_by_stroke(
+            strands, _need(params, "stroke", "select"), view, size,
+            threshold=params.get("threshold"), grow=params.get("grow"),
+        )  # fmt: skip
+    else:
+        raise ToolError(f"select: 'how' must be 'scalp' or 'stroke', got {how!r}")
+    return {"selection": combine_selection(old, new, mode)}
+
+
+def _select_apply(state: State, params: dict, outputs: dict) -> State:
+    sel = np.asarray(_recorded(outputs, "selection", "select"))
+    n = 0 if state.strands is None else len(state.strands)
+    if sel.dtype != bool or sel.shape != (n,):
+        raise OperationError(f"select: the recorded {sel.dtype} {sel.shape} does not fit {n} strands")
+    return replace(state, selection=sel if sel.any() else None)
+
+
+# -- deform, lengthen, color: the selected strands change ------------------------
+def _rows(strands: Strands, idx: np.ndarray) -> np.ndarray:
+    """The vertex rows of the strands ``idx``, in order."""
+    counts = strands.counts[idx]
+    starts = np.repeat(strands.offsets[:-1][idx], counts)
+    return starts + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
+
+
+def splice_strands(strands: Strands, idx, counts, points, colors=None) -> Strands:
+    """``strands`` with strands ``idx`` (K,) replaced by new ones of ``counts`` (K,) vertices
+    ``points`` (sum counts, 3); ``colors``: their per-vertex colour rows (None: per-strand colours kept)."""
+    idx = np.asarray(idx, dtype=np.int64)
+    counts = np.asarray(counts, dtype=np.int64)
+    new_counts = strands.counts.copy()
+    new_counts[idx] = counts
+    offsets = np.concatenate([[0], np.cumsum(new_counts)])
+    out = np.empty((offsets[-1], 3), np.float32)
+    changed = np.zeros(len(strands), dtype=bool)
+    changed[idx] = True
+    keep_new = np.repeat(~changed, new_counts)
+    out[keep_new] = strands.points[np.repeat(~changed, strands.counts)]
+    out[~keep_new] = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    if colors is None:
+        col = strands.colors  # per strand: unchanged
+    else:
+        col = np.empty((offsets[-1], 3), np.float32)
+        col[keep_new] = strands.vertex_colors[np.repeat(~changed, strands.counts)]
+        col[~keep_new] = colors
+    return Strands(out, offsets, col, strands.widths)
+
+
+def _selection(state: State, strands: Strands, tool: str, allow_none: bool) -> np.ndarray:
+    from hairsketch.tools.checks import check_selection
+
+    return check_selection(state.selection, len(strands), tool, allow_none=allow_none)
+
+
+def _deform_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.tools.deform import deform_wisp
+
+    strands = _hair(state, "deform")
+    sel = _selection(state, strands, "deform", allow_none=False)
+    view, size = _frame(state, params, "deform")
+    out = deform_wisp(
+        strands, sel, view, size, _need(params, "handle", "deform"), _need(params, "target", "deform"),
+        _need(params, "radius", "deform"),
+    )  # fmt: skip
+    return {"wisp_points": np.asarray(out.points[_rows(out, np.flatnonzero(sel))])}
+
+
+def _deform_apply(state: State, params: dict, outputs: dict) -> State:
+    strands, sel = _changed_base(state, "deform")
+    pts = np.asarray(_recorded(outputs, "wisp_points", "deform"))
+    rows = _rows(strands, np.flatnonzero(sel))
+    if pts.shape != (len(rows), 3):
+        raise OperationError(f"deform: recorded points {pts.shape} do not fit the {len(rows)} wisp vertices")
+    p = np.array(strands.points)
+    p[rows] = pts
+    return replace(state, strands=strands.with_points(p))
+
+
+def _changed_base(state: State, kind: str, allow_none: bool = False) -> tuple[Strands, np.ndarray]:
+    if state.strands is None:
+        raise OperationError(f"{kind}: there is no hair")
+    sel = state.selection
+    if sel is None:
+        if not allow_none:
+            raise OperationError(f"{kind}: nothing is selected")
+        sel = np.ones(len(state.strands), dtype=bool)
+    return state.strands, np.asarray(sel)
+
+
+def _lengthen_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.tools.lengthen import lengthen_strands
+
+    strands = _hair(state, "lengthen")
+    sel = _selection(state, strands, "lengthen", allow_none=True)
+    out = lengthen_strands(strands, _need(params, "factor", "lengthen"), state.selection)
+    idx = np.flatnonzero(sel)
+    res = {"wisp_counts": np.asarray(out.counts[idx]), "wisp_points": np.asarray(out.points[_rows(out, idx)])}
+    if out.per_vertex_colors:
+        res["wisp_colors"] = np.asarray(out.colors[_rows(out, idx)])
+    return res
+
+
+def _lengthen_apply(state: State, params: dict, outputs: dict) -> State:
+    strands, sel = _changed_base(state, "lengthen", allow_none=True)
+    idx = np.flatnonzero(sel)
+    counts = np.asarray(_recorded(outputs, "wisp_counts", "lengthen"))
+    pts = np.asarray(_recorded(outputs, "wisp_points", "lengthen"))
+    if counts.shape != idx.shape or pts.shape != (int(counts.sum()), 3) or counts.min(initial=2) < 2:
+        raise OperationError("lengthen: the recorded strands do not fit the selection")
+    return replace(state, strands=splice_strands(strands, idx, counts, pts, outputs.get("wisp_colors")))
+
+
+def _color_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.tools.color import color_strands, texture_strands
+
+    strands = _hair(state, "color")
+    sel = _selection(state, strands, "color", allow_none=True)
+    if not isinstance(params, dict):
+        raise ToolError("color: params must be a mapping")
+    if params.get("texture") is not None:
+        out = texture_strands(strands, params["texture"], state.selection)
+    elif params.get("root") is not None:
+        out = color_strands(strands, params["root"], params.get("tip"), state.selection)
+    else:
+        raise ToolError("color: params need a 'root' colour (and an optional 'tip') or a 'texture' image")
+    idx = np.flatnonzero(sel)
+    per_vertex = bool(out.per_vertex_colors)
+    rows = _rows(out, idx) if per_vertex else idx
+    return {"per_vertex": per_vertex, "wisp_colors": np.asarray(out.colors[rows])}
+
+
+def _color_apply(state: State, params: dict, outputs: dict) -> State:
+    strands, sel = _changed_base(state, "color", allow_none=True)
+    idx = np.flatnonzero(sel)
+    cols = np.asarray(_recorded(outputs, "wisp_colors", "color"))
+    if bool(_recorded(outputs, "per_vertex", "color")):
+        rows = _rows(strands, idx)
+        if cols.shape != (len(rows), 3):
+            raise OperationError("color: the recorded colours do not fit the selection")
+        c = np.array(strands.vertex_colors)
+        c[rows] = cols
+    else:
+        if cols.shape != (len(idx), 3) or strands.per_vertex_colors:
+            raise OperationError("color: the recorded colours do not fit the selection")
+        c = np.array(strands.colors)
+        c[idx] = cols
+    return replace(state, strands=strands.with_colors(c))
+
+
+def _kinds():
+    from hairsketch.session.operations import OpKind
+
+    return [
+        OpKind("cut", _make_cut_apply("cut"), _cut_compute),
+        OpKind("trim", _make_cut_apply("trim"), _trim_compute),
+        OpKind("select", _select_apply, _select_compute),
+        OpKind("deform", _deform_apply, _deform_compute),
+        OpKind("lengthen", _lengthen_apply, _lengthen_compute),
+        OpKind("color", _color_apply, _color_compute),
+    ]
+
+
+TOOL_KINDS = _kinds()
