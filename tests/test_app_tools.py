@@ -34,7 +34,7 @@ def session(doc):
 
 def _tools(state, **kw) -> EditTools:
     t = EditTools(panel_size=PANEL, **kw)
-    t.show(state.strands, getattr(state, "selection", None), state.view)
+    t.show(state.strands, state.selection, state.view)
     return t
 
 

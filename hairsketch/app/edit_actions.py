@@ -35,7 +35,7 @@ class EditActions:
         if name not in EDIT_TOOLS:
             raise ValueError(f"unknown edit tool {name!r}; known: {', '.join(EDIT_TOOLS)}")
         self.strand_panel.end_preview()
-        self.sketch_panel.editing = True
+        self.sketch_panel.set_editing(True)
         self.sketch_panel.edit.set_tool(name)
         layout.show_edit_tool(self, name)
         dpg.set_value(self._tool_radio, "")
@@ -152,7 +152,7 @@ def _summary(op: EditOp, before: tuple, state) -> str:
     """One status line for a finished edit operation (``before``: strands, vertices before it)."""
     s = state.strands
     n, pts = (len(s), s.n_points) if s is not None else (0, 0)
-    sel = getattr(state, "selection", None)
+    sel = state.selection
     k = 0 if sel is None else int(np.count_nonzero(sel))
     if op.kind in ("cut", "trim"):
         removed = before[0] - n

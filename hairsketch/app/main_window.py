@@ -149,7 +149,7 @@ class App(DocumentActions, EditActions):
             self.set_edit_tool(name)
             return
         self.strand_panel.end_preview()
-        self.sketch_panel.editing = False
+        self.sketch_panel.set_editing(False)
         layout.show_edit_tool(self, None)
         self.sketch_panel.tools.set_tool(name)
         label = next(k for k, v in layout.TOOLS.items() if v == name)
@@ -331,9 +331,8 @@ class App(DocumentActions, EditActions):
         orient = None
         if self.show_orientation and st.orientation is not None and st.field_view == st.view:
             orient = st.orientation
-        selection = getattr(st, "selection", None)
-        self.sketch_panel.show(st.sketch, st.view, orient, st.strands, selection)
-        self.strand_panel.set_strands(st.strands, selection)
+        self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection)
+        self.strand_panel.set_strands(st.strands, st.selection)
         for tag, v in zip(self._sliders, (st.view.yaw, st.view.pitch, st.view.roll), strict=True):
             dpg.set_value(tag, v)
         self._build_label()

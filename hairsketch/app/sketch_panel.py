@@ -191,7 +191,10 @@ class SketchPanel:
         picture = self.bust_picture(view, strands=self.strands)
         if picture is None:  # being drawn on a thread: a quick bust meanwhile
             picture = self.bust_picture(view, QUICK_SIZE)
-        img = compose_backdrop(picture, self.tools.shown, self.orientation)
+        if self.editing:  # the hair itself is what the edit tools work on: no mask, map or strokes over it
+            img = compose_backdrop(picture, None)
+        else:
+            img = compose_backdrop(picture, self.tools.shown, self.orientation)
         dpg.set_value(self.texture, img.reshape(-1))
         self.redraw()
 
@@ -199,6 +202,9 @@ class SketchPanel:
         """Redraw strokes, arrowheads and the gesture in progress (cheap: call while dragging)."""
         dpg.delete_item(self.layer, children_only=True)
         k = self.size / SKETCH_SIZE
+        if self.editing:
+            self._draw_edit(k)
+            return
         for s in self.tools.shown.strokes:
             pts = s * k
             dpg.draw_polyline(pts.tolist(), color=STROKE_RGBA, thickness=2.5, parent=self.layer)
@@ -212,12 +218,17 @@ class SketchPanel:
             dpg.draw_polyline(
                 pre.tolist(), color=PREVIEW_RGBA[tool], thickness=2, closed=closed, parent=self.layer
             )
-        if tool == "eraser" and self._cursor is not None and not self.editing:
+        if tool == "eraser" and self._cursor is not None:
             dpg.draw_circle(
                 self._cursor, ERASER_RADIUS * k, color=(255, 255, 255, 200), thickness=1.5, parent=self.layer
             )
-        if self.editing:
-            self._draw_edit(k)
+
+    def set_editing(self, on: bool) -> None:
+        """Route input to the edit tools (True) or the sketch tools; the sketch is hidden while editing."""
+        if bool(on) != self.editing:
+            self.editing = bool(on)
+            self.edit.cancel()
+            self.refresh()
 
     def _draw_edit(self, k: float) -> None:
         """The selected wisp (moved by a deform in progress), the gesture, the brush or handle."""
