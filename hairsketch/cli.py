@@ -665,6 +665,57 @@ def _replay(args):
         raise SystemExit(1)
 
 
+def _configure_edit(p):
+    p.add_argument("source", help="a .hairsession (the tool is recorded) or a strands file")
+    p.add_argument("tool", choices=["cut", "trim", "select", "deform", "lengthen", "color"], help="the tool")
+    p.add_argument(
+        "--input",
+        metavar="JSON",
+        help="the tool's params as JSON in the sketch.json pixel frame: stroke, lasso, paint + radius, "
+        "handle + target + radius, image_size (default 512 512), view (see docs/SESSION_FORMAT.md)",
+    )
+    p.add_argument("--select", metavar="JSON", help="select a wisp first with these select params")
+    p.add_argument("--front-only", action="store_true", help="cut: only the front layer of hair")
+    p.add_argument("--mode", help="trim: subtract or add; select: replace, add, subtract, invert, clear")
+    p.add_argument("--factor", type=float, help="lengthen: the length factor (> 0; < 1 shortens)")
+    p.add_argument("--root", type=_rgb, help="color: the root colour r,g,b in [0, 1]")
+    p.add_argument("--tip", type=_rgb, help="color: the tip colour r,g,b (a root-to-tip gradient)")
+    p.add_argument("--texture", help="color: an image (PNG) mapped on the scalp by the roots' UV")
+    p.add_argument("-o", "--out", required=True, help="output: a .hairsession or a strands file")
+
+
+def _rgb(text: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a colour is r,g,b, got {text!r}") from None
+    if len(vals) != 3:
+        raise argparse.ArgumentTypeError(f"a colour is three numbers r,g,b, got {text!r}")
+    return vals
+
+
+@command("edit", "apply an editing tool (cut, trim, select, deform, lengthen, color) from the command line",
+         _configure_edit)  # fmt: skip
+def _edit(args):
+    from hairsketch.session.edit_file import edit_file, load_input
+
+    params = load_input(args.input)
+    flags = {"front_only": args.front_only or None, "mode": args.mode, "factor": args.factor,
+             "root": args.root, "tip": args.tip}  # fmt: skip
+    params.update({k: v for k, v in flags.items() if v is not None})
+    if args.texture:
+        from hairsketch.core.images import load_rgb
+
+        params["texture"] = (load_rgb(args.texture) / 255.0).astype("float32")
+    if args.tool == "select" and "how" not in params and params.get("mode") not in ("invert", "clear"):
+        params["how"] = "stroke" if "stroke" in params else "scalp"
+    select = None
+    if args.select:
+        select = load_input(args.select)
+        select.setdefault("how", "stroke" if "stroke" in select else "scalp")
+    print(edit_file(args.source, args.tool, params, args.out, select))
+
+
 def _configure_export(p):
     p.add_argument("source", help="a .hairsession (its strands at the cursor) or a strands file")
     p.add_argument("-o", "--out", required=True, help="output: .obj .abc .usd .usda .usdc .data .hair")

@@ -232,3 +232,80 @@ def test_edit_after_a_tool_starts_from_the_edited_strands(hair, monkeypatch):
     with pytest.raises(RuntimeError, match="stop here"):
         s.do("edit", {})
     assert seen["strands"] is s.state.strands and len(seen["strands"].points) < len(hair.points)
+
+
+# -- the CLI ---------------------------------------------------------------------------
+def _json(tmp_path, name, data):
+    import json
+
+    p = tmp_path / name
+    p.write_text(json.dumps(data))
+    return str(p)
+
+
+def test_cli_edit_strands_file(hair, tmp_path, capsys):
+    from hairsketch.cli import main
+    from hairsketch.strands.io import save_strands
+
+    src = tmp_path / "hair.data"
+    save_strands(src, hair)
+    out = tmp_path / "cut.data"
+    assert main(["edit", str(src), "cut", "--input", _json(tmp_path, "c.json", CUT), "-o", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    direct = cut_strands(load_strands(src), CUT["stroke"], View(), (512, 512))
+    assert load_strands(out).equals(direct.strands)
+    # a wisp picked with --select, then lengthened
+    sel = _json(tmp_path, "s.json", SCALP)
+    out2 = tmp_path / "long.data"
+    assert main(["edit", str(src), "lengthen", "--select", sel, "--factor", "1.3", "-o", str(out2)]) == 0
+    assert load_strands(out2).n_points > hair.n_points
+
+
+def test_cli_edit_session(hair, tmp_path, capsys):
+    from hairsketch.cli import main
+
+    src = tmp_path / "s.hairsession"
+    _session(hair).save(src)
+    out = tmp_path / "t.hairsession"
+    assert main(["edit", str(src), "trim", "--input", _json(tmp_path, "t.json", TRIM), "-o", str(out)]) == 0
+    s = Session.load(out)
+    assert [op["kind"] for op in s.operations] == ["build", "trim"]
+    assert s.state.strands.equals(trim_by_lasso(hair, TRIM["lasso"], View(), (512, 512)).strands)
+    scalp = _json(tmp_path, "s.json", SCALP)
+    assert main(["edit", str(out), "select", "--input", scalp, "-o", str(out)]) == 0
+    assert Session.load(out).state.selection.sum() > 10
+
+
+@pytest.mark.parametrize(
+    "tool, extra, match",
+    [
+        ("cut", {"stroke": [[0, 5], [30, 5]]}, "crosses no strand"),
+        ("select", {"how": "scalp", "lasso": [[0, 500], [10, 500], [10, 510]]}, "no root"),
+        ("deform", {"handle": [1, 1], "target": [2, 2], "radius": 5}, "nothing is selected"),
+        ("lengthen", {"factor": 0}, "factor"),
+        ("color", {"root": [0, 2, 0]}, "out of range"),
+        ("cut", {"bogus": 1}, "unknown keys"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_changes_nothing(hair, tmp_path, capsys, tool, extra, match):
+    from hairsketch.cli import main
+
+    src = tmp_path / "s.hairsession"
+    _session(hair).save(src)
+    before = src.read_bytes()
+    out = tmp_path / "o.hairsession"
+    inp = _json(tmp_path, "in.json", extra)
+    assert main(["edit", str(src), tool, "--input", inp, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and match in err and err.startswith("hairsketch edit: error:")
+    assert not out.exists() and src.read_bytes() == before
+
+
+def test_cli_no_hair_yet(tmp_path, capsys):
+    from hairsketch.cli import main
+
+    src = tmp_path / "empty.hairsession"
+    Session().save(src)
+    inp = _json(tmp_path, "c.json", CUT)
+    assert main(["edit", str(src), "cut", "--input", inp, "-o", str(tmp_path / "o.hairsession")]) == 2
+    assert "no hair yet" in capsys.readouterr().err
