@@ -166,7 +166,8 @@ def turn_increase(a: Strands, b: Strands) -> np.ndarray:
         p = st.points.astype(np.float64)
         u, v = p[1:-1] - p[:-2], p[2:] - p[1:-1]
         ok = st.segment_mask[:-1] & st.segment_mask[1:]
-        c = np.einsum("ij,ij->i", u, v) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-20)
+        norms = np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1)
+        c = np.einsum("ij,ij->i", u, v) / np.maximum(norms, 1e-20)
         return np.degrees(np.arccos(np.clip(c, -1, 1))) * ok
 
     return turn(b) - turn(a)
