@@ -1,16 +1,16 @@
-"""The app's edit tools: the pure state machines (no window), then cut, select and deform in the window.
+"""The app's edit tools as pure state machines (no window): gestures in, session operations out.
 
 The hair is the shipped ``with_undo`` sample (4,019 strands, front view).
-The state machines are fed panel pixels and their operations done with
-``Session.do``; the window tests drive the same gestures through
-``App.sketch_event`` under Xvfb and check the strand view's pixels.
+The state machines are fed panel pixels. The same gestures through the
+window (cut, select and deform under Xvfb) are in tests/test_app.py, which
+holds the one window a test process can make (dearpygui does not survive a
+second context); its test uses the helpers here.
 """
 
 from pathlib import Path
 
 import numpy as np
 import pytest
-from test_app import _FakeMouse, _strand_region, _window, app, display  # noqa: F401  (the window's fixtures)
 
 from hairsketch.app.edit_tools import EditOp, EditTools
 from hairsketch.session.fileformat import load_session
@@ -180,91 +180,3 @@ def test_deform_previews_each_drag_and_records_the_release(session):
     assert np.allclose(one_shot.points, moved.points, atol=1e-6)  # what is recorded is what was previewed
     t.press(*h)
     assert t.release(*h) is None  # a click without a drag moves nothing
-
-
-# -- the window (Xvfb) --------------------------------------------------------------------------
-
-
-def _drag(app, points, mode=None):  # noqa: F811
-    app.sketch_event("press", *points[0], mode)
-    for p in points[1:-1]:
-        app.sketch_event("drag", *p)
-    app.sketch_event("release", *points[-1])
-
-
-def _orange(img) -> np.ndarray:
-    """(h, w) bool: the selection's highlight colour (orange) in an (h, w, 3) screenshot region."""
-    r, g, b = (img[..., i].astype(int) for i in range(3))
-    return (r - b > 90) & (r > 150) & (g > 60)
-
-
-def test_window_cut_select_deform(app, display):  # noqa: F811
-    import dearpygui.dearpygui as dpg
-
-    from hairsketch.app import layout
-    from hairsketch.tools.select import paint_mask, select_on_scalp
-
-    assert app.open_path(SAMPLE)
-    k = app.sketch_panel.size / PANEL  # the helpers' panel pixels -> this window's
-    scaled = lambda pts: [(x * k, y * k) for x, y in pts]  # noqa: E731
-    n0 = len(app.session)
-
-    # every tool has a button with its key in the label and a tooltip; the key selects it
-    mouse = _FakeMouse(display)
-    for tool, (label, key, _) in layout.EDIT_TOOLS.items():
-        assert dpg.get_item_label(app._edit_buttons[tool]) == f"{label} ({key})"
-        mouse.key(key.lower(), True)
-        mouse.key(key.lower(), False)
-        for _ in range(3):
-            app.frame()
-        assert app.edit_tool == tool and layout.EDIT_HINTS[tool] in app.messages[-1][1]
-    assert len({key for _, key, _ in layout.EDIT_TOOLS.values()}) == len(layout.EDIT_TOOLS)
-
-    # cut: a stroke that crosses nothing says so and changes nothing; one across the hair cuts
-    app.set_tool("cut")
-    _drag(app, scaled([(2, 2), (20, 2), (40, 3)]))
-    assert app.message_shown and "crosses no strand" in app.errors[-1] and len(app.session) == n0
-    app.close_message()
-    before = app.session.state.strands
-    _drag(app, scaled(_cut_line(app.session.state)))
-    assert app.session.operations[-1]["kind"] == "cut" and not app.message_shown, app.errors
-    cut = app.session.state.strands
-    assert cut.n_points < before.n_points and "cut:" in app.messages[-1][1]
-
-    # select on the scalp: the session's selection is the brush's, and the strand view shows it
-    plain = _strand_region(app, app.screenshot())
-    app.set_tool("select")
-    app.set_brush(24.0)
-    spot = np.array(_scalp_spot(app.session.state))
-    _drag(app, scaled([spot, spot]))
-    st = app.session.state
-    want = select_on_scalp(cut, paint_mask([(spot * 2)[None]], 24.0, (512, 512)), st.view)
-    assert st.selection is not None and np.array_equal(st.selection, want) and want.any()
-    lit = _strand_region(app, app.screenshot())
-    assert _orange(lit).sum() > _orange(plain).sum() + 200, "the selection is not highlighted"
-
-    # deform: nothing selected says so; the drag previews without recording; the release records it
-    app.select_all("clear")
-    app.set_tool("deform")
-    n = len(app.session)
-    app.sketch_event("press", *(np.array(_handle(st, want)) * k))
-    assert "nothing is selected" in app.errors[-1] and len(app.session) == n
-    app.close_message()
-    app.undo()  # the selection is back
-    h = np.array(_handle(app.session.state, want)) * k
-    app.set_radius(60.0)
-    app.sketch_event("press", *h)
-    for t in np.linspace(0.25, 1.0, 4):
-        app.sketch_event("drag", *(h + t * np.array([-25.0, -10.0]) * k))
-        app.frame()
-    assert app.strand_panel.previewing and len(app.session) == n
-    preview = app.sketch_panel.edit.preview_strands
-    moving = _strand_region(app, app.screenshot())
-    assert (np.abs(moving - lit).max(axis=2) > 40).sum() > 100, "the strand view does not show the drag"
-    app.sketch_event("release", *(h + np.array([-25.0, -10.0]) * k))
-    assert app.session.operations[app.session.cursor - 1]["kind"] == "deform", app.errors
-    done = app.session.state.strands
-    assert not app.strand_panel.previewing and np.allclose(done.points, preview.points, atol=1e-6)
-    assert "deform: moved" in app.messages[-1][1]
-    app.undo()
-    assert app.session.state.strands.equals(cut)
