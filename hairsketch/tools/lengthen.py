@@ -1,0 +1,290 @@
+"""Lengthen and shorten strands "by scaling" their length (the paper's lengthening tool).
+
+``lengthen_strands(strands, factor)`` makes every selected strand ``factor``
+times as long, measured along the strand; the roots and every kept vertex stay
+bit for bit.
+
+**Shorten** (``factor < 1``): each strand is cut from the tip at the exact
+arclength ``factor * L``: it ends at the point on the segment where that
+length is reached (per-vertex colours interpolated there), or at the vertex
+itself when the cut falls within :data:`SNAP` of one.
+
+**Lengthen** (``factor > 1``): the tip grows by ``(factor - 1) * L`` in steps of
+the strand's mean segment length near the tip, continuing the strand's own
+direction and curvature. The step rotation ``R`` of the tip is the rotation
+that best maps each of the last :data:`TIP_SEGMENTS` segment directions to the
+next (Kabsch), so a curl keeps curling (a helix continues as the same helix, a
+straight strand stays straight, a wave averages out). Past the shoulders
+(below :data:`SHOULDER_Y`, ramping in from :data:`GRAVITY_TOP`) gravity takes
+over: the whole curl is turned, step by step, so that its mean direction (the
+axis of ``R``) hangs down, over a length scale of :data:`GRAVITY_LENGTH`;
+it keeps curling about that axis. A new vertex that falls inside the bust is
+pushed out along the distance gradient and its step re-aimed at the same
+length, so the extension slides over the bust and its length stays exact. New
+vertices take the tip's colour. Extensions are not clipped to the FULL box.
+
+Shortening by ``1 / f`` after lengthening by ``f`` cuts at the old tip: the
+original strands come back with their vertex counts and bit-identical points
+(the cut lands on the old tip vertex, within :data:`SNAP`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hairsketch.core.bust import Bust
+from hairsketch.strands.strands import Strands
+from hairsketch.tools.checks import BUST_OFFSET, check_hair, check_number, check_selection, push_out_of_bust
+from hairsketch.tools.errors import ToolError
+
+__all__ = ["lengthen_strands", "SNAP", "TIP_SEGMENTS", "SHOULDER_Y", "GRAVITY_TOP", "GRAVITY_LENGTH"]
+
+#: A cut within this arclength (world units) of a vertex ends at that vertex.
+SNAP = 1e-6
+#: Segments at the tip whose turning the extension continues.
+TIP_SEGMENTS = 8
+#: Below this height (world y, the top of the shoulders) gravity acts fully on extensions.
+SHOULDER_Y = 1.50
+#: Gravity ramps in (smoothly) from this height (about the chin) down to ``SHOULDER_Y``.
+GRAVITY_TOP = 1.60
+#: Arclength (world units) over which an extension past the shoulders turns to hang down.
+GRAVITY_LENGTH = 0.04
+#: The largest factor; a bigger one is almost surely a typo.
+MAX_FACTOR = 20.0
+
+_DOWN = np.array([0.0, -1.0, 0.0])
+
+
+def lengthen_strands(strands: Strands, factor: float, selection=None, *, bust: Bust | None = None) -> Strands:
+    """The hair with each selected strand's length scaled by ``factor``.
+
+    strands : the hair; factor : > 0 (1 changes nothing); selection : (S,) bool or None (all)
+    bust : the bust the extensions stay outside of (None: ``Bust.default()``)
+    """
+    tool = "lengthen"
+    strands = check_hair(strands, tool)
+    factor = check_number(factor, tool, "factor")
+    if factor > MAX_FACTOR:
+        raise ToolError(f"lengthen: a factor of {factor:g} is too large (at most {MAX_FACTOR:g})")
+    sel = check_selection(selection, len(strands), tool) & (strands.counts >= 2) & (strands.lengths > 0)
+    if factor == 1.0 or not sel.any():
+        return strands
+    if factor < 1.0:
+        return _shorten(strands, factor, sel)
+    return _lengthen(strands, factor, sel, bust)
+
+
+def _shorten(strands: Strands, factor: float, sel: np.ndarray) -> Strands:
+    """Selected strands cut at arclength ``factor * L`` (S,), exactly on the segment."""
+    idx = np.flatnonzero(sel)
+    target = factor * strands.lengths[idx]
+    arc = strands.arclength
+    first, last = strands.offsets[idx], strands.offsets[idx + 1] - 1
+    big = float(strands.lengths.max()) * 2.0 + 1.0
+    key = strands.strand_index * big + arc
+    hi = np.searchsorted(key, idx * big + target, side="left")  # first vertex at or past the target
+    hi = np.clip(hi, first + 1, last)
+    lo = hi - 1
+    on_lo = target - arc[lo] <= SNAP
+    on_hi = arc[hi] - target <= SNAP
+    keep = strands.counts.copy()
+    keep[idx] = np.where(on_lo, lo, hi) - first + 1
+    out = strands.truncated(keep)  # every kept strand keeps >= 2 vertices (target > 0)
+    inner = ~(on_lo | on_hi)
+    if not inner.any():
+        return out
+    seg = arc[hi] - arc[lo]
+    t = ((target - arc[lo]) / np.where(seg > 0, seg, 1.0))[inner, None]
+    a, b = lo[inner], hi[inner]
+    dst = out.offsets[idx[inner] + 1] - 1  # truncated keeps all strands: same strand indices
+    p = np.array(out.points)
+    pa = strands.points[a].astype(np.float64)
+    p[dst] = pa + t * (strands.points[b].astype(np.float64) - pa)
+    colors = out.colors
+    if strands.per_vertex_colors:
+        colors = np.array(colors)
+        ca = strands.colors[a].astype(np.float64)
+        colors[dst] = ca + t * (strands.colors[b].astype(np.float64) - ca)
+    return Strands(p, out.offsets, colors, out.widths)
+
+
+def _tip_frames(strands: Strands, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per strand in ``idx``: tip (K, 3), last direction (K, 3), step rotation (K, 3, 3), step (K,)."""
+    k = len(idx)
+    counts = strands.counts[idx]
+    m = np.minimum(counts - 1, TIP_SEGMENTS + 1)  # segments used at the tip
+    end = strands.offsets[idx + 1] - 1
+    j = np.arange(TIP_SEGMENTS + 2)
+    rows = end[:, None] - j[::-1][None, :]  # the last TIP_SEGMENTS + 2 vertices, clipped below
+    valid = j[::-1][None, :] <= m[:, None]
+    rows = np.where(valid, rows, end[:, None] - m[:, None])
+    p = strands.points[rows].astype(np.float64)  # (K, T + 2, 3)
+    seg = np.diff(p, axis=1)  # (K, T + 1, 3)
+    length = np.linalg.norm(seg, axis=2)
+    ok = valid[:, 1:] & (length > 0)
+    unit = seg / np.maximum(length, 1e-15)[..., None]
+    pair = ok[:, :-1] & ok[:, 1:]
+    h = np.einsum("kti,ktj->kij", unit[:, :-1] * pair[..., None], unit[:, 1:])
+    u, _, vt = np.linalg.svd(h)  # h = U S V^T; R = V diag(1, 1, d) U^T
+    v, ut = np.swapaxes(vt, 1, 2), np.swapaxes(u, 1, 2)
+    d = np.sign(np.linalg.det(v @ ut))
+    fix = np.ones((k, 3, 1))
+    fix[:, 2, 0] = np.where(d == 0, 1.0, d)
+    rot = v @ (fix * ut)
+    rot[pair.sum(1) < 1] = np.eye(3)
+    step = np.where(ok, length, 0.0).sum(1) / np.maximum(ok.sum(1), 1)
+    return p[:, -1], unit[:, -1], rot, step
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (..., 3) arrays (faster than ``np.cross`` on long arrays)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _rotate_between(v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Vectors v (..., 3) turned by the rotations taking unit a to unit b (Rodrigues)."""
+    w = _cross(a, b)
+    c = np.einsum("...i,...i->...", a, b)
+    wv = _cross(w, v)
+    return v + wv + _cross(w, wv) / np.maximum(1.0 + c, 1e-9)[..., None]
+
+
+def _mean_direction(rot: np.ndarray, along: np.ndarray, n_steps: np.ndarray) -> np.ndarray:
+    """(K, 3) the direction an extension of ``n_steps`` steps of ``rot`` advances along, from ``along``.
+
+    A curl that turns half a revolution or more over the extension advances along
+    the rotation axis (a helix); one that barely turns advances along ``along``.
+    """
+    axis = np.stack(
+        [rot[:, 2, 1] - rot[:, 1, 2], rot[:, 0, 2] - rot[:, 2, 0], rot[:, 1, 0] - rot[:, 0, 1]], 1
+    )
+    n = np.linalg.norm(axis, axis=1, keepdims=True)
+    axis = np.where(n > 1e-9, axis / np.maximum(n, 1e-12), along)
+    axis *= np.where(np.einsum("ki,ki->k", axis, along) < 0, -1.0, 1.0)[:, None]
+    angle = np.arccos(np.clip((np.trace(rot, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    w = np.clip((angle * n_steps - 0.5 * np.pi) / np.pi, 0.0, 1.0)[:, None]
+    w = w * w * (3.0 - 2.0 * w)
+    mean = w * axis + (1.0 - w) * along
+    return mean / np.maximum(np.linalg.norm(mean, axis=1, keepdims=True), 1e-12)
+
+
+def _lengthen(strands: Strands, factor: float, sel: np.ndarray, bust: Bust | None) -> Strands:
+    idx = np.flatnonzero(sel)
+    extra = (factor - 1.0) * strands.lengths[idx]
+    tip, curl, rot, step = _tip_frames(strands, idx)
+    step = np.maximum(step, 1e-6)
+    # n steps of ``step``, the last one between 0.3 and 1.3 steps long, summing to ``extra`` exactly
+    n = np.maximum(np.floor(extra / step + 0.7).astype(np.int64), 1)
+    h = np.repeat(step[:, None], int(n.max()), axis=1)
+    k = np.arange(h.shape[1])[None, :]
+    h[k == (n - 1)[:, None]] = 0.0
+    h[k >= n[:, None]] = 0.0
+    h[np.arange(len(n)), n - 1] = extra - step * (n - 1)
+    live = k < n[:, None]
+    # the curl: the tip direction turned by R once per step, about R's axis
+    axis, angle = _axis_angle(rot)
+    phi = angle[:, None] * (k + 1.0)
+    ac = _cross(axis, curl)[:, None, :]
+    c = (
+        curl[:, None, :] * np.cos(phi)[..., None]
+        + ac * np.sin(phi)[..., None]
+        + (axis * np.einsum("ki,ki->k", axis, curl)[:, None])[:, None, :] * (1.0 - np.cos(phi))[..., None]
+    )
+    mean0 = _mean_direction(rot, curl, n)
+    m0 = np.broadcast_to(mean0[:, None, :], c.shape)
+    x = tip[:, None, :] + np.cumsum(h[..., None] * c, axis=1)
+    for _ in range(2):  # gravity from the heights of the path so far (a fixed-point pass)
+        y_before = np.concatenate([tip[:, None, 1], x[:, :-1, 1]], axis=1)
+        g = np.clip((GRAVITY_TOP - y_before) / (GRAVITY_TOP - SHOULDER_Y), 0.0, 1.0)
+        droop = np.cumsum(g * g * (3.0 - 2.0 * g) * h / GRAVITY_LENGTH, axis=1)
+        mean = m0 + droop[..., None] * _DOWN
+        mean /= np.linalg.norm(mean, axis=2, keepdims=True)
+        t = _rotate_between(c, m0, mean)
+        x = tip[:, None, :] + np.cumsum(h[..., None] * t, axis=1)
+    x = _slide_outside(tip, x, h, live, bust if bust is not None else Bust.default())
+    return _append(strands, idx, x, n)
+
+
+def _axis_angle(rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit axes (K, 3) and angles (K,) of rotations (K, 3, 3); any axis where the angle is 0."""
+    axis = np.stack(
+        [rot[:, 2, 1] - rot[:, 1, 2], rot[:, 0, 2] - rot[:, 2, 0], rot[:, 1, 0] - rot[:, 0, 1]], 1
+    )
+    norm = np.linalg.norm(axis, axis=1, keepdims=True)
+    axis = np.where(norm > 1e-12, axis / np.maximum(norm, 1e-12), [1.0, 0.0, 0.0])
+    angle = np.arccos(np.clip((np.trace(rot, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    return axis, angle
+
+
+def _slide_outside(tip: np.ndarray, x: np.ndarray, h: np.ndarray, live: np.ndarray, bust: Bust) -> np.ndarray:
+    """Extensions (K, n, 3) that enter the bust, redone step by step so that they slide over it.
+
+    Only strands with a vertex inside are redone: from their tip, each step of
+    length ``h`` (K, n) follows its planned direction; a vertex that lands inside
+    is pushed out and its step re-aimed at the same length, and the rest of the
+    extension goes on from there (what a last push shortens is added to the next
+    step). Nothing is checked where the distance bound says the bust is far.
+    """
+    dist = np.cumsum(h, axis=1)
+    clear = bust.sdf(tip)[:, None] - dist  # a lower bound of the distance to the bust (1-Lipschitz)
+    check = live & (clear < 2.0 * BUST_OFFSET)
+    rows = np.flatnonzero(check.ravel())
+    if rows.size == 0:
+        return x
+    inside = np.zeros(check.size, dtype=bool)
+    inside[rows] = bust.sdf(x.reshape(-1, 3)[rows]) < 0.0
+    hit = np.flatnonzero(inside.reshape(check.shape).any(axis=1))
+    if hit.size == 0:
+        return x
+    first = np.argmax(inside.reshape(check.shape)[hit], axis=1)  # the first vertex inside
+    prev = np.concatenate([tip[:, None, :], x[:, :-1]], axis=1)
+    plan = x - prev
+    plan /= np.maximum(np.linalg.norm(plan, axis=2, keepdims=True), 1e-15)
+    p = prev[hit, first].copy()
+    owed = np.zeros(hit.size)
+    out = x.copy()
+    for i in range(int(first.min()), x.shape[1]):
+        on = np.flatnonzero(live[hit, i] & (first <= i))
+        if on.size == 0:
+            break
+        rows = hit[on]
+        step = h[rows, i] + owed[on]
+        q = p[on] + step[:, None] * plan[rows, i]
+        pushed = push_out_of_bust(q, bust)
+        moved = np.any(pushed != q, axis=1)
+        if moved.any():
+            d = pushed[moved] - p[on[moved]]
+            q[moved] = p[on[moved]] + step[moved, None] * d / np.maximum(
+                np.linalg.norm(d, axis=1, keepdims=True), 1e-15
+            )
+            q[moved] = push_out_of_bust(q[moved], bust)
+        owed[on] = step - np.linalg.norm(q - p[on], axis=1)
+        p[on] = q
+        out[rows, i] = q
+    return out
+
+
+def _append(strands: Strands, idx: np.ndarray, new: np.ndarray, n_new: np.ndarray) -> Strands:
+    """``strands`` with ``new[k, :n_new[k]]`` (K, n, 3) appended to strand ``idx[k]``."""
+    add = np.zeros(len(strands), dtype=np.int64)
+    add[idx] = n_new
+    counts = strands.counts + add
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    points = np.empty((int(offsets[-1]), 3), np.float32)
+    within = np.arange(strands.n_points) - np.repeat(strands.offsets[:-1], strands.counts)
+    old_rows = np.repeat(offsets[:-1], strands.counts) + within
+    points[old_rows] = strands.points
+    k = np.repeat(np.arange(len(idx)), n_new)
+    j = np.arange(k.size) - np.repeat(np.cumsum(n_new) - n_new, n_new)
+    new_rows = offsets[idx[k]] + strands.counts[idx[k]] + j
+    points[new_rows] = new[k, j].astype(np.float32)
+    colors = strands.colors
+    if strands.per_vertex_colors:
+        colors = np.empty((len(points), 3), np.float32)
+        colors[old_rows] = strands.colors
+        colors[new_rows] = strands.colors[strands.offsets[idx[k] + 1] - 1]
+    return Strands(points, offsets, colors, strands.widths)
