@@ -10,6 +10,12 @@
   there, the hair's silhouette lengthened 20 px behind the head with five
   strokes down into it (written as sketches/side_bob_longer.json), and a
   V2VNet edit.
+* edited: the side-swept sketch, built; then every editing tool once: the
+  bangs cut at the brows (front layer only), the flared ends trimmed off the
+  silhouette, a wisp over the right temple selected on the scalp in the side
+  view and deformed forward, the back selected from behind and lengthened by
+  1.3, and the ends coloured (a dark-root to light-tip gradient on all hair).
+  The strokes and lassos are ``EDITS`` below (sketch.json pixels, 512 x 512).
 """
 
 from __future__ import annotations
@@ -74,7 +80,39 @@ def two_view(out: Path) -> None:
     s.save(out / "two_view.hairsession")
 
 
-MAKERS = {"single_view": single_view, "with_undo": with_undo, "two_view": two_view}
+#: The edited sample's tool params, in the 512 x 512 pixel frame of each view.
+SIZE = [512, 512]
+
+
+def _box(x0, y0, x1, y1) -> list[list[float]]:
+    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+
+
+_F = {"view": View().to_dict(), "image_size": SIZE}
+_S = {"view": View(90.0).to_dict(), "image_size": SIZE}
+_B = {"view": View(180.0).to_dict(), "image_size": SIZE}
+EDITS = [
+    ("cut", {"stroke": [[200, 128], [262, 132], [330, 128]], "front_only": True, **_F}),
+    ("trim", {"lasso": [_box(90, 352, 215, 430), _box(315, 352, 440, 430)], **_F}),
+    ("select", {"how": "scalp", "lasso": _box(285, 70, 335, 125), **_S}),
+    ("deform", {"handle": [300, 250], "target": [345, 235], "radius": 70.0, **_S}),
+    ("select", {"how": "scalp", "lasso": _box(195, 55, 315, 140), **_B}),
+    ("lengthen", {"factor": 1.3}),
+    ("select", {"mode": "clear"}),
+    ("color", {"root": [0.05, 0.03, 0.018], "tip": [0.55, 0.36, 0.17]}),
+]
+
+
+def edited(out: Path) -> None:
+    s = Session({"title": "every editing tool once", "sketches": ["front_side_swept.json"]})
+    s.do("sketch", _sketch("front_side_swept"))
+    s.do("build", BUILD)
+    for kind, params in EDITS:
+        s.do(kind, params)
+    s.save(out / "edited.hairsession")
+
+
+MAKERS = {"single_view": single_view, "with_undo": with_undo, "two_view": two_view, "edited": edited}
 
 if __name__ == "__main__":
     unknown = sorted(set(sys.argv[1:]) - set(MAKERS))

@@ -106,7 +106,7 @@ def test_front_only_keeps_hidden_strands():
     view = View()
     xy = np.stack([np.full(30, 40.0), np.linspace(420, 500, 30)], axis=1)  # beside the bust, below the chin
     front = unproject(xy, np.full(30, 0.1), view, SIZE)
-    back = unproject(xy + [0.3, 0], np.full(30, 0.05), view, SIZE)
+    back = unproject(xy + [0.3, 0], np.full(30, 0.0), view, SIZE)
     hair = Strands.from_list([front, back])
     stroke = [[20, 460], [60, 460]]
     both = cut_strands(hair, stroke, view, SIZE)

@@ -12,7 +12,8 @@ than 2 vertices is removed (a stroke over a root).
 
 ``front_only`` cuts only where the strand is in the front layer of the hair at
 the crossing: its depth there is within ``layer`` of the nearest hair in a
-depth buffer of the hair's vertices, and it is not behind the bust
+one-pixel depth buffer of the hair around the stroke (every segment sampled
+each half pixel, then the 3 x 3 maximum), and it is not behind the bust
 (``Bust.front_z``, the existing z-buffer). Hidden strands are kept, as with
 scissors that only reach the outer layer.
 
@@ -33,17 +34,19 @@ from typing import NamedTuple
 import numpy as np
 from scipy import ndimage
 
-from hairsketch.core.frame import View
+from hairsketch.core.frame import FULL, View
 from hairsketch.strands.strands import Strands
 from hairsketch.tools.errors import ToolError
-from hairsketch.tools.project import check_image_size, pixel_scale, project_points
+from hairsketch.tools.project import check_image_size, project_points
 
 __all__ = ["CutResult", "FRONT_LAYER", "cut_strands", "apply_cut", "stroke_crossings", "check_polyline"]
 
 #: A cut point nearer than this (world units) to its segment's start is that vertex (float32 noise).
 MIN_PIECE = 1e-6
-#: Depth below the nearest hair (world units, two FULL cells) still counted as the front layer.
-FRONT_LAYER = 0.0113
+#: Depth below the nearest hair (world units, eight FULL cells, a few cm) still counted as the front layer.
+FRONT_LAYER = 8 * FULL.cell
+#: Hair this far under the bust's z-buffer sample (two cells) still counts as in front of the bust.
+BUST_SLACK = 2 * FULL.cell
 
 
 class CutResult(NamedTuple):
@@ -149,29 +152,37 @@ def _densify(poly: np.ndarray, step: float) -> np.ndarray:
     return np.concatenate(out)
 
 
-def _front_layer(strands, view, image_size, xy, depth, seg, t, layer):
+def _front_layer(strands, view, image_size, xy, depth, seg, t, layer, stroke):
     """(P,) bool: the crossing points are in the hair's front layer and not behind the bust."""
     from hairsketch.core.bust import Bust
 
     pz = depth[seg] + t * (depth[seg + 1] - depth[seg])
     pxy = xy[seg] + t[:, None] * (xy[seg + 1] - xy[seg])
-    # a depth buffer of the vertices on cells no smaller than a projected segment, then 3 x 3 max
-    valid = strands.segment_mask
-    seglen = np.linalg.norm(np.diff(xy, axis=0), axis=1)[valid]
-    cell = max(1.0, float(np.quantile(seglen, 0.99)) if seglen.size else 1.0)
-    w, h = image_size
-    nx, ny = int(np.ceil(w / cell)) + 1, int(np.ceil(h / cell)) + 1
-    vc = np.floor(xy / cell).astype(np.int64)
-    ok = (vc[:, 0] >= 0) & (vc[:, 0] < nx) & (vc[:, 1] >= 0) & (vc[:, 1] < ny)
-    zbuf = np.full(ny * nx, -np.inf)
-    np.maximum.at(zbuf, vc[ok, 1] * nx + vc[ok, 0], depth[ok])
-    zbuf = ndimage.maximum_filter(zbuf.reshape(ny, nx), size=3, mode="nearest")
-    pc = np.clip(np.floor(pxy / cell).astype(np.int64), 0, [nx - 1, ny - 1])
+    # the hair's depth buffer on whole pixels around the stroke: every segment sampled each half pixel
+    lo = np.floor(stroke.min(axis=0)) - 3
+    hi = np.ceil(stroke.max(axis=0)) + 3
+    a0, a1 = xy[:-1], xy[1:]
+    box = np.all(np.minimum(a0, a1) <= hi, axis=1) & np.all(np.maximum(a0, a1) >= lo, axis=1)
+    near = strands.segment_mask & box
+    k = np.flatnonzero(near)
+    n = np.ceil(np.linalg.norm(a1[k] - a0[k], axis=1) / 0.5).astype(np.int64) + 1
+    sk = np.repeat(k, n)
+    f = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(np.maximum(n - 1, 1), n)
+    sxy = xy[sk] + f[:, None] * (xy[sk + 1] - xy[sk])
+    sz = depth[sk] + f * (depth[sk + 1] - depth[sk])
+    w, h = (hi - lo).astype(np.int64) + 1
+    c = np.floor(sxy - lo).astype(np.int64)
+    ok = (c[:, 0] >= 0) & (c[:, 0] < w) & (c[:, 1] >= 0) & (c[:, 1] < h)
+    zbuf = np.full(h * w, -np.inf)
+    np.maximum.at(zbuf, c[ok, 1] * w + c[ok, 0], sz[ok])
+    zbuf = ndimage.maximum_filter(zbuf.reshape(h, w), size=3, mode="nearest")
+    pc = np.clip(np.floor(pxy - lo).astype(np.int64), 0, [w - 1, h - 1])
     front = pz >= zbuf[pc[:, 1], pc[:, 0]] - layer
-    # the bust's own z-buffer (128 pixels over the same extent)
+    # the bust's own z-buffer (128 pixels over the same extent); hair lying on the skin may sit a
+    # little under the z-buffer's sample of a sloped surface
     bz = Bust.default().front_z(view, 128)
-    bc = np.clip(np.floor(pxy * (128.0 / np.asarray([w, h]))).astype(np.int64), 0, 127)
-    return front & (pz >= bz[bc[:, 1], bc[:, 0]] - 0.25 * float(pixel_scale(image_size).max()))
+    bc = np.clip(np.floor(pxy * (128.0 / np.asarray(image_size))).astype(np.int64), 0, 127)
+    return front & (pz >= bz[bc[:, 1], bc[:, 0]] - BUST_SLACK)
 
 
 def cut_strands(
@@ -197,7 +208,7 @@ def cut_strands(
     xy, depth = project_points(strands.points, view, size)
     seg, t, _ = stroke_crossings(xy, strands.segment_mask, stroke)
     if front_only and seg.size:
-        keep = _front_layer(strands, view, size, xy, depth, seg, t, layer)
+        keep = _front_layer(strands, view, size, xy, depth, seg, t, layer, stroke)
         seg, t = seg[keep], t[keep]
     if seg.size == 0:
         hidden = " in the front layer" if front_only else ""
