@@ -43,7 +43,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--session", default="samples/sessions/single_view.hairsession")
     parser.add_argument("-o", "--out", default="docs/images/app_deform.png")
-    parser.add_argument("--drag", type=float, nargs=2, default=(-70.0, -30.0), help="sketch px")
+    parser.add_argument("--drag", type=float, nargs=2, default=(-55.0, 5.0), help="sketch px")
     args = parser.parse_args()
     from hairsketch.app.xvfb import start_xvfb
 

@@ -38,7 +38,6 @@ class EditActions:
         self.sketch_panel.set_editing(True)
         self.sketch_panel.edit.set_tool(name)
         layout.show_edit_tool(self, name)
-        dpg.set_value(self._tool_radio, "")
         dpg.set_value(self._hint, layout.EDIT_HINTS[name])
         self.status(layout.EDIT_HINTS[name])
         self.sketch_panel.redraw()

@@ -122,6 +122,7 @@ def make_ui(app) -> None:
         lambda p: app.apply_texture_path(p),
     )
     app._accent_theme = _accent()
+    app._no_pick_theme = _no_pick()
     _dialog(
         app,
         "export",
@@ -313,8 +314,17 @@ def _linear(rgba) -> tuple:
     return tuple(min(max(v, 0.0), 1.0) ** 2.2 for v in c)
 
 
+def _no_pick():
+    """The sketch tools' radio while an edit tool is active: no dot (a radio cannot be unset)."""
+    with dpg.theme() as theme:
+        with dpg.theme_component(dpg.mvRadioButton):
+            dpg.add_theme_color(dpg.mvThemeCol_CheckMark, (46, 48, 54))
+    return theme
+
+
 def show_edit_tool(app, tool: str | None) -> None:
     """Show the settings of edit ``tool`` (None: a sketch tool is active) and mark its button."""
+    dpg.bind_item_theme(app._tool_radio, 0 if tool is None else app._no_pick_theme)
     for name, g in app._edit_groups.items():
         dpg.configure_item(g, show=name == tool or (tool == "select" and name == "select_stroke"))
     for name, b in app._edit_buttons.items():
