@@ -180,3 +180,75 @@ def test_deform_previews_each_drag_and_records_the_release(session):
     assert np.allclose(one_shot.points, moved.points, atol=1e-6)  # what is recorded is what was previewed
     t.press(*h)
     assert t.release(*h) is None  # a click without a drag moves nothing
+
+
+# -- the strand view: per-vertex colours, the selection, the preview upload -------------------------
+
+
+@pytest.fixture(scope="module")
+def gl():
+    pytest.importorskip("moderngl", reason="moderngl not installed: pip install moderngl")
+    from hairsketch.app import strand_gl
+
+    try:
+        ctx = strand_gl.create_context()
+    except RuntimeError as e:
+        pytest.skip(f"no EGL: {e}")
+    yield strand_gl, ctx
+    ctx.release()
+
+
+def _fan(n=6):
+    """n vertical strands in front of the face, roots at the top; per-vertex colours red at the root, blue at
+    the tip."""
+    from hairsketch.strands.strands import Strands
+
+    t = np.linspace(0, 1, 12)[:, None]
+    lines = [
+        np.hstack([np.full_like(t, x), 1.75 - 0.3 * t, np.full_like(t, 0.2)])
+        for x in np.linspace(-0.15, 0.15, n)
+    ]
+    colors = np.concatenate([np.hstack([1 - t, 0.05 + 0 * t, t]) * 0.8 for _ in range(n)])
+    return Strands.from_list(lines, colors=colors, widths=0.004)
+
+
+def test_strand_view_draws_vertex_colours_selection_and_previews(gl):
+    from hairsketch.app.camera import OrbitCamera
+
+    strand_gl, ctx = gl
+    r = strand_gl.StrandRenderer(ctx, (160, 120), samples=0)
+    cam = OrbitCamera(fov=0.0, target=(0.0, 1.6, 0.0), ortho_height=0.5)
+
+    def frame(strands=None, selection=None, moved=None, changed=None):
+        if strands is not None:
+            r.set_strands(strands, None, selection)
+        if moved is not None:
+            r.update_points(moved, changed)
+        r.render(cam)
+        return r.read().astype(int)
+
+    hair = _fan()
+    img = frame(hair)
+    on = img.max(axis=2) > 60
+    rows = np.nonzero(on.any(axis=1))[0]
+    top, bottom = img[rows[0] + 2][on[rows[0] + 2]], img[rows[-1] - 2][on[rows[-1] - 2]]
+    assert (top[:, 0] > top[:, 2] + 40).all() and (
+        bottom[:, 2] > bottom[:, 0] + 40
+    ).all()  # root red, tip blue
+    sel = np.zeros(len(hair), bool)
+    sel[0] = True
+    lit = frame(hair, sel)
+    changed = np.abs(lit - img).max(axis=2) > 30
+    cols = np.nonzero(changed.any(axis=0))[0]
+    assert changed.sum() > 20 and cols.max() < 80  # only the leftmost strand, highlighted
+    r.set_selection(None)
+    assert np.array_equal(frame(), img)
+    # a preview moves only the changed strands' vertices, as a fresh upload of the moved hair draws them
+    moved = hair.with_points(
+        np.where(np.repeat(sel, hair.counts)[:, None], hair.points + [0.03, 0, 0], hair.points)
+    )
+    assert np.array_equal(frame(moved=moved, changed=sel), frame(moved))
+    assert not np.array_equal(frame(moved=moved, changed=sel), img)
+    with pytest.raises(ValueError, match="same strands"):
+        r.update_points(_fan(5))
+    r.release()

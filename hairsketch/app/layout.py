@@ -84,7 +84,9 @@ def _on_key(app, key: int) -> None:
 
 
 def _typing(app) -> bool:
-    """Whether a text or number field has the keyboard (tool keys are then text)."""
+    """Whether a field, a file dialog or a message has the keyboard (tool keys are then text)."""
+    if app.message_shown or any(dpg.is_item_shown(d) for d in app._dialogs.values()):
+        return True
     return any(dpg.is_item_active(w) for w in app._edit_widgets.values())
 
 
