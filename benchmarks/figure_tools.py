@@ -97,19 +97,19 @@ def main() -> None:
         panels.extend([pic(states[before_i], view, params), pic(states[after_i], view)])
         labels.extend([f"{label}: before", f"{label}: after"])
 
-    i_cut, i_trim = kinds.index("cut"), kinds.index("trim")
-    pair(i_cut - 1, i_cut, view_of(i_cut), "cut bangs (front layer)", ops[i_cut]["params"])
-    pair(i_trim - 1, i_trim, view_of(i_trim), "trim the silhouette", ops[i_trim]["params"])
-    i_sel = kinds.index("select")
-    pair(i_sel - 1, i_sel, view_of(i_sel), "select on the scalp", ops[i_sel]["params"])
-    i_def = kinds.index("deform")
-    pair(i_def - 1, i_def, view_of(i_def), "deform forward", ops[i_def]["params"])
-    i_len = kinds.index("lengthen")
-    back = view_of(i_len - 1)
-    panels.extend([pic(states[i_len - 1], back, ops[i_len - 1]["params"]), pic(states[i_len], back)])
-    labels.extend(["lengthen the back: selected", "lengthen x1.3: after"])
-    i_col = kinds.index("color")
-    pair(i_col - 1, i_col, View(30.0), "colour the ends")
+    for kind, label in [("cut", "cut bangs (front layer)"), ("trim", "trim the silhouette"),
+                        ("select", "select on the scalp"), ("deform", "deform forward")]:  # fmt: skip
+        if kind in kinds:
+            i = kinds.index(kind)
+            pair(i - 1, i, view_of(i), label, ops[i]["params"])
+    if "lengthen" in kinds:
+        i = kinds.index("lengthen")
+        back = view_of(i - 1)
+        panels.extend([pic(states[i - 1], back, ops[i - 1]["params"]), pic(states[i], back)])
+        labels.extend(["lengthen the back: selected", f"lengthen x{ops[i]['params']['factor']:g}: after"])
+    if "color" in kinds:
+        i = kinds.index("color")
+        pair(i - 1, i, View(30.0), "colour the ends")
     half = len(panels) // 2
     rows = [side_by_side(panels[:half], labels[:half]), side_by_side(panels[half:], labels[half:])]
     save_png(args.out, np.concatenate(rows, axis=0))

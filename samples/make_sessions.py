@@ -93,10 +93,10 @@ _S = {"view": View(90.0).to_dict(), "image_size": SIZE}
 _B = {"view": View(180.0).to_dict(), "image_size": SIZE}
 EDITS = [
     ("cut", {"stroke": [[200, 128], [262, 132], [330, 128]], "front_only": True, **_F}),
-    ("trim", {"lasso": [_box(90, 352, 215, 430), _box(315, 352, 440, 430)], **_F}),
+    ("trim", {"lasso": [_box(90, 335, 215, 430), _box(315, 335, 440, 430)], **_F}),
     ("select", {"how": "scalp", "lasso": _box(285, 70, 335, 125), **_S}),
     ("deform", {"handle": [300, 250], "target": [345, 235], "radius": 70.0, **_S}),
-    ("select", {"how": "scalp", "lasso": _box(195, 55, 315, 140), **_B}),
+    ("select", {"how": "scalp", "lasso": _box(160, 50, 350, 150), **_B}),
     ("lengthen", {"factor": 1.3}),
     ("select", {"mode": "clear"}),
     ("color", {"root": [0.05, 0.03, 0.018], "tip": [0.55, 0.36, 0.17]}),
