@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_strand_gl import gl  # noqa: F401  (the standalone GL context fixture)
 
 from hairsketch.app.edit_tools import EditOp, EditTools
 from hairsketch.session.fileformat import load_session
@@ -185,19 +186,6 @@ def test_deform_previews_each_drag_and_records_the_release(session):
 # -- the strand view: per-vertex colours, the selection, the preview upload -------------------------
 
 
-@pytest.fixture(scope="module")
-def gl():
-    pytest.importorskip("moderngl", reason="moderngl not installed: pip install moderngl")
-    from hairsketch.app import strand_gl
-
-    try:
-        ctx = strand_gl.create_context()
-    except RuntimeError as e:
-        pytest.skip(f"no EGL: {e}")
-    yield strand_gl, ctx
-    ctx.release()
-
-
 def _fan(n=6):
     """n vertical strands in front of the face, roots at the top; per-vertex colours red at the root, blue at
     the tip."""
@@ -212,7 +200,7 @@ def _fan(n=6):
     return Strands.from_list(lines, colors=colors, widths=0.004)
 
 
-def test_strand_view_draws_vertex_colours_selection_and_previews(gl):
+def test_strand_view_draws_vertex_colours_selection_and_previews(gl):  # noqa: F811
     from hairsketch.app.camera import OrbitCamera
 
     strand_gl, ctx = gl
