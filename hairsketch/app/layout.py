@@ -264,26 +264,22 @@ def _edit_row(app) -> None:
             dpg.add_button(label="Invert", callback=lambda: app.select_all("invert"))
             dpg.add_button(label="Clear selection", callback=lambda: app.select_all("clear"))
         app._edit_groups["select_stroke"] = g
-        with dpg.group(horizontal=True, show=False) as app._edit_groups["select"]:
-            w["brush"] = dpg.add_slider_float(
-                label="brush px",
-                min_value=BRUSH_RANGE[0],
-                max_value=BRUSH_RANGE[1],
-                default_value=e.brush,
-                width=110,
-                format="%.0f",
-                callback=lambda s, v: app.set_brush(v),
-            )
-        with dpg.group(horizontal=True, show=False) as app._edit_groups["deform"]:
-            w["radius"] = dpg.add_slider_float(
-                label="handle radius px",
-                min_value=RADIUS_RANGE[0],
-                max_value=RADIUS_RANGE[1],
-                default_value=e.radius,
-                width=120,
-                format="%.0f",
-                callback=lambda s, v: app.set_radius(v),
-            )
+        sizes = (
+            ("select", "brush", "brush px", BRUSH_RANGE, app.set_brush),
+            ("deform", "radius", "handle radius px", RADIUS_RANGE, app.set_radius),
+        )
+        for tool, name, label, (lo, hi), action in sizes:
+            with dpg.group(horizontal=True, show=False) as app._edit_groups[tool]:
+                w[name] = dpg.add_slider_float(
+                    label=label,
+                    min_value=lo,
+                    max_value=hi,
+                    default_value=getattr(e, name),
+                    width=110,
+                    format="%.0f",
+                    callback=lambda s, v, u: u(v),
+                    user_data=action,
+                )
         with dpg.group(horizontal=True, show=False) as app._edit_groups["lengthen"]:
             w["factor"] = dpg.add_input_float(
                 label="factor",
