@@ -41,14 +41,14 @@ __all__ = ["lengthen_strands", "SNAP", "TIP_SEGMENTS", "SHOULDER_Y", "GRAVITY_TO
 
 #: A cut within this arclength (world units) of a vertex ends at that vertex.
 SNAP = 1e-6
-#: Segments at the tip whose turning the extension continues.
-TIP_SEGMENTS = 8
+#: Segments at the tip whose pattern (curl, wave) the extension repeats.
+TIP_SEGMENTS = 12
 #: Below this height (world y, the top of the shoulders) gravity acts fully on extensions.
 SHOULDER_Y = 1.50
 #: Gravity ramps in (smoothly) from this height (about the chin) down to ``SHOULDER_Y``.
 GRAVITY_TOP = 1.60
 #: Arclength (world units) over which an extension past the shoulders turns to hang down.
-GRAVITY_LENGTH = 0.04
+GRAVITY_LENGTH = 0.015
 #: The largest factor; a bigger one is almost surely a typo.
 MAX_FACTOR = 20.0
 
@@ -108,32 +108,59 @@ def _shorten(strands: Strands, factor: float, sel: np.ndarray) -> Strands:
     return Strands(p, out.offsets, colors, out.widths)
 
 
-def _tip_frames(strands: Strands, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per strand in ``idx``: tip (K, 3), last direction (K, 3), step rotation (K, 3, 3), step (K,)."""
-    k = len(idx)
+def _frames(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(K, 3, 3) orthonormal frames (columns) of consecutive unit tangents a, b (K, 3): b, binormal, ..."""
+    n = _cross(a, b)
+    norm = np.linalg.norm(n, axis=1, keepdims=True)
+    other = np.where(np.abs(b[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    fallback = _cross(b, other)
+    n = np.where(
+        norm > 1e-6, n / np.maximum(norm, 1e-12), fallback / np.linalg.norm(fallback, axis=1, keepdims=True)
+    )
+    return np.stack([b, n, _cross(b, n)], axis=2)
+
+
+def _tip_pattern(strands: Strands, idx: np.ndarray):
+    """The tip's repeating unit, per strand in ``idx`` (K).
+
+    The last ``P + 1`` segment directions ``u_0 .. u_P`` (``P`` = min(count - 2,
+    TIP_SEGMENTS)); ``G`` maps the frame of ``(u_0, u_1)`` to that of
+    ``(u_{P-1}, u_P)``, so for a helix ``G`` is the screw turn over ``P - 1``
+    steps, and the strand goes on as ``u_{P+1+j} = G u_{2+j}``, then ``G^2``...
+
+    returns : tip (K, 3), unit (K, P_max - 1, 3) the directions u_2 .. u_P,
+      period (K,) their count (0: no pattern, go straight along the last
+      direction), G (K, 3, 3), last (K, 3) last direction, step (K,) mean length
+    """
     counts = strands.counts[idx]
-    m = np.minimum(counts - 1, TIP_SEGMENTS + 1)  # segments used at the tip
+    big_p = int(min(TIP_SEGMENTS, max(int(counts.max()) - 2, 1)))
+    period_p = np.clip(counts - 2, 1, big_p)  # P per strand
     end = strands.offsets[idx + 1] - 1
-    j = np.arange(TIP_SEGMENTS + 2)
-    rows = end[:, None] - j[::-1][None, :]  # the last TIP_SEGMENTS + 2 vertices, clipped below
-    valid = j[::-1][None, :] <= m[:, None]
-    rows = np.where(valid, rows, end[:, None] - m[:, None])
-    p = strands.points[rows].astype(np.float64)  # (K, T + 2, 3)
-    seg = np.diff(p, axis=1)  # (K, T + 1, 3)
+    j = np.arange(big_p + 2)  # vertices end - P - 1 .. end, padded at the front
+    rows = end[:, None] - (period_p[:, None] + 1) + j[None, :]
+    rows = np.clip(rows, strands.offsets[idx][:, None], end[:, None])
+    pts = strands.points[rows].astype(np.float64)
+    seg = np.diff(pts, axis=1)  # (K, P_max + 1, 3): u_0 .. u_P for each strand's own P (padded at the end)
     length = np.linalg.norm(seg, axis=2)
-    ok = valid[:, 1:] & (length > 0)
-    unit = seg / np.maximum(length, 1e-15)[..., None]
-    pair = ok[:, :-1] & ok[:, 1:]
-    h = np.einsum("kti,ktj->kij", unit[:, :-1] * pair[..., None], unit[:, 1:])
-    u, _, vt = np.linalg.svd(h)  # h = U S V^T; R = V diag(1, 1, d) U^T
-    v, ut = np.swapaxes(vt, 1, 2), np.swapaxes(u, 1, 2)
-    d = np.sign(np.linalg.det(v @ ut))
-    fix = np.ones((k, 3, 1))
-    fix[:, 2, 0] = np.where(d == 0, 1.0, d)
-    rot = v @ (fix * ut)
-    rot[pair.sum(1) < 1] = np.eye(3)
+    ok = (np.arange(big_p + 1)[None, :] <= period_p[:, None]) & (length > 0)
+    u = seg / np.maximum(length, 1e-15)[..., None]
+    k = np.arange(len(idx))
+    last = u[k, period_p]
+    g = _frames(u[k, period_p - 1], last) @ np.swapaxes(_frames(u[:, 0], u[:, 1]), 1, 2)
+    unit = u[:, 2:]
+    whole = ok.all(axis=1, where=np.arange(big_p + 1)[None, :] <= period_p[:, None])
+    period = np.where((period_p >= 2) & whole, period_p - 1, 0)
     step = np.where(ok, length, 0.0).sum(1) / np.maximum(ok.sum(1), 1)
-    return p[:, -1], unit[:, -1], rot, step
+    return pts[k, period_p + 1], unit, period, g, last, step
+
+
+def _rotation_power(g: np.ndarray, power: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``g^power v``: rotations g (K, 3, 3) to integer powers (K, n), applied to vectors v (K, n, 3)."""
+    axis, angle = _axis_angle(g)
+    phi = angle[:, None] * power
+    a = np.broadcast_to(axis[:, None, :], v.shape)
+    cos, sin = np.cos(phi)[..., None], np.sin(phi)[..., None]
+    return v * cos + _cross(a, v) * sin + a * np.einsum("...i,...i->...", a, v)[..., None] * (1.0 - cos)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -153,54 +180,34 @@ def _rotate_between(v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return v + wv + _cross(w, wv) / np.maximum(1.0 + c, 1e-9)[..., None]
 
 
-def _mean_direction(rot: np.ndarray, along: np.ndarray, n_steps: np.ndarray) -> np.ndarray:
-    """(K, 3) the direction an extension of ``n_steps`` steps of ``rot`` advances along, from ``along``.
-
-    A curl that turns half a revolution or more over the extension advances along
-    the rotation axis (a helix); one that barely turns advances along ``along``.
-    """
-    axis = np.stack(
-        [rot[:, 2, 1] - rot[:, 1, 2], rot[:, 0, 2] - rot[:, 2, 0], rot[:, 1, 0] - rot[:, 0, 1]], 1
-    )
-    n = np.linalg.norm(axis, axis=1, keepdims=True)
-    axis = np.where(n > 1e-9, axis / np.maximum(n, 1e-12), along)
-    axis *= np.where(np.einsum("ki,ki->k", axis, along) < 0, -1.0, 1.0)[:, None]
-    angle = np.arccos(np.clip((np.trace(rot, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
-    w = np.clip((angle * n_steps - 0.5 * np.pi) / np.pi, 0.0, 1.0)[:, None]
-    w = w * w * (3.0 - 2.0 * w)
-    mean = w * axis + (1.0 - w) * along
-    return mean / np.maximum(np.linalg.norm(mean, axis=1, keepdims=True), 1e-12)
-
-
 def _lengthen(strands: Strands, factor: float, sel: np.ndarray, bust: Bust | None) -> Strands:
     idx = np.flatnonzero(sel)
     extra = (factor - 1.0) * strands.lengths[idx]
-    tip, curl, rot, step = _tip_frames(strands, idx)
+    tip, unit, period, g, last, step = _tip_pattern(strands, idx)
     step = np.maximum(step, 1e-6)
     # n steps of ``step``, the last one between 0.3 and 1.3 steps long, summing to ``extra`` exactly
     n = np.maximum(np.floor(extra / step + 0.7).astype(np.int64), 1)
     h = np.repeat(step[:, None], int(n.max()), axis=1)
     k = np.arange(h.shape[1])[None, :]
-    h[k == (n - 1)[:, None]] = 0.0
-    h[k >= n[:, None]] = 0.0
+    h[k >= (n - 1)[:, None]] = 0.0
     h[np.arange(len(n)), n - 1] = extra - step * (n - 1)
     live = k < n[:, None]
-    # the curl: the tip direction turned by R once per step, about R's axis
-    axis, angle = _axis_angle(rot)
-    phi = angle[:, None] * (k + 1.0)
-    ac = _cross(axis, curl)[:, None, :]
-    c = (
-        curl[:, None, :] * np.cos(phi)[..., None]
-        + ac * np.sin(phi)[..., None]
-        + (axis * np.einsum("ki,ki->k", axis, curl)[:, None])[:, None, :] * (1.0 - np.cos(phi))[..., None]
-    )
-    mean0 = _mean_direction(rot, curl, n)
-    m0 = np.broadcast_to(mean0[:, None, :], c.shape)
+    # the tip's pattern repeated: step k is G^(r + 1) u_(2 + j), k = r * period + j
+    per = np.maximum(period, 1)[:, None]
+    rep, j = k // per, k % per
+    base = np.where((period > 0)[:, None, None], unit[np.arange(len(idx))[:, None], j], last[:, None, :])
+    power = np.where(period[:, None] > 0, rep + 1.0, 0.0)
+    c = _rotation_power(g, power, base)
+    # the mean direction each repetition advances along (a helix: its axis; a wave: its chord)
+    chord = (unit * (np.arange(unit.shape[1])[None, :] < period[:, None])[..., None]).sum(1)
+    chord = np.where((np.linalg.norm(chord, axis=1) > 1e-9)[:, None], chord, last)
+    m0 = _rotation_power(g, power, np.broadcast_to(chord[:, None, :], c.shape).copy())
+    m0 /= np.linalg.norm(m0, axis=2, keepdims=True)
     x = tip[:, None, :] + np.cumsum(h[..., None] * c, axis=1)
     for _ in range(2):  # gravity from the heights of the path so far (a fixed-point pass)
         y_before = np.concatenate([tip[:, None, 1], x[:, :-1, 1]], axis=1)
-        g = np.clip((GRAVITY_TOP - y_before) / (GRAVITY_TOP - SHOULDER_Y), 0.0, 1.0)
-        droop = np.cumsum(g * g * (3.0 - 2.0 * g) * h / GRAVITY_LENGTH, axis=1)
+        w = np.clip((GRAVITY_TOP - y_before) / (GRAVITY_TOP - SHOULDER_Y), 0.0, 1.0)
+        droop = np.cumsum(w * w * (3.0 - 2.0 * w) * h / GRAVITY_LENGTH, axis=1)
         mean = m0 + droop[..., None] * _DOWN
         mean /= np.linalg.norm(mean, axis=2, keepdims=True)
         t = _rotate_between(c, m0, mean)
