@@ -17,10 +17,10 @@ each half pixel, then the 3 x 3 maximum), and it is not behind the bust
 (``Bust.front_z``, the existing z-buffer). Hidden strands are kept, as with
 scissors that only reach the outer layer.
 
-Candidate segments are found on a grid of cells at least as large as a
-segment's projected length: a segment that meets the stroke has its midpoint
-within one cell of a stroke sample, so only segments in the stroke's dilated
-cells are tested. Longer segments are tested against the whole stroke.
+Candidate segments are found on a grid of ``CELL``-pixel cells: a segment
+whose two ends lie in the same or neighbouring cells and that meets the stroke
+has both ends within two cells of a stroke sample's cell, so only those are
+tested exactly, with every longer segment.
 
 A cut is recorded compactly (:class:`CutResult`): the vertices kept per strand
 and, for the strands that end at a crossing, the crossed segment's parameter;
@@ -41,6 +41,8 @@ from hairsketch.tools.project import check_image_size, project_points
 
 __all__ = ["CutResult", "FRONT_LAYER", "cut_strands", "apply_cut", "stroke_crossings", "check_polyline"]
 
+#: Side of the cells candidate segments are found on, in pixels.
+CELL = 8.0
 #: A cut point nearer than this (world units) to its segment's start is that vertex (float32 noise).
 MIN_PIECE = 1e-6
 #: Depth below the nearest hair (world units, eight FULL cells, a few cm) still counted as the front layer.
@@ -93,34 +95,31 @@ def stroke_crossings(xy: np.ndarray, segment_mask: np.ndarray, stroke: np.ndarra
     returns : (seg (P,) int64 segment index, t (P,) float64 its parameter in [0, 1],
       s (P,) int64 the stroke segment)
     """
-    a0, a1 = xy[:-1], xy[1:]
-    d = a1 - a0
-    seglen = np.hypot(d[:, 0], d[:, 1])
-    valid = np.flatnonzero(segment_mask)
-    step = np.linalg.norm(np.diff(stroke, axis=0), axis=1)
-    cell = max(4.0, float(np.quantile(seglen[valid], 0.99)) if valid.size else 4.0, float(step.max()) / 64)
-    short = valid[seglen[valid] <= cell]
-    long_ = valid[seglen[valid] > cell]
-    # stroke samples every half cell, their cells dilated by one: every point within a cell of the stroke
-    samples = _densify(stroke, 0.5 * cell)
-    lo = np.floor(samples.min(axis=0) / cell).astype(np.int64) - 2
-    sc = np.floor(samples / cell).astype(np.int64) - lo
-    shape = tuple(sc.max(axis=0) + 3)
-    grid = np.zeros(shape, dtype=bool)
+    # cells of CELL px: a segment whose ends lie in the same or neighbouring cells and that meets
+    # the stroke at X has both ends within 2 cells of X's cell, and X is within a quarter cell of a
+    # stroke sample: its ends lie in the stroke samples' cells dilated by 2
+    samples = _densify(stroke, 0.25 * CELL)
+    lo = np.floor(samples.min(axis=0) / CELL).astype(np.int64) - 3
+    sc = np.floor(samples / CELL).astype(np.int64) - lo
+    shape = sc.max(axis=0) + 4
+    grid = np.zeros(tuple(shape), dtype=bool)
     grid[sc[:, 0], sc[:, 1]] = True
-    grid = ndimage.binary_dilation(grid, np.ones((3, 3), bool))
-    mc = np.floor(0.5 * (a0[short] + a1[short]) / cell).astype(np.int64) - lo
-    inside = np.all((mc >= 0) & (mc < np.asarray(shape)), axis=1)
-    hit = np.zeros(len(short), dtype=bool)
-    hit[inside] = grid[mc[inside, 0], mc[inside, 1]]
-    cand = np.concatenate([short[hit], long_])
+    grid = ndimage.binary_dilation(grid, np.ones((5, 5), bool))
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = False  # the border: everything off the grid
+    ci = np.floor(xy * (1.0 / CELL)).astype(np.int32) - lo.astype(np.int32)
+    cx = np.clip(ci[:, 0], 0, shape[0] - 1)
+    cy = np.clip(ci[:, 1], 0, shape[1] - 1)
+    near = grid[cx, cy]
+    step = np.abs(np.diff(ci, axis=0))
+    long_ = (step[:, 0] > 1) | (step[:, 1] > 1)
+    cand = np.flatnonzero(segment_mask & ((near[:-1] & near[1:]) | long_))
+    a0, d = xy[cand], xy[cand + 1] - xy[cand]
     b0, b1 = stroke[:-1], stroke[1:]
     segs, ts, ss = [], [], []
     chunk = max(1, 2_000_000 // max(len(b0), 1))
     for i in range(0, len(cand), chunk):
-        c = cand[i : i + chunk]
-        seg, t, s = _intersect(a0[c], d[c], b0, b1 - b0)
-        segs.append(c[seg])
+        seg, t, s = _intersect(a0[i : i + chunk], d[i : i + chunk], b0, b1 - b0)
+        segs.append(cand[i : i + chunk][seg])
         ts.append(t)
         ss.append(s)
     if not segs:
@@ -205,7 +204,7 @@ def cut_strands(
     stroke = check_polyline(stroke, "cut")
     if len(strands) == 0:
         raise ToolError("cut: there is no hair to cut")
-    xy, depth = project_points(strands.points, view, size)
+    xy, depth = project_points(strands.points, view, size, with_depth=front_only)
     seg, t, _ = stroke_crossings(xy, strands.segment_mask, stroke)
     if front_only and seg.size:
         keep = _front_layer(strands, view, size, xy, depth, seg, t, layer, stroke)
@@ -281,11 +280,11 @@ def _per_vertex(strands: Strands) -> bool:
 
 def _truncated(strands: Strands, total: np.ndarray, stays: np.ndarray) -> Strands:
     """Each strand cut to its first ``total[i]`` vertices, the strands not in ``stays`` dropped."""
-    within = np.arange(strands.n_points) - np.repeat(strands.offsets[:-1], strands.counts)
-    kept = (within < np.repeat(total, strands.counts)) & np.repeat(stays, strands.counts)
-    offsets = np.concatenate([[0], np.cumsum(total[stays])])
-    colors = strands.colors[kept] if _per_vertex(strands) else strands.colors[stays]
-    return Strands(strands.points[kept], offsets, colors, strands.widths[stays])
+    counts = total[stays]
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    rows = np.repeat(strands.offsets[:-1][stays] - offsets[:-1], counts) + np.arange(offsets[-1])
+    colors = strands.colors[rows] if _per_vertex(strands) else strands.colors[stays]
+    return Strands(strands.points[rows], offsets, colors, strands.widths[stays])
 
 
 def _rebuild(like: Strands, points: np.ndarray, colors: np.ndarray) -> Strands:

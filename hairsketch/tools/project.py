@@ -39,12 +39,15 @@ def pixel_scale(image_size, box: Box = FULL) -> np.ndarray:
     return np.array([box.cell * nx / w, box.cell * ny / h])
 
 
-def project_points(points, view: View, image_size, box: Box = FULL) -> tuple[np.ndarray, np.ndarray]:
+def project_points(
+    points, view: View, image_size, box: Box = FULL, *, with_depth: bool = True
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Project world points into the view's image.
 
     points : (N, 3) float world points (the bust unrotated)
     view : the view the image shows
     image_size : (W, H) pixels spanning the box's x-y face
+    with_depth : False skips the depth (returned as None)
     returns : xy (N, 2) float64 pixel ``(u, v)``, origin top left, ``v`` down;
       depth (N,) float64 rotated world z, larger = nearer the camera
     """
@@ -56,6 +59,8 @@ def project_points(points, view: View, image_size, box: Box = FULL) -> tuple[np.
     xy = np.empty((len(p), 2))
     xy[:, 0] = (x * m[0, 0] + y * m[0, 1] + z * m[0, 2] + (t[0] - box.lo[0])) / s[0]
     xy[:, 1] = ((box.hi[1] - t[1]) - (x * m[1, 0] + y * m[1, 1] + z * m[1, 2])) / s[1]
+    if not with_depth:
+        return xy, None
     return xy, x * m[2, 0] + y * m[2, 1] + z * m[2, 2] + t[2]
 
 

@@ -15,7 +15,7 @@ divided by the stroke's length, plus ``CURVATURE_WEIGHT`` times the mean
 absolute difference of the turning angles at the samples (the vertex
 curvatures the paper compares). Strands under ``threshold`` match; the
 selection then grows to the strands whose roots lie within ``grow`` (world
-units; default ``GROW_ROOTS`` times the median root spacing) of a match and
+units; default ``GROW_ROOTS`` times the root spacing ``sqrt(scalp area / S)``) of a match and
 whose distance is under ``GROW_SLACK * threshold``, so that it is a wisp and
 not scattered strands, nor hair that goes another way.
 
@@ -48,13 +48,13 @@ __all__ = [
 
 MODES = ("replace", "add", "subtract", "invert", "clear")
 #: Points per resampled polyline for the shape distance.
-N_SAMPLES = 24
+N_SAMPLES = 16
 #: Default match threshold of the shape distance (Frechet / stroke length + curvature term).
 THRESHOLD = 0.12
 #: Weight of the mean turning-angle difference (radians) in the shape distance.
 CURVATURE_WEIGHT = 0.25
-#: Grow to roots within this many median root spacings of a match.
-GROW_ROOTS = 3.0
+#: Grow to roots within this many root spacings (sqrt(scalp area / S)) of a match.
+GROW_ROOTS = 2.0
 #: Grown strands may be this many times the threshold from the stroke.
 GROW_SLACK = 2.0
 #: A root deeper than this below the bust's z-buffer at its pixel is hidden (world units, 2 cells).
@@ -163,12 +163,14 @@ class _Shapes:
         b, length = _resample_2d(stroke, np.array([0, len(stroke)]), N_SAMPLES)
         if length[0] <= 0:
             raise ToolError("select: the stroke has no length")
-        self.strands, self.b, self.length = strands, b[0], float(length[0])
-        self.xy = project_points(strands.points, view, size)[0]
+        self.strands, self.view, self.size = strands, view, size
+        self.b, self.length = b[0], float(length[0])
         o = strands.offsets
+        ends = strands.points[np.concatenate([o[:-1], o[1:] - 1])]
+        ends = project_points(ends, view, size, with_depth=False)[0]
         # the Frechet distance is at least the distance of the first points, and of the last points
-        first = np.linalg.norm(self.xy[o[:-1]] - self.b[0], axis=1)
-        last = np.linalg.norm(self.xy[o[1:] - 1] - self.b[-1], axis=1)
+        first = np.linalg.norm(ends[: len(strands)] - self.b[0], axis=1)
+        last = np.linalg.norm(ends[len(strands) :] - self.b[-1], axis=1)
         self.bound = np.maximum(first, last) / self.length
 
     def distance(self, idx: np.ndarray) -> np.ndarray:
@@ -179,7 +181,8 @@ class _Shapes:
         counts = st.counts[idx]
         offsets = np.concatenate([[0], np.cumsum(counts)])
         rows = np.repeat(st.offsets[idx] - offsets[:-1], counts) + np.arange(offsets[-1])
-        a, _ = _resample_2d(self.xy[rows], offsets, N_SAMPLES)
+        xy = project_points(st.points[rows], self.view, self.size, with_depth=False)[0]
+        a, _ = _resample_2d(xy, offsets, N_SAMPLES)
         fr = _frechet(a, self.b) / self.length
         curv = np.abs(_turning(a) - _turning(self.b)[None]).mean(axis=1)
         return fr + CURVATURE_WEIGHT * curv
@@ -210,7 +213,7 @@ def select_by_stroke(
 
     stroke : (K, 2) pixels, root to tip, in ``view``'s image of ``image_size``
     threshold : the shape distance a match may have (default ``THRESHOLD``)
-    grow : root radius of the growth, world units (default ``GROW_ROOTS`` median root spacings; 0: none)
+    grow : root radius of the growth, world units (default ``GROW_ROOTS`` root spacings; 0: none)
     """
     _no_hair(strands)
     threshold = THRESHOLD if threshold is None else threshold
@@ -242,11 +245,10 @@ def select_by_stroke(
 
 
 def _root_spacing(strands: Strands) -> float:
-    """Median distance of a root to its nearest other root (world units); 0 for one strand."""
-    if len(strands) < 2:
-        return 0.0
-    roots = strands.roots.astype(np.float64)
-    return float(np.median(cKDTree(roots).query(roots, k=2)[0][:, 1]))
+    """The typical distance between neighbouring roots: ``sqrt(scalp area / S)`` (world units)."""
+    from hairsketch.core.bust import Bust
+
+    return float(np.sqrt(Bust.default().scalp_area() / max(len(strands), 1)))
 
 
 def combine_selection(old, new, mode: str = "replace") -> np.ndarray:

@@ -45,7 +45,7 @@ __all__ = [
 ]
 
 #: Bisection steps on a crossed segment.
-ITERATIONS = 30
+ITERATIONS = 16
 #: The end point stays this many pixels inside the mask edge (float32 rounding of the 3D point).
 BACKOFF = 1e-3
 
@@ -71,7 +71,7 @@ def trim_strands(strands: Strands, mask, view: View, *, off_image: bool = False)
     h, w = mask.shape
     if len(strands) == 0:
         raise ToolError("trim: there is no hair to trim")
-    xy, _ = project_points(strands.points, view, (w, h))
+    xy, _ = project_points(strands.points, view, (w, h), with_depth=False)
     outside = ~mask_lookup(mask, xy, off_image)
     # the first outside vertex of each strand (its count when none)
     big = np.iinfo(np.int64).max
@@ -95,7 +95,7 @@ def trim_strands(strands: Strands, mask, view: View, *, off_image: bool = False)
     lo = np.maximum(lo - BACKOFF / seg_px, 0.0)
     p3 = strands.points[a].astype(np.float64)
     end = (p3 + lo[:, None] * (strands.points[a + 1].astype(np.float64) - p3)).astype(np.float32)
-    lo[~mask_lookup(mask, project_points(end, view, (w, h))[0], off_image)] = 0.0
+    lo[~mask_lookup(mask, project_points(end, view, (w, h), with_depth=False)[0], off_image)] = 0.0
     ends = lo * strands.segment_lengths[a] > MIN_PIECE
     cut_index, cut_t = s[ends], lo[ends]
     out = apply_cut(strands, keep, cut_index, cut_t)
@@ -126,7 +126,7 @@ def hair_silhouette(strands: Strands, view: View, image_size) -> np.ndarray:
     if w != h:
         raise ToolError(f"trim: the hair's silhouette needs a square image, got {w} x {h}")
     mask = np.array(strand_mask(strands.rotated(view), w))
-    xy, _ = project_points(strands.points, view, (w, h))
+    xy, _ = project_points(strands.points, view, (w, h), with_depth=False)
     c = np.floor(xy).astype(np.int64)
     ok = np.all((c >= 0) & (c < w), axis=1)
     mask[c[ok, 1], c[ok, 0]] = True
