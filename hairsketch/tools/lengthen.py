@@ -52,8 +52,6 @@ GRAVITY_LENGTH = 0.015
 #: The largest factor; a bigger one is almost surely a typo.
 MAX_FACTOR = 20.0
 
-_DOWN = np.array([0.0, -1.0, 0.0])
-
 
 def lengthen_strands(strands: Strands, factor: float, selection=None, *, bust: Bust | None = None) -> Strands:
     """The hair with each selected strand's length scaled by ``factor``.
@@ -110,14 +108,14 @@ def _shorten(strands: Strands, factor: float, sel: np.ndarray) -> Strands:
 
 def _frames(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(K, 3, 3) orthonormal frames (columns) of consecutive unit tangents a, b (K, 3): b, binormal, ..."""
-    n = _cross(a, b)
+    n = np.cross(a, b)
     norm = np.linalg.norm(n, axis=1, keepdims=True)
     other = np.where(np.abs(b[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    fallback = _cross(b, other)
+    fallback = np.cross(b, other)
     n = np.where(
         norm > 1e-6, n / np.maximum(norm, 1e-12), fallback / np.linalg.norm(fallback, axis=1, keepdims=True)
     )
-    return np.stack([b, n, _cross(b, n)], axis=2)
+    return np.stack([b, n, np.cross(b, n)], axis=2)
 
 
 def _tip_pattern(strands: Strands, idx: np.ndarray):
@@ -155,29 +153,29 @@ def _tip_pattern(strands: Strands, idx: np.ndarray):
 
 
 def _rotation_power(g: np.ndarray, power: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``g^power v``: rotations g (K, 3, 3) to integer powers (K, n), applied to vectors v (K, n, 3)."""
+    """``g^power v``: rotations g (K, 3, 3) to integer powers (K, n), applied to vectors v (3, K, n)."""
     axis, angle = _axis_angle(g)
     phi = angle[:, None] * power
-    a = np.broadcast_to(axis[:, None, :], v.shape)
-    cos, sin = np.cos(phi)[..., None], np.sin(phi)[..., None]
-    return v * cos + _cross(a, v) * sin + a * np.einsum("...i,...i->...", a, v)[..., None] * (1.0 - cos)
+    a = axis.T[:, :, None]  # (3, K, 1)
+    cos, sin = np.cos(phi), np.sin(phi)
+    return v * cos + _cross(a, v) * sin + a * (_dot(a, v) * (1.0 - cos))
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (..., 3) arrays (faster than ``np.cross`` on long arrays)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+    """Cross products of vectors stored component first, (3, ...) (contiguous per component)."""
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Dot products of (3, ...) vectors: (...)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def _rotate_between(v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Vectors v (..., 3) turned by the rotations taking unit a to unit b (Rodrigues)."""
+    """Vectors v (3, ...) turned by the rotations taking unit a to unit b (3, ...) (Rodrigues)."""
     w = _cross(a, b)
-    c = np.einsum("...i,...i->...", a, b)
     wv = _cross(w, v)
-    return v + wv + _cross(w, wv) / np.maximum(1.0 + c, 1e-9)[..., None]
+    return v + wv + _cross(w, wv) / np.maximum(1.0 + _dot(a, b), 1e-9)
 
 
 def _lengthen(strands: Strands, factor: float, sel: np.ndarray, bust: Bust | None) -> Strands:
@@ -192,26 +190,29 @@ def _lengthen(strands: Strands, factor: float, sel: np.ndarray, bust: Bust | Non
     h[k >= (n - 1)[:, None]] = 0.0
     h[np.arange(len(n)), n - 1] = extra - step * (n - 1)
     live = k < n[:, None]
-    # the tip's pattern repeated: step k is G^(r + 1) u_(2 + j), k = r * period + j
+    # the tip's pattern repeated: step k is G^(r + 1) u_(2 + j), k = r * period + j (vectors (3, K, n))
     per = np.maximum(period, 1)[:, None]
     rep, j = k // per, k % per
-    base = np.where((period > 0)[:, None, None], unit[np.arange(len(idx))[:, None], j], last[:, None, :])
-    power = np.where(period[:, None] > 0, rep + 1.0, 0.0)
+    has = (period > 0)[:, None]
+    base = np.where(has, np.moveaxis(unit, 2, 0)[:, np.arange(len(idx))[:, None], j], last.T[:, :, None])
+    power = np.where(has, rep + 1.0, 0.0)
     c = _rotation_power(g, power, base)
     # the mean direction each repetition advances along (a helix: its axis; a wave: its chord)
     chord = (unit * (np.arange(unit.shape[1])[None, :] < period[:, None])[..., None]).sum(1)
     chord = np.where((np.linalg.norm(chord, axis=1) > 1e-9)[:, None], chord, last)
-    m0 = _rotation_power(g, power, np.broadcast_to(chord[:, None, :], c.shape).copy())
-    m0 /= np.linalg.norm(m0, axis=2, keepdims=True)
-    x = tip[:, None, :] + np.cumsum(h[..., None] * c, axis=1)
+    chord /= np.linalg.norm(chord, axis=1, keepdims=True)
+    m0 = _rotation_power(g, power, np.broadcast_to(chord.T[:, :, None], c.shape))
+    t0 = tip.T[:, :, None]
+    x = t0 + np.cumsum(h * c, axis=2)
+    down = np.array([0.0, -1.0, 0.0])[:, None, None]
     for _ in range(2):  # gravity from the heights of the path so far (a fixed-point pass)
-        y_before = np.concatenate([tip[:, None, 1], x[:, :-1, 1]], axis=1)
+        y_before = np.concatenate([t0[1], x[1, :, :-1]], axis=1)
         w = np.clip((GRAVITY_TOP - y_before) / (GRAVITY_TOP - SHOULDER_Y), 0.0, 1.0)
         droop = np.cumsum(w * w * (3.0 - 2.0 * w) * h / GRAVITY_LENGTH, axis=1)
-        mean = m0 + droop[..., None] * _DOWN
-        mean /= np.linalg.norm(mean, axis=2, keepdims=True)
-        t = _rotate_between(c, m0, mean)
-        x = tip[:, None, :] + np.cumsum(h[..., None] * t, axis=1)
+        mean = m0 + droop * down
+        mean /= np.sqrt(_dot(mean, mean))
+        x = t0 + np.cumsum(h * _rotate_between(c, m0, mean), axis=2)
+    x = np.ascontiguousarray(np.moveaxis(x, 0, 2))
     x = _slide_outside(tip, x, h, live, bust if bust is not None else Bust.default())
     return _append(strands, idx, x, n)
 
