@@ -19,7 +19,7 @@ scissors that only reach the outer layer.
 
 Candidate segments are found on a grid of ``CELL``-pixel cells: a segment
 whose two ends lie in the same or neighbouring cells and that meets the stroke
-has both ends within two cells of a stroke sample's cell, so only those are
+has both ends within three cells of a stroke sample's cell, so only those are
 tested exactly, with every longer segment.
 
 A cut is recorded compactly (:class:`CutResult`): the vertices kept per strand
@@ -95,16 +95,23 @@ def stroke_crossings(xy: np.ndarray, segment_mask: np.ndarray, stroke: np.ndarra
     returns : (seg (P,) int64 segment index, t (P,) float64 its parameter in [0, 1],
       s (P,) int64 the stroke segment)
     """
-    # cells of CELL px: a segment whose ends lie in the same or neighbouring cells and that meets
-    # the stroke at X has both ends within 2 cells of X's cell, and X is within a quarter cell of a
-    # stroke sample: its ends lie in the stroke samples' cells dilated by 2
+    return _crossings(xy, segment_mask, stroke)[:3]
+
+
+def _crossings(xy: np.ndarray, segment_mask: np.ndarray, stroke: np.ndarray):
+    """:func:`stroke_crossings` plus the candidate segments (every segment with a point within
+    a cell of the stroke, and every long one)."""
+    # cells of CELL px: every point Y of a segment whose ends lie in the same or neighbouring cells
+    # is within one cell (per axis) of both ends' cells; a stroke point X is within a quarter cell of
+    # a stroke sample. So a segment meeting the stroke, or passing within a cell of it (the depth
+    # buffer of the front layer needs those), has both ends in the samples' cells dilated by 3.
     samples = _densify(stroke, 0.25 * CELL)
-    lo = np.floor(samples.min(axis=0) / CELL).astype(np.int64) - 3
+    lo = np.floor(samples.min(axis=0) / CELL).astype(np.int64) - 4
     sc = np.floor(samples / CELL).astype(np.int64) - lo
-    shape = sc.max(axis=0) + 4
+    shape = sc.max(axis=0) + 5
     grid = np.zeros(tuple(shape), dtype=bool)
     grid[sc[:, 0], sc[:, 1]] = True
-    grid = ndimage.binary_dilation(grid, np.ones((5, 5), bool))
+    grid = ndimage.binary_dilation(grid, np.ones((7, 7), bool))
     grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = False  # the border: everything off the grid
     ci = np.floor(xy * (1.0 / CELL)).astype(np.int32) - lo.astype(np.int32)
     cx = np.clip(ci[:, 0], 0, shape[0] - 1)
@@ -123,8 +130,8 @@ def stroke_crossings(xy: np.ndarray, segment_mask: np.ndarray, stroke: np.ndarra
         ts.append(t)
         ss.append(s)
     if not segs:
-        return np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64)
-    return np.concatenate(segs), np.concatenate(ts), np.concatenate(ss)
+        return np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), cand
+    return np.concatenate(segs), np.concatenate(ts), np.concatenate(ss), cand
 
 
 def _intersect(p, r, q, s):
@@ -151,20 +158,22 @@ def _densify(poly: np.ndarray, step: float) -> np.ndarray:
     return np.concatenate(out)
 
 
-def _front_layer(strands, view, image_size, xy, depth, seg, t, layer, stroke):
-    """(P,) bool: the crossing points are in the hair's front layer and not behind the bust."""
+def _front_layer(view, image_size, xy, depth, seg, t, layer, near):
+    """(P,) bool: the crossing points are in the hair's front layer and not behind the bust.
+
+    near : the segments that may cover a pixel next to a crossing (the crossing candidates)
+    """
     from hairsketch.core.bust import Bust
 
     pz = depth[seg] + t * (depth[seg + 1] - depth[seg])
     pxy = xy[seg] + t[:, None] * (xy[seg + 1] - xy[seg])
-    # the hair's depth buffer on whole pixels around the stroke: every segment sampled each half pixel
-    lo = np.floor(stroke.min(axis=0)) - 3
-    hi = np.ceil(stroke.max(axis=0)) + 3
-    a0, a1 = xy[:-1], xy[1:]
+    # the hair's depth buffer on whole pixels around the crossings: each segment sampled every half pixel
+    lo = np.floor(pxy.min(axis=0)) - 3
+    hi = np.ceil(pxy.max(axis=0)) + 3
+    a0, a1 = xy[near], xy[near + 1]
     box = np.all(np.minimum(a0, a1) <= hi, axis=1) & np.all(np.maximum(a0, a1) >= lo, axis=1)
-    near = strands.segment_mask & box
-    k = np.flatnonzero(near)
-    n = np.ceil(np.linalg.norm(a1[k] - a0[k], axis=1) / 0.5).astype(np.int64) + 1
+    k, a0, a1 = near[box], a0[box], a1[box]
+    n = np.ceil(np.linalg.norm(a1 - a0, axis=1) / 0.5).astype(np.int64) + 1
     sk = np.repeat(k, n)
     f = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(np.maximum(n - 1, 1), n)
     sxy = xy[sk] + f[:, None] * (xy[sk + 1] - xy[sk])
@@ -205,9 +214,9 @@ def cut_strands(
     if len(strands) == 0:
         raise ToolError("cut: there is no hair to cut")
     xy, depth = project_points(strands.points, view, size, with_depth=front_only)
-    seg, t, _ = stroke_crossings(xy, strands.segment_mask, stroke)
+    seg, t, _, near = _crossings(xy, strands.segment_mask, stroke)
     if front_only and seg.size:
-        keep = _front_layer(strands, view, size, xy, depth, seg, t, layer, stroke)
+        keep = _front_layer(view, size, xy, depth, seg, t, layer, near)
         seg, t = seg[keep], t[keep]
     if seg.size == 0:
         hidden = " in the front layer" if front_only else ""
