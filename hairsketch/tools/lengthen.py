@@ -145,7 +145,7 @@ def _tip_pattern(strands: Strands, idx: np.ndarray):
     k = np.arange(len(idx))
     last = u[k, period_p]
     g = _frames(u[k, period_p - 1], last) @ np.swapaxes(_frames(u[:, 0], u[:, 1]), 1, 2)
-    unit = u[:, 2:]
+    unit = u[:, 2:] if big_p >= 2 else np.zeros((len(idx), 1, 3))  # (K, max(P_max - 1, 1), 3)
     whole = ok.all(axis=1, where=np.arange(big_p + 1)[None, :] <= period_p[:, None])
     period = np.where((period_p >= 2) & whole, period_p - 1, 0)
     step = np.where(ok, length, 0.0).sum(1) / np.maximum(ok.sum(1), 1)

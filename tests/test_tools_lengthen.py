@@ -1,0 +1,141 @@
+"""Lengthen and shorten by scaling (hairsketch/tools/lengthen.py)."""
+
+import numpy as np
+import pytest
+
+from hairsketch.core.bust import Bust
+from hairsketch.strands.io import load_strands
+from hairsketch.strands.strands import Strands
+from hairsketch.tools.errors import ToolError
+from hairsketch.tools.lengthen import SNAP, lengthen_strands
+
+
+@pytest.fixture(scope="module")
+def bust():
+    return Bust.default()
+
+
+@pytest.fixture(scope="module")
+def sample():
+    s = load_strands("samples/hair/wavy.data")
+    return s.subset(np.arange(0, len(s), 10))
+
+
+def helix(n=60, turns=3.0, radius=0.01, length=0.2, top=1.95):
+    """A curl hanging in front of the face, far from the bust."""
+    t = np.linspace(0.0, 1.0, n)
+    a = 2 * np.pi * turns * t
+    return np.stack([radius * np.cos(a), top - length * t, 0.26 + radius * np.sin(a)], axis=1)
+
+
+def check_valid(out: Strands, before: Strands, bust):
+    assert np.isfinite(out.points).all() and out.counts.min() >= 2
+    np.testing.assert_array_equal(out.roots, before.roots)
+    inner = np.ones(out.n_points, bool)
+    inner[out.offsets[:-1]] = False
+    assert bust.sdf(out.points[inner]).min() >= 0.0
+
+
+def test_x1_5_gives_1_5_times_the_length(sample, bust):
+    out = lengthen_strands(sample, 1.5, bust=bust)
+    check_valid(out, sample, bust)
+    ratio = out.lengths / sample.lengths
+    assert np.abs(ratio - 1.5).max() <= 0.02 * 1.5  # the acceptance: within 2 %
+    assert np.abs(ratio - 1.5).max() < 1e-4  # what it actually does: the exact length (float32 storage)
+    # every old vertex is kept bit for bit, the new ones come after the old tip
+    for i in range(0, len(sample), 37):
+        np.testing.assert_array_equal(out.strand(i)[: sample.counts[i]], sample.strand(i))
+        assert out.counts[i] > sample.counts[i]
+
+
+def test_lengthen_then_shorten_returns_the_original(sample, bust):
+    """The stated tolerance: the same counts and bit-identical points (the cut snaps to the old tip)."""
+    for f in (1.5, 2.0, 1.1):
+        back = lengthen_strands(lengthen_strands(sample, f, bust=bust), 1.0 / f, bust=bust)
+        assert back.equals(sample), f
+
+
+def test_shorten_cuts_at_the_exact_arclength():
+    s = Strands.from_list([[[0, 1.9, 0.3], [0, 1.8, 0.3], [0.1, 1.8, 0.3]], helix(20)])
+    out = lengthen_strands(s, 0.25, bust=Bust.default())
+    np.testing.assert_allclose(out.lengths, 0.25 * s.lengths, atol=2e-7)  # float32 points
+    np.testing.assert_allclose(out.strand(0), [[0, 1.9, 0.3], [0, 1.85, 0.3]], atol=1e-7)
+    assert out.counts[0] == 2
+    # a cut that falls on a vertex ends there (no zero-length segment)
+    at_vertex = lengthen_strands(s, 0.5, selection=np.array([True, False]), bust=Bust.default())
+    np.testing.assert_array_equal(at_vertex.strand(0), s.strand(0)[:2])
+    np.testing.assert_array_equal(at_vertex.strand(1), s.strand(1))
+    assert SNAP < 1e-5
+
+
+def test_shorten_interpolates_per_vertex_colours():
+    s = Strands.from_list([[[0, 1.9, 0.3], [0, 1.8, 0.3], [0, 1.7, 0.3]]])
+    s = s.with_colors(np.array([[0, 0, 0], [0.5, 0.5, 0.5], [1, 1, 1]], np.float32))
+    out = lengthen_strands(s, 0.75, bust=Bust.default())
+    assert out.per_vertex_colors and out.n_points == 3
+    np.testing.assert_allclose(out.colors[-1], [0.75, 0.75, 0.75], atol=1e-6)
+    longer = lengthen_strands(s, 2.0, bust=Bust.default())
+    assert longer.per_vertex_colors and longer.n_points > 3
+    np.testing.assert_array_equal(longer.colors[3:], np.ones((longer.n_points - 3, 3)))  # the tip's colour
+
+
+def test_a_curl_keeps_curling_and_a_straight_strand_stays_straight():
+    s = Strands.from_list([helix(), [[0.05, 1.95, 0.26], [0.05, 1.85, 0.26], [0.05, 1.75, 0.26]]])
+    out = lengthen_strands(s, 1.5, bust=Bust.default())
+    new = out.strand(0)[60:]
+    # the extension circles about the same vertical axis with the same radius (above the shoulders)
+    r = np.linalg.norm(new[:, [0, 2]] - [0.0, 0.26], axis=1)
+    np.testing.assert_allclose(r, 0.01, atol=0.002)
+    assert np.all(np.diff(new[:, 1]) < 0)  # and keeps going down at its pitch
+    straight = out.strand(1)
+    np.testing.assert_allclose(straight[:, [0, 2]], [[0.05, 0.26]] * len(straight), atol=1e-6)
+
+
+def test_past_the_shoulders_an_extension_falls():
+    # a strand that ends low, pointing forward and out: its extension turns to hang down
+    s = Strands.from_list([[[0.25, 1.45, 0.2], [0.26, 1.44, 0.21], [0.27, 1.43, 0.22], [0.28, 1.42, 0.23]]])
+    out = lengthen_strands(s, 8.0, bust=Bust.default())
+    tail = np.diff(out.strand(0)[-5:].astype(np.float64), axis=0)
+    tail /= np.linalg.norm(tail, axis=1, keepdims=True)
+    assert (tail[:, 1] < -0.95).all()
+
+
+def test_extensions_stay_outside_the_bust(bust):
+    # strands on the shoulder pointing into the torso
+    s = Strands.from_list([[[x, 1.55, 0.0], [x, 1.53, 0.0], [x, 1.515, 0.0]] for x in (0.12, 0.16, 0.2)])
+    assert bust.sdf(s.points).min() >= 0.0
+    out = lengthen_strands(s, 10.0, bust=bust)
+    check_valid(out, s, bust)
+    np.testing.assert_allclose(out.lengths, 10.0 * s.lengths, rtol=1e-3)
+
+
+def test_selection_and_identity(sample, bust):
+    sel = np.zeros(len(sample), bool)
+    sel[::3] = True
+    out = lengthen_strands(sample, 1.3, selection=sel, bust=bust)
+    np.testing.assert_array_equal(out.counts[~sel], sample.counts[~sel])
+    np.testing.assert_allclose(out.lengths[sel] / sample.lengths[sel], 1.3, rtol=1e-4)
+    assert lengthen_strands(sample, 1.0) is sample
+
+
+@pytest.mark.parametrize(
+    "factor, selection, words",
+    [
+        (0.0, None, "factor must be a positive"),
+        (-1.5, None, "factor must be a positive"),
+        (float("nan"), None, "factor must be a positive"),
+        ("two", None, "factor must be a number"),
+        (100.0, None, "too large"),
+        (1.5, "empty", "selection is empty"),
+        (1.5, "short", "one true/false per strand"),
+    ],
+)
+def test_bad_input_is_a_tool_error(sample, factor, selection, words):
+    if selection == "empty":
+        selection = np.zeros(len(sample), bool)
+    elif selection == "short":
+        selection = np.ones(3, bool)
+    with pytest.raises(ToolError, match=words):
+        lengthen_strands(sample, factor, selection)
+    with pytest.raises(ToolError, match="no hair yet"):
+        lengthen_strands(Strands.empty(), 1.5)
