@@ -142,7 +142,7 @@ def test_deform_lengthen_color_ops(hair, tmp_path):
     assert state.strands.per_vertex_colors
     vc = state.strands.vertex_colors
     tips = state.strands.offsets[1:][sel] - 1
-    np.testing.assert_allclose(vc[tips], [0.9, 0.7, 0.3], atol=1e-6)
+    np.testing.assert_allclose(vc[tips], np.tile([0.9, 0.7, 0.3], (len(tips), 1)), atol=1e-6)
     _undo_and_reload(s, tmp_path, before)
     # all hair (no selection) and a texture
     s.do("select", {"mode": "clear"})
