@@ -191,14 +191,15 @@ class WispDeform:
         interior = np.ones(o[-1], dtype=bool)
         interior[o[:-1]] = False
         interior[o[1:] - 1] = False
-        self._interior = interior[1:, None]  # which edge ends get written
+        self._interior = interior  # the vertices the passes write
+        self._run_of = np.repeat(np.arange(size.size), size)
         real = np.ones(max(o[-1] - 1, 0))
         real[o[1:-1] - 1] = 0.0  # the edge from one run's end to the next run's start
         q0 = self._p0[self._J]
         self._rest = np.linalg.norm(np.diff(q0, axis=0), axis=1) * real
-        self._local = (np.arange(o[-1]) - np.repeat(o[:-1], size))[1:, None].astype(np.float64)
+        self._local = (np.arange(o[-1]) - np.repeat(o[:-1], size)).astype(np.float64)
 
-    def _restore_lengths(self, p: np.ndarray) -> np.ndarray:
+    def _restore_lengths(self, p: np.ndarray, passes: int | None = None) -> np.ndarray:
         """Local-global passes toward the rest lengths; fixed vertices stay where they are.
 
         Local: each edge's target is its current direction at its rest length.
@@ -210,18 +211,19 @@ class WispDeform:
         o, size = self._o, self._size
         if o[-1] == 0:
             return p
-        q = p[self._J]
+        q = np.ascontiguousarray(p[self._J].T)  # (3, M): one contiguous row per component
         first, last = o[:-1], o[1:] - 1
-        zero = np.zeros((1, 3))
-        for _ in range(LENGTH_PASSES):
-            t = np.diff(q, axis=0)
-            t *= (self._rest / np.sqrt(np.maximum(np.einsum("ij,ij->i", t, t), 1e-24)))[:, None]
-            c = np.concatenate([zero, np.cumsum(t, axis=0)])  # c[k]: targets summed up to vertex k
-            start = q[first] - c[first]
-            gap = (q[last] - q[first] - (c[last] - c[first])) / (size - 1)[:, None]
-            x = c[1:] + np.repeat(start, size, axis=0)[1:] + np.repeat(gap, size, axis=0)[1:] * self._local
-            np.copyto(q[1:], x, where=self._interior)
-        p[self._J] = q
+        c = np.zeros_like(q)
+        run = self._run_of
+        for _ in range(LENGTH_PASSES if passes is None else passes):
+            t = np.diff(q, axis=1)
+            t *= self._rest / np.sqrt(np.maximum(t[0] * t[0] + t[1] * t[1] + t[2] * t[2], 1e-24))
+            np.cumsum(t, axis=1, out=c[:, 1:])  # c[:, k]: the targets summed up to vertex k
+            start = q[:, first] - c[:, first]
+            gap = (q[:, last] - q[:, first] - (c[:, last] - c[:, first])) / (size - 1)
+            x = c + start[:, run] + gap[:, run] * self._local
+            np.copyto(q, x, where=self._interior)
+        p[self._J] = q.T
         return p
 
     def _out_of_bust(self, p: np.ndarray) -> np.ndarray:
@@ -266,10 +268,14 @@ class WispDeform:
         ends = unproject(np.stack([self.handle, target]), np.zeros(2), self.view, self.image_size, self.box)
         return ends[1] - ends[0]
 
-    def solve(self, target) -> Strands:
-        """The hair with the wisp dragged from the handle to ``target`` (2,) px."""
+    def solve(self, target, *, passes: int | None = None) -> Strands:
+        """The hair with the wisp dragged from the handle to ``target`` (2,) px.
+
+        ``passes``: length passes (None: :data:`LENGTH_PASSES`); a live preview may
+        use fewer (the lengths are then less exact) and solve again on release.
+        """
         e = self.drag_vector(target)
-        p = self._restore_lengths(self._p0 + self._phi[:, None] * e[None, :])
+        p = self._restore_lengths(self._p0 + self._phi[:, None] * e[None, :], passes)
         p = self._out_of_bust(p)
         points = np.array(self.strands.points)
         points[self._rows] = p.astype(np.float32)
