@@ -165,3 +165,25 @@ def test_bad_texture_selection_and_no_hair(hair):
         color_strands(Strands.empty(), RED)
     with pytest.raises(ToolError, match="no hair yet"):
         texture_strands(None, np.zeros((2, 2, 3)))
+
+
+def test_strands_carry_per_vertex_colours_through_their_operations():
+    a = Strands.from_list([[[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 0], [0, 2, 0]]])
+    c = np.arange(15, dtype=np.float32).reshape(5, 3) / 15
+    s = a.with_colors(c)
+    assert s.per_vertex_colors and not a.per_vertex_colors
+    np.testing.assert_array_equal(s.vertex_colors, c)
+    np.testing.assert_allclose(s.strand_colors, [c[:3].mean(0), c[3:].mean(0)], atol=1e-7)
+    np.testing.assert_array_equal(a.vertex_colors, np.repeat(a.colors, a.counts, axis=0))
+    np.testing.assert_array_equal(s.subset([1]).colors, c[3:])
+    np.testing.assert_array_equal(s.truncated([2, 2]).colors, c[[0, 1, 3, 4]])
+    r = s.resampled(5)  # colours interpolated like the points
+    np.testing.assert_allclose(r.colors[:5], np.linspace(c[0], c[2], 5), atol=1e-6)
+    both = Strands.concatenate([a, s])  # mixed: per vertex for all
+    assert both.per_vertex_colors
+    np.testing.assert_array_equal(both.colors, np.concatenate([a.vertex_colors, c]))
+    assert s.with_points(s.points + 1).per_vertex_colors
+    single = Strands.from_list([[[0, 0, 0]], [[1, 1, 1]]], colors=np.eye(3)[:2])  # N == S: per strand
+    assert not single.per_vertex_colors
+    with pytest.raises(ValueError, match="colors must have shape"):
+        Strands(a.points, a.offsets, np.zeros((4, 3)))
