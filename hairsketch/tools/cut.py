@@ -241,7 +241,9 @@ def apply_cut(strands: Strands, keep, cut_index, cut_t) -> Strands:
 
     Each strand keeps its first ``keep[i]`` vertices; the strands in ``cut_index``
     then end at ``lerp(v[keep - 1], v[keep], cut_t)``; strands with fewer than
-    2 vertices are dropped. Per-vertex colours are cut the same way.
+    2 vertices are dropped. Per-vertex colours are cut the same way. An end point
+    where the straight segment between two vertices outside the bust dips into it
+    is pushed out to ``checks.BUST_OFFSET`` (no vertex inside the bust).
     """
     keep = np.asarray(keep, dtype=np.int64).reshape(-1)
     cut_index = np.asarray(cut_index, dtype=np.int64).reshape(-1)
@@ -270,13 +272,30 @@ def apply_cut(strands: Strands, keep, cut_index, cut_t) -> Strands:
     dst = out.offsets[new_index[ci] + 1] - 1  # the last vertex, in the output
     p = np.array(out.points)
     p0 = strands.points[a].astype(np.float64)
-    p[dst] = p0 + ct * (strands.points[a + 1].astype(np.float64) - p0)
+    p1 = strands.points[a + 1].astype(np.float64)
+    p[dst] = _outside_the_bust(p0 + ct * (p1 - p0), p0, p1)
     colors = out.colors
     if _per_vertex(strands):
         colors = np.array(colors)
         c0 = strands.colors[a].astype(np.float64)
         colors[dst] = c0 + ct * (strands.colors[a + 1].astype(np.float64) - c0)
     return _rebuild(out, p, colors)
+
+
+def _outside_the_bust(ends: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Cut points (C, 3) on a chord that dips into the bust between two vertices outside it are
+    pushed out to ``BUST_OFFSET`` (a fraction of a cell); the rest stay exactly on their segment."""
+    from hairsketch.core.bust import Bust
+    from hairsketch.tools.checks import push_out_of_bust
+
+    bust = Bust.default()
+    inside = bust.sdf(ends) < 0
+    if inside.any():
+        i = np.flatnonzero(inside)
+        dips = (bust.sdf(p0[i]) >= 0) & (bust.sdf(p1[i]) >= 0)
+        ends = ends.copy()
+        ends[i[dips]] = push_out_of_bust(ends[i[dips]], bust)
+    return ends
 
 
 def _per_vertex(strands: Strands) -> bool:
