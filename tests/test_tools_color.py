@@ -11,7 +11,7 @@ from hairsketch.strands.formats.common import StrandFileError
 from hairsketch.strands.io import load_strands, save_strands
 from hairsketch.strands.strands import DEFAULT_COLOR, Strands
 from hairsketch.tools import color as color_mod
-from hairsketch.tools.color import color_strands, texture_strands
+from hairsketch.tools.color import color_strands, srgb_decode, srgb_encode, texture_strands
 from hairsketch.tools.errors import ToolError
 
 RED, BLUE = [0.8, 0.05, 0.02], [0.02, 0.1, 0.9]
@@ -35,8 +35,10 @@ def test_gradient_runs_root_to_tip_in_arclength(hair):
     np.testing.assert_allclose(vc[tips[sel]], np.broadcast_to(BLUE, (sel.sum(), 3)), atol=1e-6)
     f = hair.arclength / hair.lengths[hair.strand_index]
     rows = sel[hair.strand_index]
-    expect = np.asarray(RED) * (1 - f[rows, None]) + np.asarray(BLUE) * f[rows, None]
-    np.testing.assert_allclose(vc[rows], expect, atol=1e-6)
+    enc = srgb_encode(RED) * (1 - f[rows, None]) + srgb_encode(BLUE) * f[rows, None]  # mixed as seen
+    np.testing.assert_allclose(vc[rows], srgb_decode(enc), atol=1e-6)
+    grey = np.linspace(0, 1, 11)
+    np.testing.assert_allclose(srgb_decode(srgb_encode(grey)), grey, atol=1e-12)
     # the others keep their colour, now repeated along them
     np.testing.assert_array_equal(vc[~rows], np.repeat(hair.colors[~sel], hair.counts[~sel], axis=0))
     np.testing.assert_array_equal(out.strand_colors[~sel], hair.colors[~sel])
@@ -116,7 +118,8 @@ def test_obj_writes_one_colour_per_vertex_line(tmp_path):
     )
     save_strands(tmp_path / "g.obj", s)
     v = [ln.split()[4:] for ln in (tmp_path / "g.obj").read_text().splitlines() if ln.startswith("v ")]
-    np.testing.assert_allclose(np.array(v, float), [[1, 0, 0], [0.5, 0, 0.5], [0, 0, 1]], atol=1e-6)
+    mid = srgb_decode(0.5)  # the gradient's middle, mixed in sRGB
+    np.testing.assert_allclose(np.array(v, float), [[1, 0, 0], [mid, 0, mid], [0, 0, 1]], atol=1e-6)
     bad = Strands(s.points, s.offsets, np.array([[0, 0, 0], [np.nan, 0, 0], [0, 0, 0]], np.float32))
     with pytest.raises(StrandFileError, match="strand 0 vertex 1 has a non-finite color"):
         save_strands(tmp_path / "bad.obj", bad)

@@ -6,7 +6,9 @@ rule).
 
 ``color_strands(strands, root_rgb)`` gives the selected strands (or all) one
 colour; with ``tip_rgb`` it is a gradient along each strand, linear in the
-arclength from the root (``root_rgb`` at the root, ``tip_rgb`` at the tip).
+arclength from the root (``root_rgb`` at the root, ``tip_rgb`` at the tip) and
+mixed in sRGB-encoded values, so that it looks even (mixed in linear RGB, dark
+roots to blond tips look blond from a third of the way down).
 A gradient makes the colours per vertex (the unselected strands keep theirs,
 repeated along them); a plain colour keeps per-strand colours per strand.
 
@@ -27,7 +29,7 @@ from hairsketch.strands.strands import Strands
 from hairsketch.tools.checks import check_hair, check_rgb, check_selection
 from hairsketch.tools.errors import ToolError
 
-__all__ = ["color_strands", "texture_strands", "sample_image", "groom_root_uv"]
+__all__ = ["color_strands", "texture_strands", "sample_image", "groom_root_uv", "srgb_encode", "srgb_decode"]
 
 
 def color_strands(strands: Strands, root_rgb, tip_rgb=None, selection=None) -> Strands:
@@ -51,8 +53,20 @@ def color_strands(strands: Strands, root_rgb, tip_rgb=None, selection=None) -> S
     else:
         f = strands.arclength / np.maximum(strands.lengths, 1e-12)[strands.strand_index]
         f = np.clip(f[rows], 0.0, 1.0)[:, None]
-        colors[rows] = root * (1.0 - f) + tip * f
+        colors[rows] = srgb_decode(srgb_encode(root) * (1.0 - f) + srgb_encode(tip) * f)
     return strands.with_colors(colors)
+
+
+def srgb_encode(linear) -> np.ndarray:
+    """Linear RGB in [0, 1] to sRGB-encoded values in [0, 1] (the standard transfer curve)."""
+    c = np.clip(np.asarray(linear, np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+
+
+def srgb_decode(encoded) -> np.ndarray:
+    """Inverse of :func:`srgb_encode`."""
+    c = np.clip(np.asarray(encoded, np.float64), 0.0, 1.0)
+    return np.where(c <= 0.04045, c / 12.92, np.power((c + 0.055) / 1.055, 2.4))
 
 
 def sample_image(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
