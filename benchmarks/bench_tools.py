@@ -11,7 +11,8 @@ and the strand-sketch selection of a traced strand, the deform of a
 1,000-strand wisp (the factorization on press, then one solve per drag
 update, over ``--runs`` drag targets), lengthen by 1.5 and shorten by 0.7
 of every strand, and a root-to-tip colour gradient and a scalp texture on
-all hair. Prints a markdown table with the issue's targets.
+all hair. Prints a markdown table with the issue's targets: wall seconds, and
+the CPU seconds of this process (what the call costs when the machine is shared).
 """
 
 from __future__ import annotations
@@ -36,14 +37,16 @@ SIZE = (512, 512)
 VIEW = View()
 
 
-def _median(fn, runs: int) -> float:
+def _median(fn, runs: int) -> tuple[float, float]:
+    """Median wall and CPU (this process) seconds of ``runs`` calls after one warm-up."""
     fn()
-    times = []
+    wall, cpu = [], []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def main() -> None:
@@ -72,7 +75,7 @@ def main() -> None:
     mids = hair.offsets[w_idx] + hair.counts[w_idx] // 2
     handle = project_points(hair.points[mids], VIEW, SIZE)[0].mean(axis=0)
 
-    rows: list[tuple[str, float, str]] = []
+    rows: list[tuple[str, tuple[float, float], str]] = []
 
     def row(name: str, fn, target: str) -> None:
         rows.append((name, _median(fn, args.runs), target))
@@ -102,19 +105,26 @@ def main() -> None:
     row(f"deform: factorization on press ({wisp.sum()}-strand wisp)", press, "<= 0.3")
     d = press()
     targets = [handle + [20 * np.cos(a), 20 * np.sin(a)] for a in np.linspace(0, 2 * np.pi, args.runs + 1)]
-    solves = []
+    solves, cpus = [], []
     for tgt in targets:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         d.solve(tgt)
         solves.append(time.perf_counter() - t0)
-    rows.append(("deform: one solve per drag update", statistics.median(solves[1:]), "<= 0.05"))
+        cpus.append(time.process_time() - c0)
+    rows.append(
+        (
+            "deform: one solve per drag update",
+            (statistics.median(solves[1:]), statistics.median(cpus[1:])),
+            "<= 0.05",
+        )
+    )
     try:
         from hairsketch.tools.lengthen import lengthen_strands
 
         row("lengthen x1.5, all strands", lambda: lengthen_strands(hair, 1.5), "<= 0.2")
         row("shorten x0.7, all strands", lambda: lengthen_strands(hair, 0.7), "<= 0.2")
     except ImportError:
-        rows.append(("lengthen (tools/lengthen.py missing)", float("nan"), "<= 0.2"))
+        rows.append(("lengthen (tools/lengthen.py missing)", (float("nan"), float("nan")), "<= 0.2"))
     try:
         from hairsketch.tools.color import color_strands, texture_strands
 
@@ -123,13 +133,13 @@ def main() -> None:
         tex = np.random.default_rng(0).random((256, 256, 3))
         row("texture from a 256 px image, all", lambda: texture_strands(hair, tex), "<= 0.2")
     except ImportError:
-        rows.append(("colour (tools/color.py missing)", float("nan"), "<= 0.2"))
+        rows.append(("colour (tools/color.py missing)", (float("nan"), float("nan")), "<= 0.2"))
     print(
         f"{len(hair):,} strands, {hair.n_points:,} vertices (long_wavy seed 0); median of {args.runs} runs\n"
     )
-    print("| operation | median s | target s |\n|---|---|---|")
-    for name, t, target in rows:
-        print(f"| {name} | {t:.3f} | {target} |")
+    print("| operation | median s | CPU s | target s |\n|---|---|---|---|")
+    for name, (t, c), target in rows:
+        print(f"| {name} | {t:.3f} | {c:.3f} | {target} |")
 
 
 if __name__ == "__main__":

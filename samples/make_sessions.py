@@ -14,7 +14,8 @@
   bangs cut at the brows (front layer only), the flared ends trimmed off the
   silhouette, a wisp over the right temple selected on the scalp in the side
   view and deformed forward, the back selected from behind and lengthened by
-  1.3, and the ends coloured (a dark-root to light-tip gradient on all hair).
+  1.3, and the ends coloured (the hair's brown at the roots to a light
+  blond at the tips, on all hair).
   The strokes and lassos are ``EDITS`` below (sketch.json pixels, 512 x 512).
 """
 
@@ -94,12 +95,12 @@ _B = {"view": View(180.0).to_dict(), "image_size": SIZE}
 EDITS = [
     ("cut", {"stroke": [[200, 128], [262, 132], [330, 128]], "front_only": True, **_F}),
     ("trim", {"lasso": [_box(90, 335, 215, 430), _box(315, 335, 440, 430)], **_F}),
-    ("select", {"how": "scalp", "lasso": _box(285, 70, 335, 125), **_S}),
-    ("deform", {"handle": [300, 250], "target": [345, 235], "radius": 70.0, **_S}),
+    ("select", {"how": "scalp", "lasso": _box(270, 60, 340, 135), **_S}),
+    ("deform", {"handle": [300, 250], "target": [350, 232], "radius": 70.0, **_S}),
     ("select", {"how": "scalp", "lasso": _box(160, 50, 350, 150), **_B}),
     ("lengthen", {"factor": 1.3}),
     ("select", {"mode": "clear"}),
-    ("color", {"root": [0.05, 0.03, 0.018], "tip": [0.55, 0.36, 0.17]}),
+    ("color", {"root": [0.085, 0.05, 0.028], "tip": [0.5, 0.33, 0.15]}),
 ]
 
 
