@@ -129,6 +129,10 @@ def test_bad_input_raises_a_clear_message_and_starts_nothing(session):
     assert t.apply().params == {"root": [0.2, 0.1, 0.0], "tip": None}
     with pytest.raises(ToolError, match="texture's values"):
         t.apply(np.full((4, 4, 3), 2.0))
+    t.set_tool("select")  # a texture chosen in its dialog colours, whatever tool is active
+    assert t.apply(np.full((4, 4, 3), 0.5)).kind == "color"
+    with pytest.raises(ValueError, match="gesture tool"):
+        t.apply()
     with pytest.raises(ToolError, match="nothing is selected"):
         t.selection_op("clear")
     assert t.selection_op("invert").params == {"mode": "invert"}

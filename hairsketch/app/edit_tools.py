@@ -218,12 +218,13 @@ class EditTools:
         )
 
     # -- one-shot tools -------------------------------------------------------------------
-    def apply(self, texture: np.ndarray | None = None) -> EditOp:
+    def apply(self, texture: np.ndarray | None = None, tool: str | None = None) -> EditOp:
         """The ``lengthen`` or ``color`` operation of the current settings (on the selection, or all).
 
-        texture : (H, W, 3) float image in [0, 1] for a texture colouring (``color`` only)
+        texture : (H, W, 3) float image in [0, 1]: a texture colouring (``color`` whatever the tool)
+        tool : ``lengthen`` or ``color`` (default: the active tool)
         """
-        tool = self.tool
+        tool = "color" if texture is not None else tool or self.tool
         if tool not in ("lengthen", "color"):
             raise ValueError(f"{tool} is a gesture tool: drag in the sketch panel")
         if self.strands is None or len(self.strands) == 0:

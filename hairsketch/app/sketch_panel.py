@@ -339,6 +339,9 @@ class SketchPanel:
         elif (self.editing or self.tools.tool == "eraser") and inside and self._cursor != (x, y):
             self._cursor = (x, y)
             self.redraw()
+        elif self.editing and not inside and self._cursor is not None:  # no brush ring off the panel
+            self._cursor = None
+            self.redraw()
         return None
 
     def resize(self, size: int) -> None:
