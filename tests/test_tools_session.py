@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hairsketch.core.frame import View
-from hairsketch.session.operations import KINDS, make_op, strands_outputs
+from hairsketch.session.operations import KINDS, make_op, strands_from, strands_outputs
 from hairsketch.session.replay import replay
 from hairsketch.session.session import Session
 from hairsketch.strands.io import load_strands
@@ -309,3 +309,18 @@ def test_cli_no_hair_yet(tmp_path, capsys):
     inp = _json(tmp_path, "c.json", CUT)
     assert main(["edit", str(src), "cut", "--input", inp, "-o", str(tmp_path / "o.hairsession")]) == 2
     assert "no hair yet" in capsys.readouterr().err
+
+
+def test_the_edited_sample_holds_every_tool():
+    """samples/sessions/edited.hairsession (replayed with --check by tests/test_replay.py)."""
+    path = Path(__file__).resolve().parents[1] / "samples" / "sessions" / "edited.hairsession"
+    s = Session.load(path)
+    kinds = [op["kind"] for op in s.operations]
+    assert kinds[:2] == ["sketch", "build"]
+    assert set(kinds) >= {"cut", "trim", "select", "deform", "lengthen", "color"}
+    built = strands_from(s.operations[1]["outputs"])
+    final = s.state.strands
+    assert final.per_vertex_colors and final.counts.min() >= 2 and np.isfinite(final.points).all()
+    # the cut and trim made some strands shorter, the lengthen others longer
+    assert s.operations[2]["outputs"]["n_cut"] > 50 and s.operations[3]["outputs"]["n_cut"] > 50
+    assert final.lengths.max() > built.lengths.max()
