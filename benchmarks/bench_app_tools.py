@@ -7,10 +7,12 @@ For each samples/sessions/*.hairsession, a wisp is selected on the scalp
 Select tool does) and dragged by a handle of ``--radius`` pixels, as
 EditTools' deform does: one ``WispDeform`` factorization on press, then per
 drag update ``WispDeform.solve`` and the strand view's upload of the moved
-strands (``StrandRenderer.update_points``: vertex rows of the selected
-strands only). The table gives medians over ``--updates`` drag positions,
-and the preview rate counted as solve + upload (what the drag itself costs;
-the issue's target is >= 15 a second). The frame the strand view then
+strands (``StrandRenderer.update_points``: the selected strands' vertices
+recomputed, the texture rows holding them uploaded). The table gives
+medians over ``--updates`` drag positions, and the preview rate counted as
+solve + upload (what the drag itself costs; the issue's target is >= 15 a
+second), with the process's CPU time per update beside it (on a busy
+machine much of the wall time is waiting). The frame the strand view then
 draws is timed apart (render + read back, MSAA off as while dragging): on
 software GL (llvmpipe) that, not the preview, bounds the frame rate.
 """
@@ -59,16 +61,17 @@ def bench(path: Path, ctx, size, args) -> dict:
     t = time.perf_counter()
     wisp = WispDeform(strands, sel, view, IMAGE_SIZE, handle, args.radius)
     factor = time.perf_counter() - t
-    solves, uploads, frames = [], [], []
+    solves, uploads, frames, cpus = [], [], [], []
     for i in range(args.updates):
         a = 2 * np.pi * i / args.updates
         target = handle + np.array([30.0 * np.sin(a), -25.0 * (1 - np.cos(a))])
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         moved = wisp.solve(target)
         t1 = time.perf_counter()
         r.update_points(moved, sel)
         ctx.finish()
         t2 = time.perf_counter()
+        cpus.append(time.process_time() - c)
         r.render(camera, antialias=False)
         r.read()
         t3 = time.perf_counter()
@@ -76,7 +79,7 @@ def bench(path: Path, ctx, size, args) -> dict:
         uploads.append(t2 - t1)
         frames.append(t3 - t2)
     r.release()
-    solve, upload, frame = (statistics.median(x) for x in (solves, uploads, frames))
+    solve, upload, frame, cpu = (statistics.median(x) for x in (solves, uploads, frames, cpus))
     return {
         "session": path.name,
         "strands": len(strands),
@@ -86,6 +89,7 @@ def bench(path: Path, ctx, size, args) -> dict:
         "solve": solve,
         "upload": upload,
         "rate": 1.0 / (solve + upload),
+        "cpu": cpu,
         "frame": frame,
     }
 
@@ -104,14 +108,14 @@ def main(argv=None) -> None:
     print()
     print(
         "| session | strands | vertices | selected | factorize ms | solve ms | upload ms "
-        "| preview updates/s (solve + upload) | frame ms (render + read, MSAA off) |"
+        "| preview updates/s (solve + upload) | CPU ms per update | frame ms (render + read, MSAA off) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
             f"| {r['session']} | {r['strands']:,} | {r['vertices']:,} | {r['selected']:,} "
             f"| {r['factor'] * 1e3:.0f} | {r['solve'] * 1e3:.1f} | {r['upload'] * 1e3:.1f} "
-            f"| {r['rate']:.0f} | {r['frame'] * 1e3:.0f} |"
+            f"| {r['rate']:.0f} | {r['cpu'] * 1e3:.1f} | {r['frame'] * 1e3:.0f} |"
         )
 
 
