@@ -45,7 +45,9 @@ __all__ = [
     "EditOp",
     "EditTools",
     "GESTURE_TOOLS",
+    "IMAGE_SIZE",
     "RADIUS_RANGE",
+    "SELECT_MODES",
 ]
 
 EDIT_TOOLS = ("cut", "trim", "select", "select_stroke", "deform", "lengthen", "color")
