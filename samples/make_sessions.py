@@ -14,8 +14,8 @@
   bangs cut at the brows (front layer only), the flared ends trimmed off the
   silhouette, a wisp over the right temple selected on the scalp in the side
   view and deformed forward, the back selected from behind and lengthened by
-  1.3, and the ends coloured (the hair's brown at the roots to a light
-  blond at the tips, on all hair).
+  1.3, and the ends coloured (the hair's brown at the roots to copper
+  at the tips, on all hair).
   The strokes and lassos are ``EDITS`` below (sketch.json pixels, 512 x 512).
 """
 
@@ -100,7 +100,7 @@ EDITS = [
     ("select", {"how": "scalp", "lasso": _box(160, 50, 350, 150), **_B}),
     ("lengthen", {"factor": 1.3}),
     ("select", {"mode": "clear"}),
-    ("color", {"root": [0.085, 0.05, 0.028], "tip": [0.5, 0.33, 0.15]}),
+    ("color", {"root": [0.085, 0.05, 0.028], "tip": [0.3, 0.16, 0.06]}),
 ]
 
 
