@@ -12,8 +12,8 @@ than 2 vertices is removed (a stroke over a root).
 
 ``front_only`` cuts only where the strand is in the front layer of the hair at
 the crossing: its depth there is within ``layer`` of the nearest hair in a
-one-pixel depth buffer of the hair around the stroke (every segment sampled
-each half pixel, then the 3 x 3 maximum), and it is not behind the bust
+one-pixel depth buffer of the hair around the crossings (every segment
+sampled at most a pixel apart, then the 3 x 3 maximum), and it is not behind the bust
 (``Bust.front_z``, the existing z-buffer). Hidden strands are kept, as with
 scissors that only reach the outer layer.
 
@@ -167,13 +167,14 @@ def _front_layer(view, image_size, xy, depth, seg, t, layer, near):
 
     pz = depth[seg] + t * (depth[seg + 1] - depth[seg])
     pxy = xy[seg] + t[:, None] * (xy[seg + 1] - xy[seg])
-    # the hair's depth buffer on whole pixels around the crossings: each segment sampled every half pixel
+    # the hair's depth buffer on whole pixels around the crossings: samples at most a pixel apart on
+    # each segment, so the 3 x 3 maximum covers every pixel a segment passes through
     lo = np.floor(pxy.min(axis=0)) - 3
     hi = np.ceil(pxy.max(axis=0)) + 3
     a0, a1 = xy[near], xy[near + 1]
     box = np.all(np.minimum(a0, a1) <= hi, axis=1) & np.all(np.maximum(a0, a1) >= lo, axis=1)
     k, a0, a1 = near[box], a0[box], a1[box]
-    n = np.ceil(np.linalg.norm(a1 - a0, axis=1) / 0.5).astype(np.int64) + 1
+    n = np.ceil(np.linalg.norm(a1 - a0, axis=1)).astype(np.int64) + 1  # samples at most 1 px apart
     sk = np.repeat(k, n)
     f = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(np.maximum(n - 1, 1), n)
     sxy = xy[sk] + f[:, None] * (xy[sk + 1] - xy[sk])
