@@ -139,3 +139,19 @@ def test_bad_input_is_a_tool_error(sample, factor, selection, words):
         lengthen_strands(sample, factor, selection)
     with pytest.raises(ToolError, match="no hair yet"):
         lengthen_strands(Strands.empty(), 1.5)
+
+
+def test_a_cut_on_a_chord_that_dips_into_the_bust_is_pushed_out(bust):
+    """(found by tests/test_tools_hypothesis.py) vertices outside, the chord between them inside."""
+    from hairsketch.strands.styles.head import HEAD_CENTER, surface_point
+
+    angles = np.radians([0.0, 20.0, 40.0])
+    dirs = np.stack([np.sin(angles), np.cos(angles), np.zeros(3)], axis=1)
+    surf = surface_point(bust, dirs)
+    out_ = surf - HEAD_CENTER
+    pts = HEAD_CENTER + out_ * (1.0 + 0.001 / np.linalg.norm(out_, axis=1))[:, None]  # 1 mm outside
+    s = Strands.from_list([pts])
+    assert bust.sdf(s.points).min() > 0 and bust.sdf(0.5 * (pts[1] + pts[2])) < 0
+    out = lengthen_strands(s, 0.75, bust=bust)
+    check_valid(out, s, bust)
+    np.testing.assert_allclose(out.lengths, 0.75 * s.lengths, rtol=0.02)

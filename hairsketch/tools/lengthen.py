@@ -7,7 +7,8 @@ bit for bit.
 **Shorten** (``factor < 1``): each strand is cut from the tip at the exact
 arclength ``factor * L``: it ends at the point on the segment where that
 length is reached (per-vertex colours interpolated there), or at the vertex
-itself when the cut falls within :data:`SNAP` of one.
+itself when the cut falls within :data:`SNAP` of one. A cut point on a chord
+that dips into the bust is pushed out to its surface.
 
 **Lengthen** (``factor > 1``): the tip grows by ``(factor - 1) * L`` in steps of
 the strand's mean segment length near the tip, continuing the strand's own
@@ -68,12 +69,16 @@ def lengthen_strands(strands: Strands, factor: float, selection=None, *, bust: B
     if factor == 1.0 or not sel.any():
         return strands
     if factor < 1.0:
-        return _shorten(strands, factor, sel)
+        return _shorten(strands, factor, sel, bust)
     return _lengthen(strands, factor, sel, bust)
 
 
-def _shorten(strands: Strands, factor: float, sel: np.ndarray) -> Strands:
-    """Selected strands cut at arclength ``factor * L`` (S,), exactly on the segment."""
+def _shorten(strands: Strands, factor: float, sel: np.ndarray, bust: Bust | None) -> Strands:
+    """Selected strands cut at arclength ``factor * L`` (S,), exactly on the segment.
+
+    A cut point on a segment whose chord dips into the bust is pushed out (the
+    strand is then shorter or longer by at most that dip).
+    """
     idx = np.flatnonzero(sel)
     target = factor * strands.lengths[idx]
     arc = strands.arclength
@@ -97,7 +102,7 @@ def _shorten(strands: Strands, factor: float, sel: np.ndarray) -> Strands:
     dst = out.offsets[idx[inner] + 1] - 1  # truncated keeps all strands: same strand indices
     p = np.array(out.points)
     pa = strands.points[a].astype(np.float64)
-    p[dst] = pa + t * (strands.points[b].astype(np.float64) - pa)
+    p[dst] = push_out_of_bust(pa + t * (strands.points[b].astype(np.float64) - pa), bust)
     colors = out.colors
     if strands.per_vertex_colors:
         colors = np.array(colors)
