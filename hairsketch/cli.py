@@ -709,7 +709,10 @@ def _view_window(args):
 def _configure_app(p):
     p.add_argument("file", nargs="?", help="a .hairsession to open")
     p.add_argument("--roots", type=int, default=10000, help="scalp roots a build grows (default 10000)")
-    p.add_argument("--journal", help="autosave journal (default ~/.cache/hairsketch/autosave.journal)")
+    p.add_argument(
+        "--journal-dir",
+        help="folder of the per-window autosave journals (default $XDG_CACHE_HOME/hairsketch)",
+    )
 
 
 @command("app", "the sketching window: mask and strokes on the left, 3D hair on the right", _configure_app)
@@ -719,11 +722,11 @@ def _app_window(args):
     if args.roots < 1:
         raise ValueError(f"--roots must be at least 1, got {args.roots}")
     config = AppConfig(roots=args.roots)
-    if args.journal:
+    if args.journal_dir:
         from dataclasses import replace
         from pathlib import Path
 
-        config = replace(config, journal=Path(args.journal))
+        config = replace(config, journal_dir=Path(args.journal_dir))
     try:
         run_app(args.file, config)
     except RuntimeError as e:

@@ -163,7 +163,7 @@ def _window(display, tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp("app")
     dpg.create_context()
-    config = AppConfig(journal=tmp / "first.journal", config_dir=tmp / "config", vsync=False, samples=0)
+    config = AppConfig(journal_dir=tmp / "journals", config_dir=tmp / "config", vsync=False, samples=0)
     app = App(config)
     yield app
     app.shutdown()
@@ -176,18 +176,23 @@ def app(_window, tmp_path):
     from dataclasses import replace
 
     from hairsketch.app.camera import OrbitCamera
+    from hairsketch.session.instance import JournalSlot
 
     a = _window
     a.worker.cancel()
     a.worker.wait(30)
     a.worker.poll()
+    a._asks.clear()
     a.close_message()
-    a.config = replace(a.config, journal=tmp_path / "autosave.journal")
-    a.recovery_pending = False
+    a.close_session()  # gives up the last test's journal slot
+    a.config = replace(a.config, journal_dir=tmp_path / "journals")
+    a.slot = JournalSlot(a.config.journal_dir)
+    a._orphans, a.recovery_pending = [], False
     a.new()
     a.messages.clear()
     a.set_tool("mask_add")
     a.set_show_orientation(False)
+    a.set_follow_view(False)
     a.strand_panel.set_camera(OrbitCamera())
     for _ in range(3):
         a.frame()
@@ -310,15 +315,21 @@ def test_sketch_build_undo_redo_save_open(app, fake_build, tmp_path):
 
 
 def test_user_errors_are_shown_not_raised(app, tmp_path):
-    app.build()  # nothing drawn: the session refuses
-    _until_built(app)
-    assert app.message_shown and "no sketch" in app.errors[-1]
+    from hairsketch.app.sketch_checks import NO_MASK, NO_STROKES
+
+    app.build()  # nothing drawn: refused at once, no worker
+    assert not app.worker.busy and app.message_shown and app.errors[-1] == NO_MASK
     app.close_message()
     app.set_tool("stroke")
     _stroke(app, [(250, 100), (245, 180), (240, 280)])
-    app.build()  # strokes but no mask: the real pipeline's BuildError, before any weights load
-    _until_built(app)
-    assert app.message_shown and "no hair mask" in app.errors[-1]
+    app.build()  # strokes but no mask
+    assert not app.worker.busy and app.errors[-1] == NO_MASK and "build: build" not in app.errors[-1]
+    app.close_message()
+    app.clear()
+    app.set_tool("mask_add")
+    _lasso(app, LASSO)
+    app.build()  # a mask but no strokes
+    assert not app.worker.busy and app.errors[-1] == NO_STROKES
     app.close_message()
     bad = tmp_path / "damaged.hairsession"
     bad.write_bytes(b"HAIRSESS" + os.urandom(200))
@@ -331,6 +342,8 @@ def test_user_errors_are_shown_not_raised(app, tmp_path):
 
 def test_cancel_and_update_in_another_view(app, fake_build):
     _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
     fake_build["event"] = gate = threading.Event()
     app.build()
     app.cancel()
@@ -345,6 +358,8 @@ def test_cancel_and_update_in_another_view(app, fake_build):
     assert app.session.state.view == View(90.0) and app.session.state.sketch is None
     app.set_tool("mask_add")
     _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
     old = app.session.state.strands
     app.build()  # "Update": the multi-view edit
     _until_built(app)
@@ -367,27 +382,48 @@ def test_cancel_and_update_in_another_view(app, fake_build):
     assert last["kind"] == "build" and app.session.state.strands is not old
 
 
-def test_crash_journal_is_offered_for_recovery(app, tmp_path):
-    journal = tmp_path / "crash.journal"
-    s = Session(journal=journal)
-    s.do("view", View(30.0).to_dict())
-    s.do("view", View(60.0).to_dict())
-    s._journal._file.close()  # the process "dies": no clean close
-    from dataclasses import replace
+def _dead_pid() -> int:
+    import subprocess
+    import sys
 
-    app.config = replace(app.config, journal=journal)
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def _crash_journal(folder, views=(30.0, 60.0), file=None) -> Path:
+    """A journal as a killed instance leaves it: its lock names a dead pid (and ``file``)."""
+    import json
+
+    folder.mkdir(parents=True, exist_ok=True)
+    pid = _dead_pid()
+    journal = folder / f"autosave-{pid}-dead.journal"
+    s = Session(journal=journal)
+    for yaw in views:
+        s.do("view", View(yaw).to_dict())
+    s._journal._file.close()  # the process "dies": no clean close
+    lock = {"pid": pid, "file": None if file is None else str(file)}
+    journal.with_suffix(".lock").write_text(json.dumps(lock))
+    return journal
+
+
+def test_crash_journal_is_offered_for_recovery(app, tmp_path):
+    journal = _crash_journal(app.slot.folder)
     app.check_autosave()  # what a start does
     assert app.recovery_pending and app.message_shown and "Recover" in _modal_text(app)
     app.recover_autosave()
     assert len(app.session) == 2 and app.session.state.view == View(60.0)
+    assert not journal.exists() and journal.with_name(journal.name + ".bak").exists()
+    assert not app.recovery_pending and not app.message_shown
     app.undo()
     assert app.session.state.view == View(30.0) and app.dirty
     app.guarded(app.new)  # unsaved work: asks first
     assert app.message_shown and "unsaved" in _modal_text(app) and len(app.session) == 2
     app.close_message()
     assert app.save_path(tmp_path / "saved") and not app.dirty
+    own = app.slot.journal
     app.close_session()  # what a clean exit does
-    assert not journal.exists()  # nothing to recover next time
+    assert not own.exists()  # nothing to recover next time
 
 
 def _modal_text(app):
@@ -551,16 +587,14 @@ def test_view_sliders_eraser_and_clear_are_operations(app):
 
 
 def test_a_damaged_journal_is_refused_and_kept(app, tmp_path):
-    from dataclasses import replace
-
-    journal = tmp_path / "bad.journal"
+    journal = app.slot.folder / "autosave.journal"  # the one fixed journal of earlier versions: no lock
     journal.write_bytes(b"not a journal at all")
-    app.config = replace(app.config, journal=journal)
     app.check_autosave()
     assert app.recovery_pending
     app.recover_autosave()
-    assert "could not be recovered" in app.errors[-1] and "bad.journal" in app.errors[-1]
-    assert len(app.session) == 0 and (tmp_path / "bad.journal.bak").read_bytes() == b"not a journal at all"
+    assert "could not be recovered" in app.errors[-1] and "autosave.journal" in app.errors[-1]
+    bak = app.slot.folder / "autosave.journal.bak"
+    assert len(app.session) == 0 and bak.read_bytes() == b"not a journal at all"
 
 
 def test_app_command_refuses_bad_arguments_in_one_line(capsys, monkeypatch):

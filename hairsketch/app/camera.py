@@ -156,6 +156,21 @@ class OrbitCamera:
         d = self.distance / factor
         return replace(self, distance=d, ortho_height=self.ortho_height / factor, near=min(self.near, d / 4))
 
+    def zoom_toward(self, factor: float, x: float, y: float, size) -> OrbitCamera:
+        """:meth:`zoom` keeping the point under window pixel (``x``, ``y``) (y down) of a
+        ``size`` = (width, height) viewport where it is: the target slides toward it.
+
+        The point is taken on the plane through the target facing the eye.
+        """
+        w, h = (max(float(v), 1.0) for v in size)
+        ndc_x, ndc_y = 2.0 * x / w - 1.0, 1.0 - 2.0 * y / h
+        m = self.view_matrix().astype(np.float64)
+        half = self.visible_height() / 2
+        p = np.asarray(self.target) + half * (ndc_x * (w / h) * m[0, :3] + ndc_y * m[1, :3])
+        zoomed = self.zoom(factor)
+        target = np.asarray(self.target) + (p - np.asarray(self.target)) * (1.0 - 1.0 / factor)
+        return replace(zoomed, target=target)
+
     def pan(self, dx: float, dy: float) -> OrbitCamera:
         """Slide target and eye sideways: ``dx``, ``dy`` in visible heights (dx right, dy up on screen).
 

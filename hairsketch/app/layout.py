@@ -12,6 +12,7 @@ import os
 
 import dearpygui.dearpygui as dpg
 
+from hairsketch.app.documents import export_target
 from hairsketch.app.sketch_panel import SketchPanel
 from hairsketch.app.strand_panel import StrandPanel
 from hairsketch.core.frame import View
@@ -76,9 +77,17 @@ def _on_key(app, key: int) -> None:
         app.strand_panel.key("f" if key == dpg.mvKey_F else "r")
 
 
-def _dialog(app, name: str, label: str, exts, action):
+def _tip(app, item, text: str):
+    """A hover tooltip on ``item`` (kept in ``app._tooltips``, item -> text)."""
+    with dpg.tooltip(item):
+        dpg.add_text(text)
+    app._tooltips[item] = text
+    return item
+
+
+def _dialog(app, name: str, label: str, exts, action, target=None):
     def done(sender, data):
-        path = data.get("file_path_name") if isinstance(data, dict) else None
+        path = (target or (lambda d: d.get("file_path_name") if isinstance(d, dict) else None))(data)
         if path:
             action(path)
 
@@ -99,15 +108,16 @@ def make_ui(app) -> None:
         with dpg.font_registry():
             dpg.bind_font(dpg.add_font(FONT, 15))
     dpg.bind_theme(_theme())
-    app._dialogs = {}
+    app._dialogs, app._tooltips = {}, {}
     _dialog(app, "open", "Open a session", (".hairsession",), app.open_path)
     _dialog(app, "save", "Save the session as", (".hairsession",), app.save_path)
     _dialog(
         app,
         "export",
-        "Export the strands",
-        (".obj", ".abc", ".usd", ".usda", ".usdc", ".data", ".hair"),
+        "Export the strands (the extension you type picks the format)",
+        (".*", ".obj", ".abc", ".usd", ".usda", ".usdc", ".data", ".hair"),
         app.export_path,
+        export_target,
     )
     side, strand_size = _panel_sizes(int(w), int(h))
     with dpg.window(tag="main", menubar=True, no_scrollbar=True) as app._window:
@@ -137,25 +147,35 @@ def make_ui(app) -> None:
             with dpg.menu(label="View"):
                 dpg.add_menu_item(label="Frame the hair (F)", callback=lambda: app.strand_panel.key("f"))
                 dpg.add_menu_item(label="Reset the camera (R)", callback=lambda: app.strand_panel.key("r"))
-        with dpg.group(horizontal=True):
+            with dpg.menu(label="Help"):
+                dpg.add_menu_item(label="Keyboard shortcuts", callback=lambda: app.show_shortcuts())
+        with dpg.group(horizontal=True) as app._toolbar:
             app._tool_radio = dpg.add_radio_button(
                 list(TOOLS),
                 horizontal=True,
                 default_value="Mask +",
                 callback=lambda s, v: app.set_tool(TOOLS[v]),
             )
+            _tip(app, app._tool_radio, "\n".join(HINTS[v] for v in TOOLS.values()))
             dpg.add_spacer(width=6)
-            dpg.add_button(label="Clear", callback=lambda: app.clear())
-            dpg.add_button(label="Undo", callback=lambda: app.undo())
-            dpg.add_button(label="Redo", callback=lambda: app.redo())
+            _tip(app, dpg.add_button(label="Clear", callback=lambda: app.clear()), "Clear this view's sketch")
+            _tip(app, dpg.add_button(label="Undo", callback=lambda: app.undo()), "Undo the last step (Ctrl+Z)")
+            _tip(app, dpg.add_button(label="Redo", callback=lambda: app.redo()), "Redo (Ctrl+Shift+Z, Ctrl+Y)")
             app._orient_box = dpg.add_checkbox(
                 label="Orientation map", callback=lambda s, v: app.set_show_orientation(v)
             )
+            _tip(app, app._orient_box, "Show the last build's 2D orientation map under the sketch")
             dpg.add_spacer(width=10)
             app._build_button = dpg.add_button(label="Build", width=90, callback=lambda: app.build())
+            _tip(
+                app,
+                app._build_button,
+                "Build the hair from this view's sketch (Ctrl+B); once there is hair and the view\n"
+                "turned, Update refines it from this view with V2VNet",
+            )
             dpg.bind_item_theme(app._build_button, _accent())
-            dpg.add_button(label="Cancel", callback=lambda: app.cancel())
-        with dpg.group(horizontal=True):
+            _tip(app, dpg.add_button(label="Cancel", callback=lambda: app.cancel()), "Stop the running build")
+        with dpg.group(horizontal=True) as app._viewbar:
             dpg.add_text("Sketch view:")
             app._sliders = []
             for name, lo, hi in (("yaw", -180, 180), ("pitch", -60, 60), ("roll", -45, 45)):
@@ -170,9 +190,16 @@ def make_ui(app) -> None:
                         callback=lambda s, v: _slid(app),
                     )
                 )
-            dpg.add_button(label="Front", callback=lambda: app.set_view(View()))
-            dpg.add_button(label="Side", callback=lambda: app.set_view(View(90.0)))
-            dpg.add_button(label="Sketch from viewer angle", callback=lambda: app.sketch_from_viewer())
+                _tip(app, app._sliders[-1], f"Sketch view {name} (degrees); the view changes on release")
+            for label, view in (("Front", View()), ("Side", View(90.0)), ("Back", View(180.0))):
+                b = dpg.add_button(label=label, callback=lambda s, a, v: app.set_view(v), user_data=view)
+                _tip(app, b, f"Sketch the {label.lower()} of the head")
+            b = dpg.add_button(label="Sketch from viewer angle", callback=lambda: app.sketch_from_viewer())
+            _tip(app, b, "Turn the sketch view to the 3D view's angle")
+            app._follow_box = dpg.add_checkbox(
+                label="3D follows", callback=lambda s, v: app.set_follow_view(v)
+            )
+            _tip(app, app._follow_box, "Turn the 3D view with the sketch view")
         with dpg.group(horizontal=True):
             app._sketch_child = dpg.add_child_window(
                 width=side, height=side + HINT_H, border=False, no_scrollbar=True

@@ -25,17 +25,33 @@ from hairsketch.app import layout
 from hairsketch.app.camera import OrbitCamera
 from hairsketch.app.documents import DocumentActions
 from hairsketch.app.recent import RecentFiles
+from hairsketch.app.sketch_checks import build_problem, sketch_warnings
 from hairsketch.app.worker import Worker, format_timings
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
+from hairsketch.session.instance import JournalSlot, journal_dir
 from hairsketch.session.session import Session
 
-__all__ = ["App", "AppConfig", "NO_EDIT_SKETCH", "run_app", "view_from_camera"]
+__all__ = ["App", "AppConfig", "NO_EDIT_SKETCH", "SHORTCUTS", "camera_for_view", "run_app", "view_from_camera"]
 
 NO_EDIT_SKETCH = (
     "Sketch the change in this view first: draw the new contour and a few strokes, then Update. "
     "Update refines the current hair with V2VNet and keeps what this view does not show."
 )
+_NAMES = {"view": "view change", "sketch": "sketch", "clear": "clear", "build": "build", "edit": "update"}
+_DONE = {"view": "sketch view turned", "sketch": "sketch changed", "clear": "sketch cleared"}
+SHORTCUTS = """Keyboard shortcuts
+
+Ctrl+Z  undo            Ctrl+Shift+Z or Ctrl+Y  redo
+Ctrl+S  save            Ctrl+O  open            Ctrl+Q  quit
+Ctrl+B  build / update
+
+3D view (mouse over it)
+F  frame the hair       R  reset the camera
+left drag  orbit        right or middle drag  pan
+wheel  zoom toward the cursor
+
+Sketch panel: left drag draws with the tool chosen in the toolbar."""
 STAGES = {"R(Y)": 0.1, "S2ONet": 0.2, "O2VNet": 0.45, "V2VNet": 0.45, "growth": 0.7}
 
 
@@ -49,10 +65,9 @@ class AppConfig:
 
     size: tuple = (1280, 800)
     """Viewport width, height in pixels."""
-    journal: Path = field(
-        default_factory=lambda: _env_path("HAIRSKETCH_JOURNAL", "~/.cache/hairsketch/autosave.journal")
-    )
-    """The autosave journal (env HAIRSKETCH_JOURNAL); left from a crash, recovery is offered."""
+    journal_dir: Path = field(default_factory=journal_dir)
+    """Where each instance keeps its autosave journal (env HAIRSKETCH_JOURNAL_DIR, else
+    $XDG_CACHE_HOME/hairsketch); journals that crashed instances left are offered for recovery."""
     config_dir: Path = field(
         default_factory=lambda: _env_path("HAIRSKETCH_CONFIG_DIR", "~/.config/hairsketch")
     )
@@ -78,6 +93,14 @@ def _updates(state) -> bool:
     return state.strands is not None and (state.view != state.field_view or state.edited)
 
 
+def camera_for_view(view: View, camera: OrbitCamera) -> OrbitCamera:
+    """``camera`` turned to look at the bust as the sketch ``view`` does (the inverse of
+    :func:`view_from_camera`; roll is not an orbit camera's)."""
+    from dataclasses import replace
+
+    return replace(camera, yaw=float(-view.yaw), pitch=float(view.pitch))
+
+
 def view_from_camera(camera: OrbitCamera) -> View:
     """The sketch view that shows the bust as the orbit ``camera`` sees it (no roll).
 
@@ -99,6 +122,10 @@ class App(DocumentActions):
         self.path: Path | None = None
         self.show_orientation = False
         self.recovery_pending = False
+        self.follow_view = False
+        self._followed: View | None = None
+        self._orphans: list = []
+        self._asks: list = []
         self._saved_at: tuple | None = None
         self._pending_view: View | None = None
         self._build_from = None
@@ -106,9 +133,21 @@ class App(DocumentActions):
         self._laid_out = tuple(config.size)
         self.session = Session()
         self._make_ui()
-        self.check_autosave()
+        try:
+            self.slot: JournalSlot | None = JournalSlot(config.journal_dir)
+        except OSError as e:
+            self.slot = None
+            self.status(f"autosave is off: {e}")
+        self.start(path)
+
+    def start(self, path=None) -> None:
+        """What a start does: journal to this instance's own file (no other file is
+        touched), open ``path`` when given, then offer every orphaned journal, whatever
+        file was opened (a message box waits its turn behind an error about ``path``)."""
+        self._start_journal(Session)
         if path is not None:
             self.open_path(path)
+        self.check_autosave()
         self._refresh()
 
     def _do(self, kind: str, params: dict | None = None) -> bool:
@@ -117,13 +156,20 @@ class App(DocumentActions):
         except ValueError as e:
             self.error(str(e))
             return False
+        self.status(_DONE.get(kind, kind))
         self._refresh()
         return True
+
+    def _last_kind(self, cursor: int) -> str:
+        op = self.session.operations[cursor] if 0 <= cursor < len(self.session) else None
+        return _NAMES.get(op["kind"], op["kind"]) if op else "step"
 
     # -- user actions -------------------------------------------------------------------------
     def undo(self) -> None:
         if self.session.can_undo:
             self.session.undo()
+            n = self.session.cursor
+            self.status(f"undid {self._last_kind(n)} ({n} of {len(self.session)} steps applied)")
             self._refresh()
         else:
             self.status("nothing to undo")
@@ -131,6 +177,8 @@ class App(DocumentActions):
     def redo(self) -> None:
         if self.session.can_redo:
             self.session.redo()
+            n = self.session.cursor
+            self.status(f"redid {self._last_kind(n - 1)} ({n} of {len(self.session)} steps applied)")
             self._refresh()
         else:
             self.status("nothing to redo")
@@ -154,6 +202,17 @@ class App(DocumentActions):
             self._do("view", view.to_dict())
         else:
             self._refresh()
+
+    def set_follow_view(self, on: bool) -> None:
+        """Make the 3D view turn with the sketch view (and show it from there now)."""
+        self.follow_view = bool(on)
+        dpg.set_value(self._follow_box, self.follow_view)
+        self._followed = None
+        self._refresh()
+
+    def show_shortcuts(self) -> None:
+        """Help > Keyboard shortcuts."""
+        self._ask(SHORTCUTS, [("OK", None)])
 
     def sketch_from_viewer(self) -> None:
         self.set_view(view_from_camera(self.strand_panel.control.camera))
@@ -181,8 +240,16 @@ class App(DocumentActions):
             return
         self.build_single()
 
+    def _refuse(self, problem: str | None) -> bool:
+        """Show why a build cannot start (at once, no worker); True when refused."""
+        if problem is not None:
+            self.error(problem)
+        return problem is not None
+
     def build_single(self) -> None:
         """Build the hair from the current view's sketch alone (the ``build`` operation)."""
+        if self.worker.busy or self._refuse(build_problem(self.session.state.sketch)):
+            return
         params = {"roots": int(self.config.roots), "seed": 0}
         if (self.config.s2o, self.config.o2v) != ("s2o", "o2v"):
             params.update(s2o=str(self.config.s2o), o2v=str(self.config.o2v))
@@ -190,7 +257,8 @@ class App(DocumentActions):
 
     def update_hair(self) -> None:
         """Refine the current hair from this view's sketch with V2VNet (the ``edit`` operation)."""
-        if self.session.state.sketch is None:
+        sketch = self.session.state.sketch
+        if sketch is None or not sketch.mask:
             self.error(NO_EDIT_SKETCH)
             return
         params = {"roots": int(self.config.roots), "seed": 0}
@@ -230,6 +298,10 @@ class App(DocumentActions):
         return [t for k, t in self.messages if k == "error"]
 
     def _ask(self, text: str, buttons) -> None:
+        """Show a message box; while one is shown, this one waits its turn (none replaces another)."""
+        if self.message_shown:
+            self._asks.append((text, buttons))
+            return
         dpg.set_value(self._modal_text, text)
         dpg.delete_item(self._modal_buttons, children_only=True)
         for label, action in buttons:
@@ -247,9 +319,21 @@ class App(DocumentActions):
         dpg.configure_item(self._modal, show=False)
         if action is not None:
             action()
+        self._next_ask()
 
     def close_message(self) -> None:
+        """Dismiss the message box shown (the next waiting one, if any, shows)."""
         dpg.configure_item(self._modal, show=False)
+        self._next_ask()
+
+    def _next_ask(self) -> None:
+        if self._asks and not self.message_shown:
+            self._ask(*self._asks.pop(0))
+
+    @property
+    def message_text(self) -> str:
+        """The text of the message box shown ("" when none is)."""
+        return str(dpg.get_value(self._modal_text)) if self.message_shown else ""
 
     @property
     def message_shown(self) -> bool:
@@ -294,7 +378,7 @@ class App(DocumentActions):
             self.set_view(self._pending_view)
         if self.strand_panel.draw():
             fps = self.strand_panel.fps
-            dpg.set_value(self._fps, f"strand view {fps:.0f} fps ({self.strand_panel.frame_ms:.1f} ms)")
+            dpg.set_value(self._fps, f"strand view {fps:.1f} fps ({self.strand_panel.frame_ms:.1f} ms)")
 
     def _on_worker(self, ev) -> None:
         if ev.type == "stage":
@@ -326,7 +410,11 @@ class App(DocumentActions):
         if self.show_orientation and st.orientation is not None and st.field_view == st.view:
             orient = st.orientation
         self.sketch_panel.show(st.sketch, st.view, orient, st.strands)
+        self.sketch_panel.set_warnings(sketch_warnings(st.sketch))
         self.strand_panel.set_strands(st.strands)
+        if self.follow_view and self._followed != st.view:
+            self._followed = st.view
+            self.strand_panel.set_camera(camera_for_view(st.view, self.strand_panel.control.camera))
         for tag, v in zip(self._sliders, (st.view.yaw, st.view.pitch, st.view.roll), strict=True):
             dpg.set_value(tag, v)
         self._build_label()

@@ -87,6 +87,8 @@ class SketchPanel:
         self.drawlist = dpg.add_drawlist(self.size, self.size, parent=parent)
         self.backdrop = dpg.draw_image(self.texture, (0, 0), (self.size, self.size), parent=self.drawlist)
         self.layer = dpg.add_draw_layer(parent=self.drawlist)
+        self.warn_layer = dpg.add_draw_layer(parent=self.drawlist)
+        self.warnings: list[str] = []
 
     # -- content -------------------------------------------------------------------------
     def bust_picture(self, view: View, size: int = BACKDROP_SIZE, strands=None) -> np.ndarray | None:
@@ -168,6 +170,18 @@ class SketchPanel:
         img = compose_backdrop(picture, self.tools.shown, self.orientation)
         dpg.set_value(self.texture, img.reshape(-1))
         self.redraw()
+
+    def set_warnings(self, notes: list[str]) -> None:
+        """Show ``notes`` (see :mod:`~hairsketch.app.sketch_checks`) in yellow at the panel's top."""
+        if list(notes) == self.warnings:
+            return
+        self.warnings = list(notes)
+        dpg.delete_item(self.warn_layer, children_only=True)
+        for i, text in enumerate(self.warnings):
+            y = 6 + 20 * i
+            dpg.draw_rectangle((4, y - 2), (12 + 7.6 * len(text), y + 17), color=(0, 0, 0, 0),
+                               fill=(20, 20, 20, 190), parent=self.warn_layer)
+            dpg.draw_text((8, y), text, color=(255, 210, 90, 255), size=15, parent=self.warn_layer)
 
     def redraw(self) -> None:
         """Redraw strokes, arrowheads and the gesture in progress (cheap: call while dragging)."""

@@ -100,7 +100,7 @@ class StrandPanel:
         self.renderer.set_strands(strands, None if occ is None else occ[1])
         self._dirty = True
         if strands is not None and occ is None and len(strands):
-            self.control.bounds = strands.bounds
+            self.control.bounds = strands.bounds()
             t = threading.Thread(target=self._shade, args=(strands,), daemon=True)
             t.start()
             self._pending = t
@@ -153,8 +153,11 @@ class StrandPanel:
             self.control.release()
 
     def scroll(self, steps: float) -> None:
+        """Zoom toward the point under the mouse (when the mouse is over the view)."""
         if self.renderer is not None and dpg.is_item_hovered(self.image):
-            self.control.scroll(steps)
+            x0, y0 = dpg.get_item_rect_min(self.image)
+            mx, my = dpg.get_mouse_pos(local=False)
+            self.control.scroll(steps, (mx - x0, my - y0), self.size)
             self._dirty = True
 
     def key(self, name: str) -> None:

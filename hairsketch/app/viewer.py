@@ -86,8 +86,14 @@ class OrbitControl:
             self.camera = self.camera.pan(dx / max(height, 1.0), -dy / max(height, 1.0))
         return self.camera
 
-    def scroll(self, steps: float) -> OrbitCamera:
-        self.camera = self.camera.zoom(ZOOM_PER_WHEEL_STEP**steps)
+    def scroll(self, steps: float, at=None, size=None) -> OrbitCamera:
+        """Zoom by ``steps`` wheel steps, toward the window pixel ``at`` = (x, y) of a
+        ``size`` = (width, height) viewport when given (else toward the target)."""
+        factor = ZOOM_PER_WHEEL_STEP**steps
+        if at is None or size is None:
+            self.camera = self.camera.zoom(factor)
+        else:
+            self.camera = self.camera.zoom_toward(factor, at[0], at[1], size)
         return self.camera
 
     def key(self, name: str) -> OrbitCamera:
@@ -136,7 +142,7 @@ def run_viewer(path, size=(1280, 800), samples: int = 4, max_frames: int | None 
         renderer.set_bust(bust.vertices, bust.faces, bust.vertex_normals)
         renderer.set_strands(strands, bust_occlusion(strands.points, bust))
         home = OrbitCamera()
-        control = OrbitControl(home, home, strands.bounds if len(strands) else None)
+        control = OrbitControl(home, home, strands.bounds() if len(strands) else None)
         _connect(window, control, glfw)
         frames, drawn, smooth_ms = 0, None, 0.0
         while not glfw.window_should_close(window) and (max_frames is None or frames < max_frames):
@@ -185,7 +191,7 @@ def _connect(window, control: OrbitControl, glfw) -> None:
         control.drag(x, y, glfw.get_window_size(win)[1])
 
     def on_scroll(win, dx, dy):
-        control.scroll(dy)
+        control.scroll(dy, glfw.get_cursor_pos(win), glfw.get_window_size(win))
 
     def on_key(win, key, scancode, action, mods):
         if action != glfw.PRESS:
