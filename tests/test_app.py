@@ -411,7 +411,7 @@ def test_crash_journal_is_offered_for_recovery(app, tmp_path):
     journal = _crash_journal(app.slot.folder)
     app.check_autosave()  # what a start does
     assert app.recovery_pending and app.message_shown and "Recover" in _modal_text(app)
-    app.recover_autosave()
+    _click(app, "Recover")
     assert len(app.session) == 2 and app.session.state.view == View(60.0)
     assert not journal.exists() and journal.with_name(journal.name + ".bak").exists()
     assert not app.recovery_pending and not app.message_shown
@@ -424,6 +424,18 @@ def test_crash_journal_is_offered_for_recovery(app, tmp_path):
     own = app.slot.journal
     app.close_session()  # what a clean exit does
     assert not own.exists()  # nothing to recover next time
+
+
+def _click(app, label):
+    """Press the message box's button ``label`` as the user would."""
+    import dearpygui.dearpygui as dpg
+
+    assert app.message_shown, "no message box is shown"
+    for b in dpg.get_item_children(app._modal_buttons, 1):
+        if dpg.get_item_label(b) == label:
+            app._modal_click(b, None, dpg.get_item_user_data(b))
+            return
+    raise AssertionError(f"no button {label!r} in the message box: {_modal_text(app)!r}")
 
 
 def _modal_text(app):
@@ -607,3 +619,222 @@ def test_app_command_refuses_bad_arguments_in_one_line(capsys, monkeypatch):
     if pytest.importorskip("dearpygui", reason="dearpygui not installed"):
         assert main(["app"]) == 2
         assert "no display" in capsys.readouterr().err
+
+
+# -- no lost work: per-instance journals ------------------------------------------------------------
+
+
+def _own_ops(app):
+    from hairsketch.session.journal import recover_journal
+
+    return recover_journal(app.slot.journal)["operations"]
+
+
+def test_starting_with_a_file_after_a_crash_offers_the_crash_work(app, tmp_path):
+    mine = tmp_path / "mine.hairsession"
+    saved = Session()
+    saved.do("view", View(-45.0).to_dict())
+    saved.save(mine)
+    journal = _crash_journal(app.slot.folder, file=mine)
+    before = journal.read_bytes()
+    app.start(mine)  # `hairsketch app mine.hairsession` after the crash
+    assert app.session.state.view == View(-45.0) and app.path == mine
+    assert journal.read_bytes() == before, "the crash journal was touched before recovery was offered"
+    assert app.message_shown and "mine.hairsession" in _modal_text(app)
+    _click(app, "Recover")
+    assert [op["params"]["yaw"] for op in app.session.operations] == [30.0, 60.0]
+    assert app.path == mine.resolve() and app.dirty  # the recovered work remembers its file
+    assert len(_own_ops(app)) == 2  # and is journaled again, in this instance's own file
+    assert journal.with_name(journal.name + ".bak").read_bytes() == before
+
+
+def test_two_crash_journals_are_both_offered_and_later_keeps_them(app):
+    first = _crash_journal(app.slot.folder, views=(10.0,))
+    second = _crash_journal(app.slot.folder, views=(20.0,))
+    app.check_autosave()
+    assert "1 more" in _modal_text(app)
+    _click(app, "Discard")
+    assert not first.exists() and first.with_name(first.name + ".bak").exists()  # kept as a backup
+    assert app.message_shown and app.recovery_pending  # the second one is offered next
+    _click(app, "Later")
+    assert second.exists() and not app.message_shown and not app.recovery_pending
+    app.check_autosave()  # the next start offers it again
+    assert app.recovery_pending
+
+
+def test_a_live_instance_is_not_offered_and_a_killed_one_is(app, tmp_path):
+    import signal
+
+    from test_instance import spawn_instance
+
+    p, journal = spawn_instance(app.slot.folder, tmp_path / "theirs.hairsession")
+    try:
+        app.check_autosave()
+        assert not app.recovery_pending and not app.message_shown  # running next to us
+        app.sketch_event("press", 10, 10)  # both instances journal at once
+        app.set_view(View(15.0))
+        p.send_signal(signal.SIGKILL)
+        p.wait(10)
+    finally:
+        p.kill()
+    assert len(recover_journal_ops(journal)) == 2 and len(_own_ops(app)) == 1
+    app.check_autosave()
+    assert app.recovery_pending and "theirs.hairsession" in _modal_text(app)
+    _click(app, "Recover")  # this session is unsaved: asked first
+    assert "unsaved" in _modal_text(app)
+    _click(app, "Discard")
+    assert [op["params"]["yaw"] for op in app.session.operations] == [20.0, 40.0]
+
+
+def recover_journal_ops(path):
+    from hairsketch.session.journal import recover_journal
+
+    return recover_journal(path)["operations"]
+
+
+def test_a_damaged_file_shows_the_whole_message_and_autosave_goes_on(app, tmp_path):
+    bad = tmp_path / "damaged.hairsession"
+    bad.write_bytes(b"HAIRSESS" + os.urandom(200))
+    journal = _crash_journal(app.slot.folder)
+    app.start(bad)  # from the command line, with a crash journal left too
+    text = app.errors[-1]
+    assert text.startswith("Cannot open damaged.hairsession: ") and len(text) > 40
+    assert _modal_text(app) == text  # the whole message, in the box
+    app.close_message()
+    assert app.message_shown and "Recover" in _modal_text(app)  # the prompt waited its turn
+    _click(app, "Discard")
+    assert journal.with_name(journal.name + ".bak").exists()
+    app.set_view(View(30.0))
+    assert len(_own_ops(app)) == 1  # autosave works
+    assert not app.open_path(bad)  # File > Open
+    assert _modal_text(app) == app.errors[-1] and "damaged.hairsession" in app.errors[-1]
+    app.close_message()
+    app.set_view(View(50.0))
+    assert len(_own_ops(app)) == 2
+
+
+# -- the small things -------------------------------------------------------------------------------
+
+
+def _built(app):
+    _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
+    app.build()
+    _until_built(app)
+    assert app.session.state.strands is not None, app.messages
+
+
+def test_frame_the_hair_and_zoom_toward_the_cursor(app, fake_build):
+    _built(app)
+    app.strand_panel.key("f")  # View > Frame the hair (F)
+    app.frame()
+    assert not app.errors, app.errors
+    b = app.session.state.strands.bounds()
+    assert np.allclose(app.strand_panel.control.camera.target, b.mean(0), atol=1e-5)
+    cam = app.strand_panel.control.camera
+    w, h = app.strand_panel.size
+    head = np.array([[0.0, 1.75, 0.0]])
+    x, y = cam.project(head, (w, h))[0, :2]
+    app.strand_panel.control.scroll(3, (x, y), (w, h))
+    after = app.strand_panel.control.camera
+    assert after.distance < cam.distance
+    assert np.allclose(after.project(head, (w, h))[0, :2], (x, y), atol=2.0)  # the head stays put
+
+
+def test_export_honours_the_typed_extension(app, fake_build, tmp_path):
+    from hairsketch.app.documents import export_target
+    from hairsketch.strands.io import load_strands
+
+    _built(app)
+    typed = export_target({"file_path_name": str(tmp_path / "hair.data.obj"), "current_filter": ".obj"})
+    assert typed == str(tmp_path / "hair.data")
+    assert export_target({"file_path_name": str(tmp_path / "hair"), "current_filter": ".*"}).endswith(
+        "hair.obj"
+    )
+    assert app.export_path(typed) and len(load_strands(typed)) == len(app.session.state.strands)
+    assert not app.export_path(tmp_path / "hair.xyz")
+    assert "'.xyz' is not a strand format" in app.errors[-1] and not (tmp_path / "hair.xyz").exists()
+    app.close_message()
+
+
+def test_sketch_warnings_are_shown_on_the_panel(app):
+    _lasso(app, LASSO)
+    assert app.sketch_panel.warnings == ["The mask has no strokes yet: draw a few along the hair flow"]
+    img = _sketch_region(app, app.screenshot())
+    yellow = (img[:40, :, 0] > 200) & (img[:40, :, 1] > 170) & (img[:40, :, 2] < 140)
+    assert yellow.sum() > 50, "no warning drawn"
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])  # inside
+    assert app.sketch_panel.warnings == []
+    _stroke(app, [(20, 400), (30, 440), (40, 480)])  # far outside the lasso
+    assert app.sketch_panel.warnings == ["1 stroke outside the mask: only strokes inside it steer the hair"]
+    img = _sketch_region(app, app.screenshot())
+    assert ((img[:40, :, 0] > 200) & (img[:40, :, 1] > 170) & (img[:40, :, 2] < 140)).sum() > 50
+
+
+def test_status_bar_reports_and_clears(app):
+    import re
+
+    import dearpygui.dearpygui as dpg
+
+    app.build()  # an error: red
+    app.close_message()
+    assert dpg.get_item_configuration(app._status)["color"][0] > 0.9
+    _lasso(app, LASSO)
+    assert dpg.get_value(app._status) == "sketch changed"
+    assert dpg.get_item_configuration(app._status)["color"][0] < 0.9  # the stale error is gone
+    app.undo()
+    assert dpg.get_value(app._status).startswith("undid sketch (0 of 1")
+    app.redo()
+    assert dpg.get_value(app._status).startswith("redid sketch (1 of 1")
+    app.strand_panel.key("r")
+    app.frame()
+    fps = dpg.get_value(app._fps)
+    assert re.fullmatch(r"strand view \d+\.\d fps \(\d+\.\d ms\)", fps), fps
+
+
+def test_back_view_follow_and_camera_saved_as_view_state(app, tmp_path):
+    import dearpygui.dearpygui as dpg
+
+    from hairsketch.app.camera import OrbitCamera
+    from hairsketch.app.documents import VIEW_STATE
+    from hairsketch.session.fileformat import load_session
+
+    back = next(b for b in dpg.get_item_children(app._viewbar, 1) if dpg.get_item_label(b) == "Back")
+    dpg.get_item_callback(back)(back, None, dpg.get_item_user_data(back))
+    assert app.session.state.view == View(180.0)
+    app.set_follow_view(True)
+    app.set_view(View(90.0, 10.0))
+    cam = app.strand_panel.control.camera
+    assert cam.yaw == -90.0 and cam.pitch == 10.0
+    app.set_follow_view(False)
+    app.strand_panel.set_camera(OrbitCamera(yaw=33.0, distance=0.9))
+    n = len(app.session)
+    path = tmp_path / "cam.hairsession"
+    assert app.save_path(path) and len(app.session) == n  # the camera is no operation
+    saved = load_session(path)["meta"][VIEW_STATE]
+    assert saved["camera"]["yaw"] == 33.0 and saved["camera"]["distance"] == 0.9
+    app.strand_panel.set_camera(OrbitCamera())
+    app.undo()
+    assert app.strand_panel.control.camera == OrbitCamera()  # undo never moves the camera
+    assert app.open_path(path)
+    assert app.strand_panel.control.camera == OrbitCamera(yaw=33.0, distance=0.9)
+
+
+def test_help_shortcuts_and_tooltips_on_every_tool(app):
+    import dearpygui.dearpygui as dpg
+
+    app.show_shortcuts()
+    assert "Ctrl+Z" in _modal_text(app) and "F  frame the hair" in _modal_text(app)
+    app.close_message()
+    kinds = ("mvButton", "mvCheckbox", "mvRadioButton", "mvSliderFloat")
+    items = [
+        c
+        for bar in (app._toolbar, app._viewbar)
+        for c in dpg.get_item_children(bar, 1)
+        if dpg.get_item_type(c).split("::")[-1] in kinds
+    ]
+    assert len(items) >= 14
+    missing = [dpg.get_item_label(c) for c in items if c not in app._tooltips]
+    assert not missing, f"no tooltip on {missing}"
