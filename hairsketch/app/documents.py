@@ -262,7 +262,6 @@ class DocumentActions:
         if isinstance(state.get("follow"), bool):
             self.set_follow_view(state["follow"])
 
-
     @property
     def dirty(self) -> bool:
         """Whether the session has steps not saved to a file."""

@@ -159,8 +159,12 @@ def make_ui(app) -> None:
             _tip(app, app._tool_radio, "\n".join(HINTS[v] for v in TOOLS.values()))
             dpg.add_spacer(width=6)
             _tip(app, dpg.add_button(label="Clear", callback=lambda: app.clear()), "Clear this view's sketch")
-            _tip(app, dpg.add_button(label="Undo", callback=lambda: app.undo()), "Undo the last step (Ctrl+Z)")
-            _tip(app, dpg.add_button(label="Redo", callback=lambda: app.redo()), "Redo (Ctrl+Shift+Z, Ctrl+Y)")
+            _tip(
+                app, dpg.add_button(label="Undo", callback=lambda: app.undo()), "Undo the last step (Ctrl+Z)"
+            )
+            _tip(
+                app, dpg.add_button(label="Redo", callback=lambda: app.redo()), "Redo (Ctrl+Shift+Z, Ctrl+Y)"
+            )
             app._orient_box = dpg.add_checkbox(
                 label="Orientation map", callback=lambda s, v: app.set_show_orientation(v)
             )

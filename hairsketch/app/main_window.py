@@ -32,7 +32,15 @@ from hairsketch.core.frame import View
 from hairsketch.session.instance import JournalSlot, journal_dir
 from hairsketch.session.session import Session
 
-__all__ = ["App", "AppConfig", "NO_EDIT_SKETCH", "SHORTCUTS", "camera_for_view", "run_app", "view_from_camera"]
+__all__ = [
+    "App",
+    "AppConfig",
+    "NO_EDIT_SKETCH",
+    "SHORTCUTS",
+    "camera_for_view",
+    "run_app",
+    "view_from_camera",
+]
 
 NO_EDIT_SKETCH = (
     "Sketch the change in this view first: draw the new contour and a few strokes, then Update. "

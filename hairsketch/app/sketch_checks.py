@@ -57,5 +57,7 @@ def sketch_warnings(sketch: Sketch | None) -> list[str]:
     bad = outside_strokes(sketch) if sketch.mask else []
     if bad:
         n = len(bad)
-        notes.append(f"{n} stroke{'s' if n > 1 else ''} outside the mask: only strokes inside it steer the hair")
+        notes.append(
+            f"{n} stroke{'s' if n > 1 else ''} outside the mask: only strokes inside it steer the hair"
+        )
     return notes

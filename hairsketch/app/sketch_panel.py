@@ -179,8 +179,13 @@ class SketchPanel:
         dpg.delete_item(self.warn_layer, children_only=True)
         for i, text in enumerate(self.warnings):
             y = 6 + 20 * i
-            dpg.draw_rectangle((4, y - 2), (12 + 7.6 * len(text), y + 17), color=(0, 0, 0, 0),
-                               fill=(20, 20, 20, 190), parent=self.warn_layer)
+            dpg.draw_rectangle(
+                (4, y - 2),
+                (12 + 7.6 * len(text), y + 17),
+                color=(0, 0, 0, 0),
+                fill=(20, 20, 20, 190),
+                parent=self.warn_layer,
+            )
             dpg.draw_text((8, y), text, color=(255, 210, 90, 255), size=15, parent=self.warn_layer)
 
     def redraw(self) -> None:
