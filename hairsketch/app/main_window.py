@@ -24,7 +24,9 @@ import numpy as np
 from hairsketch.app import layout
 from hairsketch.app.camera import OrbitCamera
 from hairsketch.app.documents import DocumentActions
+from hairsketch.app.input_queue import LEFT, MIDDLE, RIGHT, InputQueue
 from hairsketch.app.recent import RecentFiles
+from hairsketch.app.redraw import FramePacer
 from hairsketch.app.sketch_checks import build_problem, sketch_warnings
 from hairsketch.app.worker import Worker, format_timings
 from hairsketch.core.bust import Bust
@@ -60,6 +62,11 @@ left drag  orbit        right or middle drag  pan
 wheel  zoom toward the cursor
 
 Sketch panel: left drag draws with the tool chosen in the toolbar."""
+_DPG_BUTTONS = (
+    (dpg.mvMouseButton_Left, LEFT),
+    (dpg.mvMouseButton_Right, RIGHT),
+    (dpg.mvMouseButton_Middle, MIDDLE),
+)
 STAGES = {"R(Y)": 0.1, "S2ONet": 0.2, "O2VNet": 0.45, "V2VNet": 0.45, "growth": 0.7}
 
 
@@ -92,6 +99,8 @@ class AppConfig:
     """MSAA samples of the strand view."""
     vsync: bool = True
     """Cap the frame rate at the display's (off in tests)."""
+    threaded_input: bool = True
+    """Sample the pointer between frames on a thread of its own (X11; else once per frame)."""
 
 
 def _updates(state) -> bool:
@@ -140,7 +149,10 @@ class App(DocumentActions):
         self._build_button = None
         self._laid_out = tuple(config.size)
         self.session = Session()
+        self.input = InputQueue.for_display() if config.threaded_input else InputQueue(None)
         self._make_ui()
+        self._start_gl()
+        self.input.start()
         try:
             self.slot: JournalSlot | None = JournalSlot(config.journal_dir)
         except OSError as e:
@@ -377,16 +389,30 @@ class App(DocumentActions):
             dpg.configure_item(
                 self._progress, overlay=f"{stage} {time.perf_counter() - self.worker.started:.1f} s"
             )
+        origin = dpg.get_viewport_pos()
+        if not self.input.threaded:  # one sample per frame from dearpygui
+            mx, my = dpg.get_mouse_pos(local=False)
+            held = sum(bit for b, bit in _DPG_BUTTONS if dpg.is_mouse_button_down(b))
+            self.input.push_frame(origin[0] + mx, origin[1] + my, held)
+        samples = self.input.drain()
         if not self.message_shown and not any(dpg.is_item_shown(d) for d in self._dialogs.values()):
-            new = self.sketch_panel.poll_mouse()
-            if new is not None:
+            for new in self.sketch_panel.poll_mouse(samples, origin):
                 self._do("sketch", {"sketch": new.to_dict()})
-            self.strand_panel.poll_mouse()
+            self.strand_panel.poll_mouse(samples, origin)
         if self._pending_view is not None and not dpg.is_mouse_button_down(dpg.mvMouseButton_Left):
             self.set_view(self._pending_view)
-        if self.strand_panel.draw():
+        drew = self.strand_panel.draw()
+        self._start_gl()
+        if drew:
             fps = self.strand_panel.fps
             dpg.set_value(self._fps, f"strand view {fps:.1f} fps ({self.strand_panel.frame_ms:.1f} ms)")
+
+    def _start_gl(self) -> None:
+        """Start the strand view's GL renderer, and draw the sketch backdrop with it too."""
+        if self.sketch_panel.gl is None and self.strand_panel._start_gl():
+            from hairsketch.app.backdrop import GLBackdrop
+
+            self.sketch_panel.use_gl(GLBackdrop(self.strand_panel.ctx, self.bust))
 
     def _on_worker(self, ev) -> None:
         if ev.type == "stage":
@@ -467,8 +493,48 @@ class App(DocumentActions):
         """
         self.worker.cancel()
         self.worker.wait(5.0)
+        self.input.stop()
         self.close_session()
         self.strand_panel.release()
+
+    # -- the loop ------------------------------------------------------------------------------
+    @property
+    def busy(self) -> bool:
+        """A build, the hair's shading or a backdrop is being computed."""
+        return self.worker.busy or self.strand_panel.shading or self.sketch_panel.rendering
+
+    @property
+    def changed(self) -> bool:
+        """Something waits to be shown: worker events, a view to commit, a panel to redraw."""
+        return (
+            self.worker.has_events
+            or self._pending_view is not None
+            or self.strand_panel.needs_draw
+            or self.sketch_panel.needs_poll
+        )
+
+    def run(self, max_frames: int | None = None, max_seconds: float | None = None, pacer=None) -> int:
+        """The main loop: a frame only when something changed (:mod:`~hairsketch.app.redraw`),
+        sleeping until input arrives otherwise; returns the frames drawn.
+
+        Without a sampling thread (no X) every iteration draws, as input is
+        only read by frames.
+        """
+        pacer = pacer or FramePacer()
+        self.pacer = pacer
+        end = None if max_seconds is None else time.perf_counter() + max_seconds
+        while dpg.is_dearpygui_running() and (max_frames is None or pacer.frames < max_frames):
+            now = time.perf_counter()
+            if end is not None and now >= end:
+                break
+            busy = self.busy
+            if not self.input.threaded or pacer.due(now, self.input.take_activity(), self.changed, busy):
+                self.frame()
+                pacer.drew(now)
+            else:
+                pacer.skipped += 1
+                self.input.wait_activity(pacer.wait_s(now, busy))
+        return pacer.frames
 
     # -- widgets (built in layout.py) -------------------------------------------------------
     def _make_ui(self) -> None:
@@ -489,10 +555,7 @@ def run_app(path=None, config: AppConfig = AppConfig(), max_frames: int | None =
     dpg.create_context()
     try:
         app = App(config, path)
-        frames = 0
-        while dpg.is_dearpygui_running() and (max_frames is None or frames < max_frames):
-            app.frame()
-            frames += 1
+        frames = app.run(max_frames)
         app.shutdown()
         return frames
     finally:

@@ -1,7 +1,9 @@
 """The sketch panel: a dearpygui drawlist over the bust and the current hair rendered in the current view.
 
-The backdrop (bust and hair drawn by the CPU renderer, the hair on a
-thread; optional orientation map of the last build, the mask in
+The backdrop (bust and hair drawn by the strand view's GPU renderer once its
+GL context exists, :class:`~hairsketch.app.backdrop.GLBackdrop`, in a
+fraction of a second on the UI thread; before that, or without GL, by the
+CPU renderer, the hair on a thread; optional orientation map of the last build, the mask in
 translucent red with a solid outline) is one RGBA texture composited with
 numpy; strokes are drawn as blue polylines with arrowheads at their tips.
 Input goes to a :class:`~hairsketch.app.sketch_tools.SketchTools`; the
@@ -16,6 +18,7 @@ import time
 import dearpygui.dearpygui as dpg
 import numpy as np
 
+from hairsketch.app.input_queue import LEFT, PointerTracker
 from hairsketch.app.sketch_tools import ERASER_RADIUS, SKETCH_SIZE, SketchTools, arrowhead
 from hairsketch.core.frame import View
 from hairsketch.core.images import orientation_to_rgb
@@ -75,10 +78,12 @@ class SketchPanel:
         self.orientation: np.ndarray | None = None
         self.strands = None
         self.show_hair = True
+        self.gl = None
+        """A :class:`~hairsketch.app.backdrop.GLBackdrop` once the GL context exists (else CPU)."""
         self._cache: dict = {}
         self._job: list | None = None
         self._shown_view: View | None = None
-        self._down = False
+        self._tracker = PointerTracker(LEFT)
         self._cursor: tuple | None = None
         with dpg.texture_registry():
             self.texture = dpg.add_dynamic_texture(
@@ -99,10 +104,15 @@ class SketchPanel:
         thread, and this returns None until that is done (:meth:`poll` shows
         it then).
         """
+        if self.gl is not None:  # the GPU draws it at once, hair and all
+            size = BACKDROP_SIZE
         key = (view, size, id(strands))
         hit = self._cache.get(key)
         if hit is not None:
             return hit[1]
+        if self.gl is not None:
+            self._store(key, strands, self.gl.picture(view, strands))
+            return self._cache[key][1]
         if size < BACKDROP_SIZE:
             self._store(key, None, self._render(view, size, None, 1))
             return self._cache[key][1]
@@ -126,6 +136,13 @@ class SketchPanel:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = (strands, img)  # holds strands, so its id stays unique
 
+    def use_gl(self, backdrop) -> None:
+        """Draw backdrops with ``backdrop`` (a GLBackdrop) from now on, and show one now."""
+        self.gl = backdrop
+        self._cache.clear()
+        self._job = None
+        self.refresh()
+
     def poll(self) -> None:
         """Show a backdrop with hair that a thread finished (call once per frame)."""
         job = self._job
@@ -134,6 +151,16 @@ class SketchPanel:
             self._store(job[0], job[2], job[1])
             if job[0] == (self._shown_view, BACKDROP_SIZE, id(self.strands)):
                 self.refresh()
+
+    @property
+    def rendering(self) -> bool:
+        """Whether a backdrop is being drawn on a thread."""
+        return self._job is not None and self._job[1] is None
+
+    @property
+    def needs_poll(self) -> bool:
+        """Whether :meth:`poll` has a finished backdrop to show."""
+        return self._job is not None and self._job[1] is not None
 
     def wait_backdrop(self, timeout: float = 60.0) -> None:
         """Block until the backdrop thread is done (tests, screenshots), then show it."""
@@ -228,25 +255,42 @@ class SketchPanel:
             self.redraw()
         return None
 
-    def poll_mouse(self) -> Sketch | None:
-        """Turn the real mouse over the drawlist into events (called once per frame)."""
+    def poll_mouse(self, samples, screen_origin) -> list[Sketch]:
+        """Feed every pointer sample since the last frame (screen pixels; ``screen_origin``
+        is the window's) to the tools, in order; returns the sketches to record, in order.
+
+        Strokes keep their shape at any frame rate: each sample is a drag event,
+        and the strokes are redrawn once at the end.
+        """
         x0, y0 = dpg.get_item_rect_min(self.drawlist)
-        mx, my = dpg.get_mouse_pos(local=False)
-        x, y = mx - x0, my - y0
-        down = dpg.is_mouse_button_down(dpg.mvMouseButton_Left)
-        inside = 0 <= x < self.size and 0 <= y < self.size
-        if down and not self._down and inside and dpg.is_item_hovered(self.drawlist):
-            self._down = True
-            self.event("press", x, y)
-        elif down and self._down:
-            self.event("drag", x, y)
-        elif not down and self._down:
-            self._down = False
-            return self.event("release", x, y)
-        elif self.tools.tool == "eraser" and inside and self._cursor != (x, y):
+        origin = (screen_origin[0] + x0, screen_origin[1] + y0)
+        hovered = dpg.is_item_hovered(self.drawlist)
+
+        def inside(x, y):
+            return hovered and 0 <= x < self.size and 0 <= y < self.size
+
+        out = []
+        events = self._tracker.feed(samples, origin, inside)
+        for what, x, y, _ in events:
             self._cursor = (x, y)
+            if what == "press":
+                self.tools.press(x, y)
+            elif what == "drag":
+                self.tools.drag(x, y)
+            else:
+                new = self.tools.release(x, y)
+                if new is not None:
+                    out.append(new)
+        if events and self.tools.tool == "eraser":
+            self.refresh()
+        elif events:
             self.redraw()
-        return None
+        elif samples and self.tools.tool == "eraser":
+            x, y = samples[-1].x - origin[0], samples[-1].y - origin[1]
+            if 0 <= x < self.size and 0 <= y < self.size and self._cursor != (x, y):
+                self._cursor = (x, y)
+                self.redraw()
+        return out
 
     def resize(self, size: int) -> None:
         size = int(size)

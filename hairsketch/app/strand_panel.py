@@ -18,10 +18,13 @@ import dearpygui.dearpygui as dpg
 import numpy as np
 
 from hairsketch.app.camera import OrbitCamera
+from hairsketch.app.input_queue import LEFT, MIDDLE, RIGHT, PointerTracker
 from hairsketch.app.viewer import SLOW_FRAME_MS, OrbitControl
 from hairsketch.strands.strands import Strands
 
 __all__ = ["StrandPanel"]
+
+_BUTTONS = {LEFT: 0, RIGHT: 1, MIDDLE: 2}  # input bits -> OrbitControl buttons
 
 
 class StrandPanel:
@@ -40,7 +43,7 @@ class StrandPanel:
         """Milliseconds of the last aliased frame drawn while dragging."""
         self.frames = 0
         self._dirty = True
-        self._down: int | None = None
+        self._tracker = PointerTracker(LEFT | RIGHT | MIDDLE)
         self._occlusion: dict = {}
         self._pending: threading.Thread | None = None
         self.renderer = None
@@ -113,6 +116,16 @@ class StrandPanel:
             self._occlusion.pop(next(iter(self._occlusion)))
         self._occlusion[id(strands)] = (strands, occ)  # keeps strands alive, so the id stays unique
 
+    @property
+    def shading(self) -> bool:
+        """Whether the shading thread is still running."""
+        return self._pending is not None and self._pending.is_alive()
+
+    @property
+    def needs_draw(self) -> bool:
+        """Whether :meth:`draw` has a new frame to draw (a change, or finished shading)."""
+        return self._dirty or (self._pending is not None and not self._pending.is_alive())
+
     def wait_shading(self, timeout: float = 30.0) -> None:
         """Block until the shading thread is done (tests and screenshots)."""
         if self._pending is not None:
@@ -132,25 +145,27 @@ class StrandPanel:
         self._make_texture()
 
     # -- per frame ---------------------------------------------------------------------------
-    def poll_mouse(self) -> None:
+    def poll_mouse(self, samples, screen_origin) -> None:
+        """Feed every pointer sample since the last frame (screen pixels) to the orbit control:
+        a drag turns by the whole path the mouse went, whatever the frame rate."""
         if self.renderer is None:
             return
         x0, y0 = dpg.get_item_rect_min(self.image)
-        mx, my = dpg.get_mouse_pos(local=False)
-        x, y = mx - x0, my - y0
-        buttons = (dpg.mvMouseButton_Left, dpg.mvMouseButton_Right, dpg.mvMouseButton_Middle)
-        down = next((i for i, b in enumerate(buttons) if dpg.is_mouse_button_down(b)), None)
         hovered = dpg.is_item_hovered(self.image)
-        if down is not None and self._down is None and hovered:
-            self._down = down
-            self.control.press(down, x, y)
-        elif down is not None and self._down is not None:
-            before = self.control.camera
-            self.control.drag(x, y, self.size[1])
-            self._dirty |= self.control.camera != before
-        elif down is None and self._down is not None:
-            self._down = None
-            self.control.release()
+        w, h = self.size
+        before = self.control.camera
+        for what, x, y, bit in self._tracker.feed(
+            samples, (screen_origin[0] + x0, screen_origin[1] + y0), lambda x, y: hovered
+        ):
+            if what == "press":
+                self.control.press(_BUTTONS[bit], x, y)
+            elif what == "drag":
+                self.control.drag(x, y, h)
+            else:
+                self.control.drag(x, y, h)
+                self.control.release()
+                self._dirty = True  # the full frame once the drag ends
+        self._dirty |= self.control.camera != before
 
     def scroll(self, steps: float) -> None:
         """Zoom toward the point under the mouse (when the mouse is over the view)."""

@@ -82,6 +82,11 @@ class Worker:
         )
         self._thread.start()
 
+    @property
+    def has_events(self) -> bool:
+        """Whether :meth:`poll` has something to return."""
+        return not self._events.empty()
+
     def cancel(self) -> bool:
         """Ask the running computation to stop at its next stage; False when idle."""
         if not self.busy:

@@ -1,0 +1,49 @@
+"""When the window draws a frame: only when something changed, so an idle window uses no CPU.
+
+A dearpygui frame costs tens of milliseconds on a software renderer, and a
+loop drawing them back to back takes a whole core from the build. The main
+loop asks a :class:`FramePacer` before each frame: frames are drawn while
+there is input (the pointer, a button or a key changed: the
+:class:`~hairsketch.app.input_queue.InputQueue` thread notices without a
+frame) and for ``linger`` seconds after it (hover effects, menus), while a
+panel has something new to show, at ``busy_hz`` while a build runs (the
+progress bar), and otherwise once every ``heartbeat`` seconds (a resize or
+the close button of a window manager). Between frames the loop sleeps until
+input arrives.
+"""
+
+from __future__ import annotations
+
+__all__ = ["FramePacer"]
+
+
+class FramePacer:
+    """Decides whether the loop draws a frame now (see the module doc); times in seconds."""
+
+    def __init__(self, linger: float = 0.5, busy_hz: float = 3.0, heartbeat: float = 5.0):
+        self.linger, self.busy_hz, self.heartbeat = float(linger), float(busy_hz), float(heartbeat)
+        self._until = float("-inf")
+        self._last = float("-inf")
+        self.frames = 0
+        self.skipped = 0
+
+    def due(self, now: float, activity: bool = False, dirty: bool = False, busy: bool = False) -> bool:
+        """Whether to draw at ``now``: ``activity`` input happened, ``dirty`` a panel changed,
+        ``busy`` a build or a background render runs."""
+        if activity or dirty:
+            self._until = now + self.linger
+        if now < self._until:
+            return True
+        if busy and now - self._last >= 1.0 / self.busy_hz:
+            return True
+        return now - self._last >= self.heartbeat
+
+    def drew(self, now: float) -> None:
+        """Note a frame drawn at ``now``."""
+        self._last = now
+        self.frames += 1
+
+    def wait_s(self, now: float, busy: bool = False) -> float:
+        """How long the loop may sleep before asking again (input wakes it earlier)."""
+        nxt = self._last + (1.0 / self.busy_hz if busy else self.heartbeat)
+        return min(max(nxt - now, 0.0), 0.05)
