@@ -1,3 +1,7 @@
+import os
+import shutil
+import tempfile
+
 import pytest
 
 from hairsketch.dataset.build import BuildConfig, build_dataset
@@ -15,3 +19,15 @@ def train_data(tmp_path_factory):
     out = tmp_path_factory.mktemp("train_data")
     build_dataset(out, TRAIN_DATA, workers=1, progress=False)
     return out
+
+
+def pytest_configure(config):
+    """Tests never touch the user's cache: a fresh XDG_CACHE_HOME (bust tables, app journals)."""
+    os.environ.pop("HAIRSKETCH_CACHE_DIR", None)
+    os.environ.pop("HAIRSKETCH_JOURNAL_DIR", None)
+    config._hairsketch_cache = tempfile.mkdtemp(prefix="hairsketch-test-cache-")
+    os.environ["XDG_CACHE_HOME"] = config._hairsketch_cache
+
+
+def pytest_unconfigure(config):
+    shutil.rmtree(getattr(config, "_hairsketch_cache", ""), ignore_errors=True)

@@ -24,6 +24,7 @@ from hairsketch.strands.strands import Strands
 
 __all__ = ["StrandStyle", "StrandRenderer", "bust_occlusion", "create_context", "strip_indices"]
 
+LOD_STRANDS = 1500  # strands a level-of-detail frame draws at most (about)
 _MISSING = (
     "no OpenGL 3.3 context could be created ({why}); headless rendering needs EGL and Mesa: "
     "apt-get install libegl1 libgl1-mesa-dri (and libglfw3 xvfb for the window)"
@@ -119,8 +120,9 @@ def bust_occlusion(points: np.ndarray, bust, reach: float = 0.035, floor: float 
     return (floor + (1.0 - floor) * d * d * (3 - 2 * d)).astype(np.float32)
 
 
-def strip_indices(offsets: np.ndarray) -> np.ndarray:
-    """(K,) uint32 triangle-strip indices drawing every strand of ``offsets`` ((S + 1,) int64) as a ribbon.
+def strip_indices(offsets: np.ndarray, step: int = 1) -> np.ndarray:
+    """(K,) uint32 triangle-strip indices drawing every strand of ``offsets`` ((S + 1,) int64) as a ribbon
+    (every ``step``-th strand when ``step`` > 1: the level of detail drawn while the camera moves).
 
     Strand vertex ``i`` is GL vertices ``2i`` (left) and ``2i + 1`` (right). A
     strand of n >= 2 vertices gives ``2i0, 2i0, 2i0 + 1, ..., 2(i0 + n) - 1,
@@ -129,9 +131,10 @@ def strip_indices(offsets: np.ndarray) -> np.ndarray:
     Strands of fewer than 2 vertices are skipped.
     """
     offsets = np.asarray(offsets, np.int64)
-    counts = np.diff(offsets)
+    counts = np.diff(offsets)[:: max(int(step), 1)]
+    starts = offsets[:-1][:: max(int(step), 1)]
     keep = counts >= 2
-    first, n = offsets[:-1][keep], counts[keep]
+    first, n = starts[keep], counts[keep]
     lens = 2 * n + 2
     if len(lens) == 0:
         return np.zeros(0, np.uint32)
@@ -158,6 +161,9 @@ class StrandRenderer:
         self._strand_prog = ctx.program(vertex_shader=STRAND_VS, fragment_shader=STRAND_FS)
         self._bust_prog = ctx.program(vertex_shader=BUST_VS, fragment_shader=BUST_FS)
         self._strand_vao = None
+        self._lod_vao = None
+        self.lod_step = 1
+        """Every how many strands a level-of-detail frame draws (see :meth:`render`)."""
         self._textures: list[moderngl.Texture] = []
         self._n_segments = 0
         self._bust_vao = None
@@ -205,7 +211,10 @@ class StrandRenderer:
         if self._strand_vao is not None:
             self._strand_vao.release()
             self._index.release()
-        self._textures, self._n_segments, self._strand_vao = [], 0, None
+        if self._lod_vao is not None:
+            self._lod_vao.release()
+            self._lod_index.release()
+        self._textures, self._n_segments, self._strand_vao, self._lod_vao = [], 0, None, None
         if strands is None or strands.n_points < 2:
             return
         index = strip_indices(strands.offsets)
@@ -225,6 +234,13 @@ class StrandRenderer:
         self._index = self.ctx.buffer(index.tobytes())
         self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
         self._n_segments = len(index) - 2
+        self.lod_step = max(1, -(-len(strands) // LOD_STRANDS))
+        if self.lod_step > 1:
+            lod = strip_indices(strands.offsets, self.lod_step)
+            self._lod_index = self.ctx.buffer(lod.tobytes())
+            self._lod_vao = self.ctx.vertex_array(
+                self._strand_prog, [], self._lod_index, index_element_size=4
+            )
 
     def set_bust(self, vertices: np.ndarray | None, faces: np.ndarray | None = None, normals=None) -> None:
         """Upload a triangle mesh: vertices (V, 3), faces (F, 3) int, optional normals (V, 3); None clears."""
@@ -244,11 +260,13 @@ class StrandRenderer:
         self._bust_buffers = [vbo, ibo, self._bust_vao]
 
     # -- drawing ----------------------------------------------------------------------
-    def render(self, camera: OrbitCamera, antialias: bool = True) -> None:
+    def render(self, camera: OrbitCamera, antialias: bool = True, lod: bool = False) -> None:
         """Draw the scene seen by ``camera`` into :attr:`framebuffer` (MSAA resolved).
 
         antialias=False skips MSAA for this frame (a fast frame while the user
-        drags, where MSAA is expensive, as on a software renderer).
+        drags, where MSAA is expensive, as on a software renderer); lod=True
+        draws every :attr:`lod_step`-th strand (at most about LOD_STRANDS),
+        twice as wide, for frames while the camera moves.
         """
         ctx, st = self.ctx, self.style
         target = self._msaa if antialias else self._resolved
@@ -275,7 +293,8 @@ class StrandRenderer:
             p["u_view"].write(view)
             p["u_proj"].write(proj)
             p["u_viewport"].value = (float(w), float(h))
-            p["u_min_px"].value = float(st.min_px_width)
+            lod = lod and self._lod_vao is not None
+            p["u_min_px"].value = float(st.min_px_width) * (2.0 if lod else 1.0)
             p["u_taper"].value = float(st.taper)
             p["u_jitter"].value = float(st.jitter)
             p["u_root_dark"].value = float(st.root_darkness)
@@ -285,7 +304,7 @@ class StrandRenderer:
             p["u_shift"].value = tuple(float(x) for x in st.shift)
             for unit, tex in enumerate(self._textures):
                 tex.use(unit)
-            self._strand_vao.render(moderngl.TRIANGLE_STRIP)
+            (self._lod_vao if lod else self._strand_vao).render(moderngl.TRIANGLE_STRIP)
         if target is not self._resolved:
             ctx.copy_framebuffer(self._resolved, target)
 

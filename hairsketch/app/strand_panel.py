@@ -4,6 +4,9 @@ Left drag orbits, right or middle drag pans, the wheel zooms
 (:class:`~hairsketch.app.viewer.OrbitControl`); F frames the hair, R resets.
 A frame is drawn only when the camera, the size or the hair changed; the
 panel measures each frame (render, read back, upload) for the FPS figure.
+While a drag moves the camera and full frames are slow (software GL), frames
+are drawn without MSAA and with a level of detail (every k-th strand,
+``StrandRenderer.lod_step``); the full hair is drawn when the drag ends.
 The hair's fake self-shadowing (:func:`bust_occlusion`, a CPU pass over all
 vertices) runs on a thread: the hair appears unshaded at once and shaded
 a moment later.
@@ -43,6 +46,7 @@ class StrandPanel:
         """Milliseconds of the last aliased frame drawn while dragging."""
         self.frames = 0
         self._dirty = True
+        self._smooth_pending = False
         self._tracker = PointerTracker(LEFT | RIGHT | MIDDLE)
         self._occlusion: dict = {}
         self._pending: threading.Thread | None = None
@@ -124,6 +128,8 @@ class StrandPanel:
     @property
     def needs_draw(self) -> bool:
         """Whether :meth:`draw` has a new frame to draw (a change, or finished shading)."""
+        if self._smooth_pending and not self.control.dragging:
+            return True
         return self._dirty or (self._pending is not None and not self._pending.is_alive())
 
     def wait_shading(self, timeout: float = 30.0) -> None:
@@ -188,12 +194,14 @@ class StrandPanel:
             self._pending = None
             self.renderer.set_strands(self.strands, cached[1])
             self._dirty = True
+        if self._smooth_pending and not self.control.dragging:
+            self._dirty, self._smooth_pending = True, False  # the drag ended: the full hair
         if not (self._dirty or force):
             return False
         # dragging with slow MSAA frames (software GL): aliased frames, one smooth frame on release
         fast = self.control.dragging and self.frame_ms > SLOW_FRAME_MS
         t = time.perf_counter()
-        self.renderer.render(self.control.camera, antialias=not fast)
+        self.renderer.render(self.control.camera, antialias=not fast, lod=fast)
         pixels = self.renderer.read()
         self.ctx.screen.use()
         np.multiply(pixels.reshape(-1), np.float32(1.0 / 255.0), out=self._buffer)
@@ -204,7 +212,8 @@ class StrandPanel:
         else:
             self.frame_ms = ms if self.frames == 0 else 0.8 * self.frame_ms + 0.2 * ms
         self.frames += 1
-        self._dirty = fast  # the smooth frame follows once the drag ends
+        self._dirty = False
+        self._smooth_pending = fast  # the full frame follows once the drag ends
         return True
 
     @property

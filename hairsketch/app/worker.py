@@ -12,10 +12,15 @@ Cancellation is cooperative: :meth:`Worker.cancel` sets a flag that the
 progress callback checks between stages, raising :class:`Cancelled`; a
 result that arrives after a cancel is dropped too. States are immutable,
 so the thread reads the state it was given while the UI goes on.
+
+Torch's thread pool is pinned to every core but one for the computation
+(:func:`worker_threads`): spinning torch threads on every core starve the UI
+thread and software GL, and are slowed down many times over in turn.
 """
 
 from __future__ import annotations
 
+import os
 import queue
 import threading
 import time
@@ -23,7 +28,7 @@ from dataclasses import dataclass, field
 
 from hairsketch.session.operations import KINDS, make_op
 
-__all__ = ["Cancelled", "Worker", "WorkerEvent", "format_timings"]
+__all__ = ["Cancelled", "Worker", "WorkerEvent", "format_timings", "pin_torch_threads", "worker_threads"]
 
 
 class Cancelled(Exception):
@@ -55,10 +60,42 @@ def format_timings(timings: dict) -> str:
     return ", ".join(f"{k} {v:.2f} s" for k, v in timings.items())
 
 
-class Worker:
-    """One background computation at a time (see the module doc)."""
+def worker_threads(cpus: int | None = None) -> int:
+    """Torch threads for builds: every core but one (which the UI and software GL keep), at least 1.
 
-    def __init__(self):
+    ``HAIRSKETCH_WORKER_THREADS`` overrides it.
+    """
+    env = os.environ.get("HAIRSKETCH_WORKER_THREADS", "")
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    cpus = (
+        cpus
+        if cpus is not None
+        else len(os.sched_getaffinity(0))
+        if hasattr(os, "sched_getaffinity")
+        else (os.cpu_count() or 1)
+    )
+    return max(1, int(cpus) - 1)
+
+
+def pin_torch_threads(n: int) -> None:
+    """Limit torch's intra-op threads to ``n`` (process wide; a no-op when torch is absent)."""
+    try:
+        import torch
+    except ImportError:
+        return
+    if torch.get_num_threads() != n:
+        torch.set_num_threads(n)
+
+
+class Worker:
+    """One background computation at a time (see the module doc).
+
+    threads : torch threads a computation may use (default :func:`worker_threads`)
+    """
+
+    def __init__(self, threads: int | None = None):
+        self.threads = worker_threads() if threads is None else max(1, int(threads))
         self._events: queue.Queue[WorkerEvent] = queue.Queue()
         self._thread: threading.Thread | None = None
         self._cancel = threading.Event()
@@ -128,6 +165,7 @@ class Worker:
             self._events.put(WorkerEvent("stage", kind, str(stage), timings=dict(timings), elapsed=now - t0))
 
         try:
+            pin_torch_threads(self.threads)
             outputs = KINDS[kind].compute(state, op["params"], progress)
             now = time.perf_counter()
             if current["name"] is not None:

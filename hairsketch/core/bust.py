@@ -27,6 +27,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from hairsketch.core.bust_cache import load_table, mesh_hash, save_table
 from hairsketch.core.frame import FULL, Box, View
 from hairsketch.core.mesher import mesh_sdf_grid, vertex_normals
 from hairsketch.core.zbuffer import Raster, rasterize_mesh
@@ -165,6 +166,30 @@ class Bust:
         return self._cache[key]
 
     @property
+    def mesh_key(self) -> str:
+        """The sha256 of the mesh (vertices and faces): the key of its tables on disk."""
+        return self._cached("mesh_key", lambda: mesh_hash(self.vertices, self.faces))
+
+    def stored(self, name: str, make, check=None):
+        """``make()`` kept in memory and in the disk cache (:mod:`hairsketch.core.bust_cache`).
+
+        make : () -> an array or a tuple of arrays (read-only once stored)
+        check : value -> bool, whether a table read from disk has the expected shape;
+            one that fails is recomputed and rewritten
+        """
+
+        def load_or_make():
+            value = load_table(self.mesh_key, name)
+            if value is None or (check is not None and not check(value)):
+                value = make()
+                save_table(self.mesh_key, name, value)
+            for a in value if isinstance(value, tuple) else (value,):
+                a.flags.writeable = False
+            return value
+
+        return self._cached(("stored", name), load_or_make)
+
+    @property
     def vertex_normals(self) -> np.ndarray:
         """(V, 3) float64 unit outward normals (angle-weighted)."""
         return self._cached("vn", lambda: vertex_normals(self.vertices, self.faces))
@@ -177,7 +202,12 @@ class Bust:
     @property
     def sdf_grid(self) -> np.ndarray:
         """(D, H, W) float32 signed distance at ``sdf_box`` cell centres."""
-        return self._cached("sdf", lambda: mesh_sdf_grid(self.vertices, self.faces, self.sdf_box))
+        box = self.sdf_box
+        return self.stored(
+            "sdf",
+            lambda: mesh_sdf_grid(self.vertices, self.faces, box).astype(np.float32, copy=False),
+            lambda g: g.shape == tuple(box.grid_shape) and g.dtype == np.float32,
+        )
 
     # -- distance ---------------------------------------------------------------
     def sdf(self, points: np.ndarray) -> np.ndarray:
@@ -289,10 +319,14 @@ class Bust:
             return out
 
         # roots are reused across hairstyles (read-only); keep the cache bounded
-        roots = [k for k in self._cache if isinstance(k, tuple) and k[0] == "roots"]
+        roots = [k for k in self._cache if isinstance(k, tuple) and str(k[1]).startswith("roots-")]
         if len(roots) >= 32:
             del self._cache[roots[0]]
-        return self._cached(("roots", int(n), int(seed)), make)
+
+        def check(v):
+            return len(v) == 2 and all(a.shape == (int(n), 3) and a.dtype == np.float32 for a in v)
+
+        return self.stored(f"roots-{int(n)}-{int(seed)}", make, check)
 
     # -- images -----------------------------------------------------------------
     def raster(self, view: View = View(), size: int = 128, box: Box = FULL) -> Raster:

@@ -218,6 +218,10 @@ class Collider:
 @functools.lru_cache(maxsize=4)
 def _distance_table(bust):
     """``bust.sdf`` at FULL cell centres, flat float32, and FULL's world -> grid map."""
-    sdf = bust.sdf(FULL.cell_centers()).astype(np.float32)
-    sdf.flags.writeable = False
-    return sdf.ravel(), _grid_map(FULL)
+    n = int(np.prod(FULL.grid_shape))
+    sdf = bust.stored(
+        "full-sdf",
+        lambda: bust.sdf(FULL.cell_centers()).astype(np.float32).ravel(),
+        lambda t: t.shape == (n,) and t.dtype == np.float32,
+    )  # the disk cache (core/bust_cache.py): milliseconds instead of a second in a new process
+    return sdf, _grid_map(FULL)
