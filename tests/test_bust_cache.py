@@ -50,7 +50,7 @@ def test_damaged_missing_or_stale_tables_are_rebuilt(cache, monkeypatch):
     assert np.array_equal(np.load(folder / "sdf.npy"), good)  # and rewritten
     np.save(folder / "sdf.npy", np.zeros((2, 2, 2), np.float32))  # the wrong shape
     assert np.array_equal(_ball().sdf_grid, good)
-    _ball(shift=0.01).sdf_grid  # another mesh: a folder of its own
+    assert _ball(shift=0.01).sdf_grid.shape  # another mesh: a folder of its own
     assert len(list(cache.iterdir())) == 2
     monkeypatch.setattr(bust_cache, "VERSION", bust_cache.VERSION + 1)  # the code changed: not read
     monkeypatch.setattr(bust_mod, "mesh_sdf_grid", lambda v, f, box: np.full(box.grid_shape, 7.0, np.float32))
