@@ -838,3 +838,102 @@ def test_help_shortcuts_and_tooltips_on_every_tool(app):
     assert len(items) >= 14
     missing = [dpg.get_item_label(c) for c in items if c not in app._tooltips]
     assert not missing, f"no tooltip on {missing}"
+
+
+# -- responsive: input by event, frames on change, GL backdrop ---------------------------------------
+
+
+def test_real_mouse_keeps_a_curved_stroke_and_a_drag_over_one_slow_frame(app, display):
+    import dearpygui.dearpygui as dpg
+
+    assert app.input.threaded, "no X sampling thread"
+    mouse = _FakeMouse(display)
+    for _ in range(3):
+        app.frame()
+    vx, vy = dpg.get_viewport_pos()
+    ox, oy = dpg.get_item_rect_min(app.sketch_panel.drawlist)
+    app.set_tool("stroke")
+    a = np.linspace(-np.pi / 2, np.pi / 2, 40)
+    path = np.stack([200 + 100 * np.cos(a), 250 + 100 * np.sin(a)], 1)
+
+    def draw(frames_between: bool):
+        mouse.move(vx + ox + path[0][0], vy + oy + path[0][1])
+        time.sleep(0.03)
+        app.frame()  # the press is seen over the panel
+        mouse.button(True)
+        time.sleep(0.03)
+        for x, y in path[1:]:
+            mouse.move(vx + ox + x, vy + oy + y)
+            time.sleep(0.012)  # no frame in between: a frame rate of ~2 fps
+            if frames_between:
+                app.frame()
+        mouse.button(False)
+        time.sleep(0.03)
+        for _ in range(2):
+            app.frame()
+        return app.session.state.sketch.strokes[-1] / app.sketch_panel.tools.scale
+
+    slow = draw(False)
+    fast = draw(True)
+    for s in (slow, fast):
+        r = np.hypot(s[:, 0] - 200, s[:, 1] - 250)
+        assert len(s) > 15 and np.abs(r - 100).max() < 6, "the stroke lost its curve"
+    assert np.abs(slow[len(slow) // 2] - fast[len(fast) // 2]).max() < 8
+
+    sx, sy = dpg.get_item_rect_min(app.strand_panel.image)
+    yaw0 = app.strand_panel.control.camera.yaw
+    mouse.move(vx + sx + 200, vy + sy + 200)
+    time.sleep(0.03)
+    app.frame()
+    mouse.button(True)
+    time.sleep(0.03)
+    app.frame()
+    for i in range(1, 11):
+        mouse.move(vx + sx + 200 + 10 * i, vy + sy + 200)
+        time.sleep(0.012)
+    mouse.button(False)
+    time.sleep(0.03)
+    app.frame()
+    assert app.strand_panel.control.camera.yaw == pytest.approx(yaw0 - 100 * 0.4, abs=2)
+
+
+def test_an_idle_window_draws_no_frames(app):
+    from hairsketch.app.input_queue import Sample
+
+    app.run(max_seconds=0.6)  # the start's linger
+    frames = app.run(max_seconds=1.5)
+    assert frames <= 1 and app.pacer.skipped > 10  # at most the heartbeat
+    app.input.push(Sample(0, 1, 1, 0))
+    assert app.run(max_seconds=0.3) >= 1  # input: frames again
+
+
+def test_backdrop_shows_the_built_hair_at_once_from_the_gpu(app, fake_build):
+    assert app.sketch_panel.gl is not None
+    before = _sketch_region(app, app.screenshot())
+    _built(app)
+    assert not app.sketch_panel.rendering  # no CPU render thread
+    app.frame()
+    after = _sketch_region(app, app.screenshot())
+    changed = np.abs(after - before).max(axis=2) > 30
+    assert changed[150:250, 200:300].mean() > 0.3  # the hair under the lasso
+    app.set_view(View(90.0))
+    assert not app.sketch_panel.rendering
+    side = _sketch_region(app, app.screenshot())
+    assert (np.abs(side - after).max(axis=2) > 30).sum() > 2000
+
+
+def test_worker_pins_torch_threads(monkeypatch, fake_build):
+    torch = pytest.importorskip("torch")
+    from hairsketch.app.worker import worker_threads
+
+    assert worker_threads(2) == 1 and worker_threads(1) == 1 and worker_threads(8) == 7
+    monkeypatch.setenv("HAIRSKETCH_WORKER_THREADS", "3")
+    assert worker_threads(2) == 3
+    old = torch.get_num_threads()
+    try:
+        w = Worker(threads=1)
+        w.start("build", _sketched_state().state)
+        _wait_events(w, "done")
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(old)

@@ -325,3 +325,42 @@ def test_viewer_opens_a_window_under_xvfb(tmp_path):
         pytest.skip(f"no window under Xvfb: {r.stderr.strip().splitlines()[-1]}")
     assert r.returncode == 0, r.stderr
     assert "frames 3" in r.stdout
+
+
+def test_level_of_detail_draws_every_kth_strand(gl, monkeypatch):
+    strand_gl, ctx = gl
+    offsets = np.array([0, 3, 4, 6, 9])
+    every2 = strand_gl.strip_indices(offsets, 2)  # strands 0 and 2 (strand 1 is too short anyway)
+    assert every2.tolist() == [0, 0, 1, 2, 3, 4, 5, 5, 8, 8, 9, 10, 11, 11]
+    monkeypatch.setattr(strand_gl, "LOD_STRANDS", 4)
+    strands = vertical_strands(16)
+    r = strand_gl.StrandRenderer(ctx, SIZE, samples=0, style=strand_gl.StrandStyle(min_px_width=1.0))
+    r.set_strands(strands)
+    assert r.lod_step == 4
+    r.render(OrbitCamera())
+    full = is_red(r.read())
+    r.render(OrbitCamera(), antialias=False, lod=True)
+    lod = is_red(r.read())
+    r.release()
+    cols = lambda m: np.flatnonzero(m.any(axis=0))  # noqa: E731
+    runs = lambda c: 1 + int((np.diff(c) > 1).sum())  # noqa: E731
+    assert runs(cols(full)) == 16 and runs(cols(lod)) == 4  # four strands drawn, not sixteen
+    assert 0 < lod.sum() < full.sum()
+
+
+def test_sketch_backdrop_matches_the_cpu_render_of_the_view(gl):
+    """The GL backdrop of a sketch view puts the bust where the sketch's own pixels do."""
+    from hairsketch.app.backdrop import GLBackdrop
+    from hairsketch.core.bust import Bust
+    from hairsketch.core.frame import View
+
+    _, ctx = gl
+    bust = Bust.default()
+    g = GLBackdrop(ctx, bust, 128)
+    for view in (View(), View(60.0, 20.0, 15.0)):
+        img = g.picture(view).astype(int)
+        drawn = np.abs(img - img[0, 0]).max(axis=2) > 12
+        ref = bust.raster(view, 128).face_id >= 0  # the bust z-buffered in the sketch view's pixels
+        iou = (drawn & ref).sum() / (drawn | ref).sum()
+        assert iou > 0.95, (view, iou)
+    g.release()
