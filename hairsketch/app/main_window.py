@@ -140,6 +140,9 @@ class App(DocumentActions):
         self.show_orientation = False
         self.recovery_pending = False
         self.follow_view = False
+        self.pacer = FramePacer()
+        self.worker_elapsed = 0.0
+        """Seconds the last finished build or update took on the worker."""
         self._followed: View | None = None
         self._orphans: list = []
         self._asks: list = []
@@ -430,6 +433,7 @@ class App(DocumentActions):
         elif self.session.state is not self._build_from:
             self.status("the sketch changed during the build; build again to use it")
         else:
+            self.worker_elapsed = ev.elapsed
             self.session.record(ev.op)
             n = len(self.session.state.strands)
             verb = "updated to" if ev.op["kind"] == "edit" else "built"
@@ -520,10 +524,11 @@ class App(DocumentActions):
         Without a sampling thread (no X) every iteration draws, as input is
         only read by frames.
         """
-        pacer = pacer or FramePacer()
+        pacer = pacer or self.pacer
         self.pacer = pacer
+        first = pacer.frames
         end = None if max_seconds is None else time.perf_counter() + max_seconds
-        while dpg.is_dearpygui_running() and (max_frames is None or pacer.frames < max_frames):
+        while dpg.is_dearpygui_running() and (max_frames is None or pacer.frames - first < max_frames):
             now = time.perf_counter()
             if end is not None and now >= end:
                 break
@@ -534,7 +539,7 @@ class App(DocumentActions):
             else:
                 pacer.skipped += 1
                 self.input.wait_activity(pacer.wait_s(now, busy))
-        return pacer.frames
+        return pacer.frames - first
 
     # -- widgets (built in layout.py) -------------------------------------------------------
     def _make_ui(self) -> None:

@@ -219,9 +219,13 @@ class Collider:
 def _distance_table(bust):
     """``bust.sdf`` at FULL cell centres, flat float32, and FULL's world -> grid map."""
     n = int(np.prod(FULL.grid_shape))
-    sdf = bust.stored(
-        "full-sdf",
-        lambda: bust.sdf(FULL.cell_centers()).astype(np.float32).ravel(),
-        lambda t: t.shape == (n,) and t.dtype == np.float32,
-    )  # the disk cache (core/bust_cache.py): milliseconds instead of a second in a new process
+
+    def make():
+        return bust.sdf(FULL.cell_centers()).astype(np.float32).ravel()
+
+    if hasattr(bust, "stored"):  # a Bust: the disk cache (core/bust_cache.py), ms in a new process
+        sdf = bust.stored("full-sdf", make, lambda t: t.shape == (n,) and t.dtype == np.float32)
+    else:  # a bust seen in another view (pipeline.ViewedBust): per process only
+        sdf = make()
+        sdf.flags.writeable = False
     return sdf, _grid_map(FULL)

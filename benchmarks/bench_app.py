@@ -1,0 +1,257 @@
+"""The app's responsiveness and the first build: idle CPU, orbit frame rate, build and update in the
+window against a plain process, the GL backdrop, first builds and the whole-process CLI build.
+
+    .venv/bin/python benchmarks/bench_app.py [--part all|app|first] [--roots 10000] [--idle 5]
+
+``app`` runs the window in-process under a private Xvfb (apt-get install
+xvfb), on the sample two-view sketches (samples/sessions/two_view.hairsession):
+the idle CPU share (process CPU time over wall time while nothing happens),
+the first build and the update made in the window (worker time, and wall
+time until the hair is shown), the same two calls in a plain ``Session`` in
+the same process, the GL sketch backdrop of the built hair, and the frame
+time while orbiting it (level of detail on, then off). ``first`` runs fresh
+processes: the first build with an empty bust-table cache and with a warm
+one, and ``hairsketch build`` as a whole process, both ways.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SESSION = ROOT / "samples/sessions/two_view.hairsession"
+SKETCH = ROOT / "samples/sketches/front_bob.json"
+
+
+def _table(title, rows):
+    print(f"\n{title}")
+    w = max(len(r[0]) for r in rows)
+    for name, value in rows:
+        print(f"  {name:<{w}}  {value}")
+
+
+def _ops():
+    from hairsketch.session.fileformat import load_session
+
+    return load_session(SESSION)["operations"]
+
+
+def _cpu_share(fn) -> tuple[float, float]:
+    t, c = time.perf_counter(), time.process_time()
+    fn()
+    wall = time.perf_counter() - t
+    return (time.process_time() - c) / wall, wall
+
+
+def bench_app(roots: int, idle_s: float) -> None:
+    from hairsketch.app.xvfb import start_xvfb
+
+    started = start_xvfb()
+    if started is None:
+        raise SystemExit("no Xvfb display: apt-get install xvfb")
+    proc, os.environ["DISPLAY"] = started
+    try:
+        import dearpygui.dearpygui as dpg
+
+        from hairsketch.app import strand_panel
+        from hairsketch.app.main_window import App, AppConfig
+        from hairsketch.session.session import Session
+
+        tmp = Path(tempfile.mkdtemp())
+        dpg.create_context()
+        app = App(AppConfig(journal_dir=tmp / "j", config_dir=tmp / "c", roots=roots))
+        app.run(max_seconds=1.0)
+        share, wall = _cpu_share(lambda: app.run(max_seconds=idle_s))
+        rows = [("idle CPU share (one core = 100%)", f"{100 * share:.1f}% over {wall:.1f} s")]
+        rows.append(("idle frames drawn", f"{app.pacer.frames} (skipped {app.pacer.skipped} loop turns)"))
+
+        ops = _ops()
+        sketch_front, view_side, sketch_side = ops[0], ops[2], ops[3]
+
+        def in_app(kind_ops):
+            for op in kind_ops:
+                app.session.record(op)
+            app._refresh()
+            t = time.perf_counter()
+            app.build()
+            elapsed = None
+            while app.worker.busy or app.worker.has_events:
+                before = len(app.messages)
+                app.run(max_seconds=0.05)
+                for kind, text in app.messages[before:]:
+                    if kind == "error":
+                        raise SystemExit(f"the build failed in the app: {text}")
+            shown = time.perf_counter() - t
+            last = app.session.operations[app.session.cursor - 1]
+            elapsed = (
+                float(sum(last["outputs"]["timings"].values())) if "timings" in last["outputs"] else None
+            )
+            return shown, elapsed
+
+        first_shown, _ = in_app([sketch_front])
+        first_worker = app.worker_elapsed
+        upd_shown, _ = in_app([view_side, sketch_side])
+        upd_worker = app.worker_elapsed
+        strands = app.session.state.strands
+
+        params = {"roots": roots, "seed": 0}
+        plain_build, plain_edit = [], []
+        for _ in range(2):
+            s = Session()
+            s.record(sketch_front)
+            t = time.perf_counter()
+            s.do("build", params)
+            plain_build.append(time.perf_counter() - t)
+            s.record(view_side)
+            s.record(sketch_side)
+            t = time.perf_counter()
+            s.do("edit", params)
+            plain_edit.append(time.perf_counter() - t)
+        app.new()
+        warm_shown, _ = in_app([sketch_front])
+        warm_worker = app.worker_elapsed
+        upd2_shown, _ = in_app([view_side, sketch_side])
+        upd2_worker = app.worker_elapsed
+        pb, pe = min(plain_build), min(plain_edit)
+        rows += [
+            (
+                f"first build in the app ({roots} roots)",
+                f"{first_worker:.2f} s worker, {first_shown:.2f} s shown",
+            ),
+            ("first update in the app", f"{upd_worker:.2f} s worker, {upd_shown:.2f} s shown"),
+            ("build, plain process (warm, best of 2)", f"{pb:.2f} s"),
+            ("update, plain process (warm, best of 2)", f"{pe:.2f} s"),
+            ("build in the app again (warm)", f"{warm_worker:.2f} s worker, {warm_shown:.2f} s shown"),
+            ("update in the app again (warm)", f"{upd2_worker:.2f} s worker, {upd2_shown:.2f} s shown"),
+            ("app / plain, build (shown)", f"{warm_shown / pb:.2f}x"),
+            ("app / plain, update (shown)", f"{upd2_shown / pe:.2f}x"),
+        ]
+
+        gl = app.sketch_panel.gl
+        times = []
+        for yaw in (0.0, 30.0, 60.0, 90.0):
+            from hairsketch.core.frame import View
+
+            t = time.perf_counter()
+            gl.picture(View(yaw), strands)
+            times.append(time.perf_counter() - t)
+        rows.append(
+            (f"sketch backdrop, GL ({len(strands)} strands)", f"{statistics.median(times):.3f} s median")
+        )
+
+        panel = app.strand_panel
+        w, h = panel.size
+
+        def orbit(n=12):
+            panel.control.press(0, w / 2, h / 2)
+            panel.frame_ms = max(panel.frame_ms, strand_panel.SLOW_FRAME_MS + 1)  # as after a slow frame
+            ts = []
+            for i in range(n):
+                panel.control.drag(w / 2 + 10 * (i + 1), h / 2, h)
+                panel._dirty = True
+                t = time.perf_counter()
+                app.frame()
+                ts.append(time.perf_counter() - t)
+            panel.control.release()
+            app.run(max_seconds=0.5)
+            return statistics.median(ts[2:])
+
+        lod = orbit()
+        step = panel.renderer.lod_step
+        old = strand_panel.SLOW_FRAME_MS
+        strand_panel.SLOW_FRAME_MS = float("inf")  # never LOD: every frame the full hair
+        full = orbit()
+        strand_panel.SLOW_FRAME_MS = old
+        rows += [
+            (
+                f"orbit frame, LOD every {step}th strand",
+                f"{1000 * lod:.0f} ms = {1 / lod:.1f} fps (whole window)",
+            ),
+            ("orbit frame, full hair (MSAA)", f"{1000 * full:.0f} ms = {1 / full:.1f} fps (whole window)"),
+            ("strand view size", f"{w} x {h}, {panel.renderer.samples}x MSAA when still"),
+        ]
+        _table(f"the app under Xvfb ({os.cpu_count()} cores)", rows)
+        app.shutdown()
+        dpg.destroy_context()
+    finally:
+        proc.terminate()
+
+
+FIRST = """
+import time
+t0 = time.perf_counter()
+from hairsketch.core.sketch import Sketch
+from hairsketch.session.session import Session
+s = Session()
+s.do("sketch", {{"sketch": Sketch.load({sketch!r}).to_dict()}})
+t1 = time.perf_counter()
+s.do("build", {{"roots": {roots}, "seed": 0}})
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t1)
+"""
+
+
+def _run(cmd, cache: Path) -> tuple[float, str]:
+    env = dict(os.environ, XDG_CACHE_HOME=str(cache), PYTHONPATH=str(ROOT))
+    env.pop("HAIRSKETCH_CACHE_DIR", None)
+    t = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+    if r.returncode:
+        raise SystemExit(f"{' '.join(map(str, cmd))} failed: {r.stderr[-2000:]}")
+    return time.perf_counter() - t, r.stdout
+
+
+def bench_first(roots: int) -> None:
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in ("empty cache", "warm cache"):
+            wall, out = _run([sys.executable, "-c", FIRST.format(sketch=str(SKETCH), roots=roots)], Path(tmp))
+            imp, build = (float(v) for v in out.split())
+            rows.append(
+                (
+                    f"first build in a process, {name}",
+                    f"{build:.2f} s (imports {imp:.2f} s, process {wall:.2f} s)",
+                )
+            )
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in ("empty cache", "warm cache"):
+            out = Path(tmp) / "hair.obj"
+            cmd = [
+                sys.executable,
+                "-m",
+                "hairsketch",
+                "build",
+                str(SKETCH),
+                "-o",
+                str(out),
+                "--roots",
+                str(roots),
+            ]
+            wall, _ = _run(cmd, Path(tmp))
+            rows.append((f"hairsketch build, whole process, {name}", f"{wall:.2f} s"))
+    wall, _ = _run([sys.executable, "-c", "import hairsketch.pipeline"], Path(tempfile.gettempdir()))
+    rows.append(("python -c 'import hairsketch.pipeline'", f"{wall:.2f} s"))
+    _table(f"first builds ({roots} roots, {SKETCH.name}, {os.cpu_count()} cores)", rows)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--part", choices=("all", "app", "first"), default="all")
+    parser.add_argument("--roots", type=int, default=10000)
+    parser.add_argument("--idle", type=float, default=5.0, help="seconds of idle measured")
+    args = parser.parse_args()
+    if args.part in ("all", "first"):
+        bench_first(args.roots)
+    if args.part in ("all", "app"):
+        bench_app(args.roots, args.idle)
+
+
+if __name__ == "__main__":
+    main()
