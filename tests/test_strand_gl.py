@@ -364,3 +364,12 @@ def test_sketch_backdrop_matches_the_cpu_render_of_the_view(gl):
         iou = (drawn & ref).sum() / (drawn | ref).sum()
         assert iou > 0.95, (view, iou)
     g.release()
+
+
+def test_viewer_frames_the_hair_with_f():
+    from hairsketch.app.viewer import viewer_control
+
+    strands = vertical_strands(5)
+    c = viewer_control(strands)
+    cam = c.key("f")  # was: float() argument must be ... 'method'
+    assert np.allclose(cam.target, strands.bounds().mean(0), atol=1e-6) and cam.distance < 1.0

@@ -21,7 +21,7 @@ from pathlib import Path
 from hairsketch.app.camera import OrbitCamera
 from hairsketch.strands.strands import Strands
 
-__all__ = ["OrbitControl", "load_for_view", "run_viewer"]
+__all__ = ["OrbitControl", "load_for_view", "run_viewer", "viewer_control"]
 
 ORBIT_DEG_PER_PX = 0.4
 ZOOM_PER_WHEEL_STEP = 1.15
@@ -105,6 +105,12 @@ class OrbitControl:
         return self.camera
 
 
+def viewer_control(strands: Strands) -> OrbitControl:
+    """The viewer's orbit control at the home camera; F frames ``strands``' bounding box."""
+    home = OrbitCamera()
+    return OrbitControl(home, home, strands.bounds() if len(strands) else None)
+
+
 def run_viewer(path, size=(1280, 800), samples: int = 4, max_frames: int | None = None) -> int:
     """Open a window on the strands of ``path`` and run until closed (or ``max_frames`` drawn).
 
@@ -141,8 +147,7 @@ def run_viewer(path, size=(1280, 800), samples: int = 4, max_frames: int | None 
         bust = Bust.default()
         renderer.set_bust(bust.vertices, bust.faces, bust.vertex_normals)
         renderer.set_strands(strands, bust_occlusion(strands.points, bust))
-        home = OrbitCamera()
-        control = OrbitControl(home, home, strands.bounds() if len(strands) else None)
+        control = viewer_control(strands)
         _connect(window, control, glfw)
         frames, drawn, smooth_ms = 0, None, 0.0
         while not glfw.window_should_close(window) and (max_frames is None or frames < max_frames):
