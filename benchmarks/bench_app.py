@@ -66,10 +66,19 @@ def bench_app(roots: int, idle_s: float) -> None:
 
         tmp = Path(tempfile.mkdtemp())
         dpg.create_context()
+        t = time.perf_counter()
         app = App(AppConfig(journal_dir=tmp / "j", config_dir=tmp / "c", roots=roots))
+        opened = time.perf_counter() - t
+        while app.worker.prefetching:
+            app.run(max_seconds=0.1)
+        prefetched = time.perf_counter() - t
         app.run(max_seconds=1.0)
         share, wall = _cpu_share(lambda: app.run(max_seconds=idle_s))
-        rows = [("idle CPU share (one core = 100%)", f"{100 * share:.1f}% over {wall:.1f} s")]
+        rows = [
+            ("window open", f"{opened:.2f} s"),
+            ("networks and tables loaded in the background", f"{prefetched:.2f} s after start"),
+            ("idle CPU share (one core = 100%)", f"{100 * share:.1f}% over {wall:.1f} s"),
+        ]
         rows.append(("idle frames drawn", f"{app.pacer.frames} (skipped {app.pacer.skipped} loop turns)"))
 
         ops = _ops()

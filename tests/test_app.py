@@ -163,7 +163,9 @@ def _window(display, tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp("app")
     dpg.create_context()
-    config = AppConfig(journal_dir=tmp / "journals", config_dir=tmp / "config", vsync=False, samples=0)
+    config = AppConfig(
+        journal_dir=tmp / "journals", config_dir=tmp / "config", vsync=False, samples=0, prefetch=False
+    )
     app = App(config)
     yield app
     app.shutdown()

@@ -65,13 +65,15 @@ class GLBackdrop:
         self.renderer = StrandRenderer(ctx, (self.size, self.size), samples=0, style=_style())
         self.renderer.set_bust(bust.vertices, bust.faces, bust.vertex_normals)
         self._strands = None
+        self.lod = True
+        """Draw every ``lod_step``-th strand, wider (a guide under the sketch: fast on software GL)."""
 
     def picture(self, view: View, strands=None, occlusion=None) -> np.ndarray:
         """(size, size, 3) uint8 sRGB: bust and ``strands`` seen in ``view`` (call on the UI thread)."""
         if strands is not self._strands:
             self.renderer.set_strands(strands, occlusion)
             self._strands = strands
-        self.renderer.render(SketchCamera(view), antialias=False)
+        self.renderer.render(SketchCamera(view), antialias=False, lod=self.lod)
         img = self.renderer.read()
         if self.ctx.screen is not None:  # a window's context: dearpygui draws to it next
             self.ctx.screen.use()

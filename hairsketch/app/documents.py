@@ -50,6 +50,8 @@ class DocumentActions:
             try:
                 session = make(*args, journal=fresh, overwrite=True)
                 os.replace(fresh, self.slot.journal)  # the open journal follows its file
+                j = session._journal
+                j.path, j.name = self.slot.journal, os.fsdecode(self.slot.journal)
             except (OSError, ValueError) as e:
                 if session is not None:
                     session.close()

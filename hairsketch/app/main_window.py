@@ -95,10 +95,13 @@ class AppConfig:
     """O2VNet weights: a shipped name or a path."""
     v2v: str = "v2v"
     """V2VNet weights (recorded in each edit operation)."""
-    samples: int = 4
-    """MSAA samples of the strand view."""
+    samples: int | None = None
+    """MSAA samples of the strand view; None: 4, or none on a software renderer (llvmpipe:
+    a 4x MSAA frame of 10k strands costs seconds there)."""
     vsync: bool = True
     """Cap the frame rate at the display's (off in tests)."""
+    prefetch: bool = True
+    """At start, load the networks and the bust's tables on a thread (the first build starts at once)."""
     threaded_input: bool = True
     """Sample the pointer between frames on a thread of its own (X11; else once per frame)."""
 
@@ -156,6 +159,9 @@ class App(DocumentActions):
         self._make_ui()
         self._start_gl()
         self.input.start()
+        if config.prefetch:
+            nets = tuple(dict.fromkeys((config.s2o, config.o2v, config.v2v)))
+            self.worker.prefetch(nets, config.roots)
         try:
             self.slot: JournalSlot | None = JournalSlot(config.journal_dir)
         except OSError as e:

@@ -20,7 +20,7 @@ __all__ = ["FramePacer"]
 class FramePacer:
     """Decides whether the loop draws a frame now (see the module doc); times in seconds."""
 
-    def __init__(self, linger: float = 0.5, busy_hz: float = 3.0, heartbeat: float = 5.0):
+    def __init__(self, linger: float = 0.5, busy_hz: float = 1.0, heartbeat: float = 5.0):
         self.linger, self.busy_hz, self.heartbeat = float(linger), float(busy_hz), float(heartbeat)
         self._until = float("-inf")
         self._last = float("-inf")

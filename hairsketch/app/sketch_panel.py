@@ -39,6 +39,25 @@ OVERLAY_GRID = 512
 QUICK_SIZE = 256  # the bust drawn at once while the full backdrop renders
 
 
+_MASKS: dict = {}
+
+
+def _mask_layers(sketch: Sketch) -> tuple[np.ndarray, np.ndarray]:
+    """(OVERLAY_GRID, OVERLAY_GRID) bool mask and its outline, kept for the last few masks
+    (the mask is filled once per change, not once per backdrop)."""
+    key = (tuple(sketch.image_size), tuple(np.asarray(p, np.float64).tobytes() for p in sketch.mask))
+    hit = _MASKS.get(key)
+    if hit is not None:
+        return hit
+    g = OVERLAY_GRID / sketch.image_size[0]
+    m = fill_polygons([p * g for p in sketch.mask], (OVERLAY_GRID, OVERLAY_GRID))
+    edge = m & ~(np.roll(m, 1, 0) & np.roll(m, -1, 0) & np.roll(m, 1, 1) & np.roll(m, -1, 1))
+    if len(_MASKS) > 8:
+        _MASKS.pop(next(iter(_MASKS)))
+    _MASKS[key] = (m, edge)
+    return m, edge
+
+
 def compose_backdrop(
     bust_rgb: np.ndarray, sketch: Sketch | None, orientation: np.ndarray | None = None
 ) -> np.ndarray:
@@ -56,9 +75,7 @@ def compose_backdrop(
         on = np.any(o > 0, axis=2, keepdims=True)
         rgb = np.where(on, 0.15 * rgb + 0.85 * o, rgb)
     if sketch is not None and sketch.mask:
-        g = OVERLAY_GRID / sketch.image_size[0]
-        m = fill_polygons([p * g for p in sketch.mask], (OVERLAY_GRID, OVERLAY_GRID))
-        edge = m & ~(np.roll(m, 1, 0) & np.roll(m, -1, 0) & np.roll(m, 1, 1) & np.roll(m, -1, 1))
+        m, edge = _mask_layers(sketch)
         k = s // OVERLAY_GRID
         m, edge = (a.repeat(k, 0).repeat(k, 1)[..., None] for a in (m, edge))
         tint = 0.32 if orientation is None else 0.12

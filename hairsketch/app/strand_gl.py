@@ -22,7 +22,14 @@ from hairsketch.app.camera import OrbitCamera, gl_bytes
 from hairsketch.app.shaders import BUST_FS, BUST_VS, STRAND_FS, STRAND_VS, TEX_WIDTH
 from hairsketch.strands.strands import Strands
 
-__all__ = ["StrandStyle", "StrandRenderer", "bust_occlusion", "create_context", "strip_indices"]
+__all__ = [
+    "StrandStyle",
+    "StrandRenderer",
+    "bust_occlusion",
+    "create_context",
+    "software_gl",
+    "strip_indices",
+]
 
 LOD_STRANDS = 1500  # strands a level-of-detail frame draws at most (about)
 _MISSING = (
@@ -45,6 +52,12 @@ def create_context() -> moderngl.Context:
             continue
         return ctx
     raise RuntimeError(_MISSING.format(why="; ".join(errors)))
+
+
+def software_gl(ctx: moderngl.Context) -> bool:
+    """Whether ``ctx`` renders on the CPU (Mesa llvmpipe / softpipe, SwiftShader)."""
+    name = str(ctx.info.get("GL_RENDERER", "")).lower()
+    return any(k in name for k in ("llvmpipe", "softpipe", "swiftshader", "software"))
 
 
 @dataclass(frozen=True)

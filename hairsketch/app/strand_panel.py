@@ -31,9 +31,10 @@ _BUTTONS = {LEFT: 0, RIGHT: 1, MIDDLE: 2}  # input bits -> OrbitControl buttons
 
 
 class StrandPanel:
-    """``size`` = (width, height) screen pixels; ``samples`` MSAA samples."""
+    """``size`` = (width, height) screen pixels; ``samples`` MSAA samples (None: 4, or 0 on a
+    software renderer, see :func:`~hairsketch.app.strand_gl.software_gl`)."""
 
-    def __init__(self, parent, bust, size=(720, 640), samples: int = 4):
+    def __init__(self, parent, bust, size=(720, 640), samples: int | None = 4):
         self.bust = bust
         self.size = (int(size[0]), int(size[1]))
         home = OrbitCamera()
@@ -67,10 +68,13 @@ class StrandPanel:
         try:
             import moderngl
 
-            from hairsketch.app.strand_gl import StrandRenderer
+            from hairsketch.app.strand_gl import StrandRenderer, software_gl
 
             self.ctx = moderngl.create_context(require=330)
-            self.renderer = StrandRenderer(self.ctx, self.size, samples=self._samples)
+            samples = self._samples
+            if samples is None:
+                samples = 0 if software_gl(self.ctx) else 4
+            self.renderer = StrandRenderer(self.ctx, self.size, samples=samples)
             self.renderer.set_bust(self.bust.vertices, self.bust.faces, self.bust.vertex_normals)
             self.ctx.screen.use()
             strands, self.strands = self.strands, None

@@ -28,7 +28,15 @@ from dataclasses import dataclass, field
 
 from hairsketch.session.operations import KINDS, make_op
 
-__all__ = ["Cancelled", "Worker", "WorkerEvent", "format_timings", "pin_torch_threads", "worker_threads"]
+__all__ = [
+    "Cancelled",
+    "Worker",
+    "WorkerEvent",
+    "format_timings",
+    "pin_torch_threads",
+    "prefetch",
+    "worker_threads",
+]
 
 
 class Cancelled(Exception):
@@ -88,6 +96,24 @@ def pin_torch_threads(n: int) -> None:
         torch.set_num_threads(n)
 
 
+def prefetch(networks=("s2o", "o2v", "v2v"), roots: int = 10000, threads: int = 1) -> None:
+    """Import torch, load the shipped ``networks`` and prepare the bust's tables and ``roots``
+    roots, so that the first build starts at once; any failure is left for the build to report."""
+    try:
+        pin_torch_threads(threads)
+        from hairsketch.core.bust import Bust
+        from hairsketch.models.inference import load_generator
+        from hairsketch.strands.growth_volume import prepare_tables
+
+        bust = Bust.default()
+        prepare_tables(bust)
+        bust.scalp_roots(int(roots), 0)
+        for name in networks:
+            load_generator(name)
+    except Exception:  # the build itself reports what is missing
+        pass
+
+
 class Worker:
     """One background computation at a time (see the module doc).
 
@@ -98,6 +124,7 @@ class Worker:
         self.threads = worker_threads() if threads is None else max(1, int(threads))
         self._events: queue.Queue[WorkerEvent] = queue.Queue()
         self._thread: threading.Thread | None = None
+        self._prefetch: threading.Thread | None = None
         self._cancel = threading.Event()
         self.kind: str | None = None
         self.stage = ""
@@ -118,6 +145,22 @@ class Worker:
             target=self._run, args=(op, state, self._cancel), name=f"hairsketch-{kind}", daemon=True
         )
         self._thread.start()
+
+    def prefetch(self, networks=("s2o", "o2v", "v2v"), roots: int = 10000) -> None:
+        """Load the networks and the bust's tables on a thread now (see :func:`prefetch`);
+        a build started meanwhile waits for it rather than doing the same work twice."""
+        if self._prefetch is None:
+            self._prefetch = threading.Thread(
+                target=prefetch,
+                args=(tuple(networks), roots, self.threads),
+                name="hairsketch-prefetch",
+                daemon=True,
+            )
+            self._prefetch.start()
+
+    @property
+    def prefetching(self) -> bool:
+        return self._prefetch is not None and self._prefetch.is_alive()
 
     @property
     def has_events(self) -> bool:
@@ -164,6 +207,8 @@ class Worker:
             current["name"], current["t"] = str(stage), now
             self._events.put(WorkerEvent("stage", kind, str(stage), timings=dict(timings), elapsed=now - t0))
 
+        if self._prefetch is not None:
+            self._prefetch.join()
         try:
             pin_torch_threads(self.threads)
             outputs = KINDS[kind].compute(state, op["params"], progress)

@@ -215,6 +215,11 @@ class Collider:
         return q
 
 
+def prepare_tables(bust) -> None:
+    """Compute (or read from the disk cache) the tables growth needs for ``bust``, now."""
+    _padded_distance(bust, FULL)  # the distance table, and the bust's own grid under it
+
+
 @functools.lru_cache(maxsize=4)
 def _distance_table(bust):
     """``bust.sdf`` at FULL cell centres, flat float32, and FULL's world -> grid map."""
