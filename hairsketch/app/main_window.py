@@ -8,7 +8,11 @@ message box and the status bar, never raised.
 
 :class:`App` has one method per user action (``build``, ``undo``,
 ``open_path``, ``sketch_event`` ...), which the widgets call and tests call
-directly; :meth:`App.frame` runs one UI frame.
+directly; :meth:`App.frame` runs one UI frame and :meth:`App.run` the loop,
+which draws a frame only when something changed (:mod:`~hairsketch.app.redraw`)
+and reads the mouse by event between frames (:mod:`~hairsketch.app.input_queue`).
+Each instance autosaves to a journal of its own (:mod:`hairsketch.session.instance`);
+message boxes wait their turn, so none hides another.
 """
 
 from __future__ import annotations
