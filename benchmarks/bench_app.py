@@ -51,23 +51,12 @@ def _cpu_share(fn) -> tuple[float, float]:
 
 
 def bench_app(roots: int, idle_s: float) -> None:
-    from hairsketch.app.xvfb import start_xvfb
+    from hairsketch.app import strand_panel
+    from hairsketch.app.xvfb import headless_app
+    from hairsketch.session.session import Session
 
-    started = start_xvfb()
-    if started is None:
-        raise SystemExit("no Xvfb display: apt-get install xvfb")
-    proc, os.environ["DISPLAY"] = started
-    try:
-        import dearpygui.dearpygui as dpg
-
-        from hairsketch.app import strand_panel
-        from hairsketch.app.main_window import App, AppConfig
-        from hairsketch.session.session import Session
-
-        tmp = Path(tempfile.mkdtemp())
-        dpg.create_context()
-        t = time.perf_counter()
-        app = App(AppConfig(journal_dir=tmp / "j", config_dir=tmp / "c", roots=roots))
+    t = time.perf_counter()
+    with headless_app(roots=roots) as app:
         opened = time.perf_counter() - t
         while app.worker.prefetching:
             app.run(max_seconds=0.1)
@@ -75,7 +64,7 @@ def bench_app(roots: int, idle_s: float) -> None:
         app.run(max_seconds=1.0)
         share, wall = _cpu_share(lambda: app.run(max_seconds=idle_s))
         rows = [
-            ("window open", f"{opened:.2f} s"),
+            ("window open (Xvfb start included)", f"{opened:.2f} s"),
             ("networks and tables loaded in the background", f"{prefetched:.2f} s after start"),
             ("idle CPU share (one core = 100%)", f"{100 * share:.1f}% over {wall:.1f} s"),
         ]
@@ -186,11 +175,7 @@ def bench_app(roots: int, idle_s: float) -> None:
             ("orbit frame, full hair (MSAA)", f"{1000 * full:.0f} ms = {1 / full:.1f} fps (whole window)"),
             ("strand view size", f"{w} x {h}, {panel.renderer.samples}x MSAA when still"),
         ]
-        _table(f"the app under Xvfb ({os.cpu_count()} cores)", rows)
-        app.shutdown()
-        dpg.destroy_context()
-    finally:
-        proc.terminate()
+    _table(f"the app under Xvfb ({os.cpu_count()} cores)", rows)
 
 
 FIRST = """

@@ -14,10 +14,7 @@ dearpygui's frame buffer.
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 import time
-from pathlib import Path
 
 from hairsketch.core.images import save_png
 
@@ -52,22 +49,11 @@ def main() -> None:
     parser.add_argument("--roots", type=int, default=10000)
     parser.add_argument("-o", "--out", default="docs/images/app.png")
     args = parser.parse_args()
-    from hairsketch.app.xvfb import start_xvfb
+    from hairsketch.app.camera import OrbitCamera
+    from hairsketch.app.xvfb import headless_app
+    from hairsketch.core.sketch import Sketch
 
-    started = start_xvfb()
-    if started is None:
-        raise SystemExit("no Xvfb display: apt-get install xvfb")
-    proc, os.environ["DISPLAY"] = started
-    try:
-        import dearpygui.dearpygui as dpg
-
-        from hairsketch.app.camera import OrbitCamera
-        from hairsketch.app.main_window import App, AppConfig
-        from hairsketch.core.sketch import Sketch
-
-        tmp = Path(tempfile.mkdtemp())
-        dpg.create_context()
-        app = App(AppConfig(journal_dir=tmp / "j", config_dir=tmp / "config", vsync=False, roots=args.roots))
+    with headless_app(vsync=False, roots=args.roots) as app:
         front, side = Sketch.load(args.front), Sketch.load(args.side)
         app.set_view(front.view)
         _draw(app, front)
@@ -82,10 +68,6 @@ def main() -> None:
         app.run(max_seconds=1.0)
         time.sleep(0.2)
         save_png(args.out, app.screenshot())
-        app.shutdown()
-        dpg.destroy_context()
-    finally:
-        proc.terminate()
     print(f"wrote {args.out}")
 
 

@@ -899,10 +899,18 @@ def test_real_mouse_keeps_a_curved_stroke_and_a_drag_over_one_slow_frame(app, di
     assert app.strand_panel.control.camera.yaw == pytest.approx(yaw0 - 100 * 0.4, abs=2)
 
 
-def test_an_idle_window_draws_no_frames(app):
+def test_an_idle_window_draws_no_frames(app, fake_build):
     from hairsketch.app.input_queue import Sample
 
-    app.run(max_seconds=0.6)  # the start's linger
+    _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
+    app.build()
+    app.worker.wait(30)
+    app.frame()  # the hair is shown; its shading starts on a thread
+    app.new()  # a new session before the shading ends: nothing is left to draw
+    app.strand_panel.wait_shading()
+    app.run(max_seconds=0.6)  # the linger after the last change
     frames = app.run(max_seconds=1.5)
     assert frames <= 1 and app.pacer.skipped > 10  # at most the heartbeat
     app.input.push(Sample(0, 1, 1, 0))

@@ -257,19 +257,25 @@ class SketchPanel:
     # -- input ---------------------------------------------------------------------------------
     def event(self, what: str, x: float, y: float) -> Sketch | None:
         """Feed one ``press`` / ``drag`` / ``release`` in panel pixels; returns a sketch to record."""
-        self._cursor = (x, y)
-        if what == "press":
-            self.tools.press(x, y)
-        elif what == "drag":
-            self.tools.drag(x, y)
-        else:
-            new = self.tools.release(x, y)
+        new = self._feed(what, x, y)
+        if what == "release":
             self.refresh()
             return new
         if self.tools.tool == "eraser":
             self.refresh()
         else:
             self.redraw()
+        return None
+
+    def _feed(self, what: str, x: float, y: float) -> Sketch | None:
+        """One event to the tools (no redraw); a release returns the sketch to record."""
+        self._cursor = (x, y)
+        if what == "press":
+            self.tools.press(x, y)
+        elif what == "drag":
+            self.tools.drag(x, y)
+        else:
+            return self.tools.release(x, y)
         return None
 
     def poll_mouse(self, samples, screen_origin) -> list[Sketch]:
@@ -289,15 +295,9 @@ class SketchPanel:
         out = []
         events = self._tracker.feed(samples, origin, inside)
         for what, x, y, _ in events:
-            self._cursor = (x, y)
-            if what == "press":
-                self.tools.press(x, y)
-            elif what == "drag":
-                self.tools.drag(x, y)
-            else:
-                new = self.tools.release(x, y)
-                if new is not None:
-                    out.append(new)
+            new = self._feed(what, x, y)
+            if new is not None:
+                out.append(new)
         if events and self.tools.tool == "eraser":
             self.refresh()
         elif events:

@@ -193,11 +193,12 @@ class StrandPanel:
         """Render and upload a frame when something changed; True when one was drawn."""
         if not self._start_gl():
             return False
-        cached = self._occlusion.get(id(self.strands)) if self.strands is not None else None
-        if cached is not None and self._pending is not None and not self._pending.is_alive():
-            self._pending = None
-            self.renderer.set_strands(self.strands, cached[1])
-            self._dirty = True
+        if self._pending is not None and not self._pending.is_alive():
+            self._pending = None  # shading done (for these strands, or for ones shown before)
+            cached = self._occlusion.get(id(self.strands)) if self.strands is not None else None
+            if cached is not None:
+                self.renderer.set_strands(self.strands, cached[1])
+                self._dirty = True
         if self._smooth_pending and not self.control.dragging:
             self._dirty, self._smooth_pending = True, False  # the drag ended: the full hair
         if not (self._dirty or force):
