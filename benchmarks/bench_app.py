@@ -74,6 +74,8 @@ def bench_app(roots: int, idle_s: float) -> None:
         sketch_front, view_side, sketch_side = ops[0], ops[2], ops[3]
 
         def in_app(kind_ops):
+            app.strand_panel.wait_shading()  # as after a user's sketching: the last hair is shaded
+            app.run(max_seconds=0.5)
             for op in kind_ops:
                 app.session.record(op)
             app._refresh()
@@ -172,7 +174,10 @@ def bench_app(roots: int, idle_s: float) -> None:
                 f"orbit frame, LOD every {step}th strand",
                 f"{1000 * lod:.0f} ms = {1 / lod:.1f} fps (whole window)",
             ),
-            ("orbit frame, full hair (MSAA)", f"{1000 * full:.0f} ms = {1 / full:.1f} fps (whole window)"),
+            (
+                f"orbit frame, full hair ({panel.renderer.samples}x MSAA)",
+                f"{1000 * full:.0f} ms = {1 / full:.1f} fps (whole window)",
+            ),
             ("strand view size", f"{w} x {h}, {panel.renderer.samples}x MSAA when still"),
         ]
     _table(f"the app under Xvfb ({os.cpu_count()} cores)", rows)
