@@ -124,5 +124,7 @@ def test_frame_pacer_draws_only_when_something_happens():
     p.drew(1.4)
     assert not p.due(1.6)
     assert not p.due(1.5, busy=True) and p.due(1.7, busy=True)  # a build: the progress bar at 4 Hz
-    assert p.due(2.0, dirty=True)
+    assert p.due(2.0, dirty=True)  # something to show: one frame, no linger
+    p.drew(2.0)
+    assert not p.due(2.1)
     assert p.due(9.0)  # the heartbeat

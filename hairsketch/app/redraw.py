@@ -5,8 +5,9 @@ loop drawing them back to back takes a whole core from the build. The main
 loop asks a :class:`FramePacer` before each frame: frames are drawn while
 there is input (the pointer, a button or a key changed: the
 :class:`~hairsketch.app.input_queue.InputQueue` thread notices without a
-frame) and for ``linger`` seconds after it (hover effects, menus), while a
-panel has something new to show, at ``busy_hz`` while a build runs (the
+frame) and for ``linger`` seconds after it (hover effects, menus), once when a
+panel or the worker has something new to show (a build's stage events do not
+keep the window drawing), at ``busy_hz`` while a build runs (the
 progress bar), and otherwise once every ``heartbeat`` seconds (a resize or
 the close button of a window manager). Between frames the loop sleeps until
 input arrives.
@@ -30,9 +31,9 @@ class FramePacer:
     def due(self, now: float, activity: bool = False, dirty: bool = False, busy: bool = False) -> bool:
         """Whether to draw at ``now``: ``activity`` input happened, ``dirty`` a panel changed,
         ``busy`` a build or a background render runs."""
-        if activity or dirty:
+        if activity:
             self._until = now + self.linger
-        if now < self._until:
+        if dirty or now < self._until:  # a change is one frame; input lingers
             return True
         if busy and now - self._last >= 1.0 / self.busy_hz:
             return True
