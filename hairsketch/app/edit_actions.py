@@ -77,8 +77,14 @@ class EditActions:
 
     # -- events and operations --------------------------------------------------------------
     def _take(self, result) -> None:
-        """Record what a sketch-panel gesture returned: a new sketch or an edit operation."""
-        if isinstance(result, Sketch):
+        """Record what a sketch-panel gesture returned: a new sketch or an edit operation, or a
+        list of them in order (every pointer sample of a frame)."""
+        if isinstance(result, list):
+            for r in result:
+                self._take(r)
+            if not result:
+                self._show_preview()
+        elif isinstance(result, Sketch):
             self._do("sketch", {"sketch": result.to_dict()})
         elif isinstance(result, EditOp):
             self.record_edit(result)

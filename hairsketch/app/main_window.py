@@ -8,7 +8,11 @@ message box and the status bar, never raised.
 
 :class:`App` has one method per user action (``build``, ``undo``,
 ``open_path``, ``sketch_event`` ...), which the widgets call and tests call
-directly; :meth:`App.frame` runs one UI frame.
+directly; :meth:`App.frame` runs one UI frame and :meth:`App.run` the loop,
+which draws a frame only when something changed (:mod:`~hairsketch.app.redraw`)
+and reads the mouse by event between frames (:mod:`~hairsketch.app.input_queue`).
+Each instance autosaves to a journal of its own (:mod:`hairsketch.session.instance`);
+message boxes wait their turn, so none hides another.
 """
 
 from __future__ import annotations
@@ -26,17 +30,48 @@ from hairsketch.app.camera import OrbitCamera
 from hairsketch.app.documents import DocumentActions
 from hairsketch.app.edit_actions import EditActions
 from hairsketch.app.edit_tools import EDIT_TOOLS
+from hairsketch.app.input_queue import LEFT, MIDDLE, RIGHT, InputQueue
 from hairsketch.app.recent import RecentFiles
+from hairsketch.app.redraw import FramePacer
+from hairsketch.app.sketch_checks import build_problem, sketch_warnings
 from hairsketch.app.worker import Worker, format_timings
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
+from hairsketch.session.instance import JournalSlot, journal_dir
 from hairsketch.session.session import Session
 
-__all__ = ["App", "AppConfig", "NO_EDIT_SKETCH", "run_app", "view_from_camera"]
+__all__ = [
+    "App",
+    "AppConfig",
+    "NO_EDIT_SKETCH",
+    "SHORTCUTS",
+    "camera_for_view",
+    "run_app",
+    "view_from_camera",
+]
 
 NO_EDIT_SKETCH = (
     "Sketch the change in this view first: draw the new contour and a few strokes, then Update. "
     "Update refines the current hair with V2VNet and keeps what this view does not show."
+)
+_NAMES = {"view": "view change", "sketch": "sketch", "clear": "clear", "build": "build", "edit": "update"}
+_DONE = {"view": "sketch view turned", "sketch": "sketch changed", "clear": "sketch cleared"}
+SHORTCUTS = """Keyboard shortcuts
+
+Ctrl+Z  undo            Ctrl+Shift+Z or Ctrl+Y  redo
+Ctrl+S  save            Ctrl+O  open            Ctrl+Q  quit
+Ctrl+B  build / update
+
+3D view (mouse over it)
+F  frame the hair       R  reset the camera
+left drag  orbit        right or middle drag  pan
+wheel  zoom toward the cursor
+
+Sketch panel: left drag draws with the tool chosen in the toolbar."""
+_DPG_BUTTONS = (
+    (dpg.mvMouseButton_Left, LEFT),
+    (dpg.mvMouseButton_Right, RIGHT),
+    (dpg.mvMouseButton_Middle, MIDDLE),
 )
 STAGES = {"R(Y)": 0.1, "S2ONet": 0.2, "O2VNet": 0.45, "V2VNet": 0.45, "growth": 0.7}
 
@@ -51,10 +86,9 @@ class AppConfig:
 
     size: tuple = (1280, 800)
     """Viewport width, height in pixels."""
-    journal: Path = field(
-        default_factory=lambda: _env_path("HAIRSKETCH_JOURNAL", "~/.cache/hairsketch/autosave.journal")
-    )
-    """The autosave journal (env HAIRSKETCH_JOURNAL); left from a crash, recovery is offered."""
+    journal_dir: Path = field(default_factory=journal_dir)
+    """Where each instance keeps its autosave journal (env HAIRSKETCH_JOURNAL_DIR, else
+    $XDG_CACHE_HOME/hairsketch); journals that crashed instances left are offered for recovery."""
     config_dir: Path = field(
         default_factory=lambda: _env_path("HAIRSKETCH_CONFIG_DIR", "~/.config/hairsketch")
     )
@@ -67,10 +101,15 @@ class AppConfig:
     """O2VNet weights: a shipped name or a path."""
     v2v: str = "v2v"
     """V2VNet weights (recorded in each edit operation)."""
-    samples: int = 4
-    """MSAA samples of the strand view."""
+    samples: int | None = None
+    """MSAA samples of the strand view; None: 4, or none on a software renderer (llvmpipe:
+    a 4x MSAA frame of 10k strands costs seconds there)."""
     vsync: bool = True
     """Cap the frame rate at the display's (off in tests)."""
+    prefetch: bool = True
+    """At start, load the networks and the bust's tables on a thread (the first build starts at once)."""
+    threaded_input: bool = True
+    """Sample the pointer between frames on a thread of its own (X11; else once per frame)."""
 
 
 def _updates(state) -> bool:
@@ -78,6 +117,14 @@ def _updates(state) -> bool:
     the view turned since it was made or it has been edited already (a plain build would
     throw the other views' work away; Edit > Rebuild from this view alone still can)."""
     return state.strands is not None and (state.view != state.field_view or state.edited)
+
+
+def camera_for_view(view: View, camera: OrbitCamera) -> OrbitCamera:
+    """``camera`` turned to look at the bust as the sketch ``view`` does (the inverse of
+    :func:`view_from_camera`; roll is not an orbit camera's)."""
+    from dataclasses import replace
+
+    return replace(camera, yaw=float(-view.yaw), pitch=float(view.pitch))
 
 
 def view_from_camera(camera: OrbitCamera) -> View:
@@ -101,16 +148,41 @@ class App(DocumentActions, EditActions):
         self.path: Path | None = None
         self.show_orientation = False
         self.recovery_pending = False
+        self.follow_view = False
+        self.pacer = FramePacer()
+        self.worker_elapsed = 0.0
+        """Seconds the last finished build or update took on the worker."""
+        self._followed: View | None = None
+        self._orphans: list = []
+        self._asks: list = []
         self._saved_at: tuple | None = None
         self._pending_view: View | None = None
         self._build_from = None
         self._build_button = None
         self._laid_out = tuple(config.size)
         self.session = Session()
+        self.input = InputQueue.for_display() if config.threaded_input else InputQueue(None)
         self._make_ui()
-        self.check_autosave()
+        self._start_gl()
+        self.input.start()
+        if config.prefetch:
+            nets = tuple(dict.fromkeys((config.s2o, config.o2v, config.v2v)))
+            self.worker.prefetch(nets, config.roots)
+        try:
+            self.slot: JournalSlot | None = JournalSlot(config.journal_dir)
+        except OSError as e:
+            self.slot = None
+            self.status(f"autosave is off: {e}")
+        self.start(path)
+
+    def start(self, path=None) -> None:
+        """What a start does: journal to this instance's own file (no other file is
+        touched), open ``path`` when given, then offer every orphaned journal, whatever
+        file was opened (a message box waits its turn behind an error about ``path``)."""
+        self._start_journal(Session)
         if path is not None:
             self.open_path(path)
+        self.check_autosave()
         self._refresh()
 
     def _do(self, kind: str, params: dict | None = None) -> bool:
@@ -119,13 +191,20 @@ class App(DocumentActions, EditActions):
         except ValueError as e:
             self.error(str(e))
             return False
+        self.status(_DONE.get(kind, kind))
         self._refresh()
         return True
+
+    def _last_kind(self, cursor: int) -> str:
+        op = self.session.operations[cursor] if 0 <= cursor < len(self.session) else None
+        return _NAMES.get(op["kind"], op["kind"]) if op else "step"
 
     # -- user actions -------------------------------------------------------------------------
     def undo(self) -> None:
         if self.session.can_undo:
             self.session.undo()
+            n = self.session.cursor
+            self.status(f"undid {self._last_kind(n)} ({n} of {len(self.session)} steps applied)")
             self._refresh()
         else:
             self.status("nothing to undo")
@@ -133,6 +212,8 @@ class App(DocumentActions, EditActions):
     def redo(self) -> None:
         if self.session.can_redo:
             self.session.redo()
+            n = self.session.cursor
+            self.status(f"redid {self._last_kind(n - 1)} ({n} of {len(self.session)} steps applied)")
             self._refresh()
         else:
             self.status("nothing to redo")
@@ -164,6 +245,17 @@ class App(DocumentActions, EditActions):
         else:
             self._refresh()
 
+    def set_follow_view(self, on: bool) -> None:
+        """Make the 3D view turn with the sketch view (and show it from there now)."""
+        self.follow_view = bool(on)
+        dpg.set_value(self._follow_box, self.follow_view)
+        self._followed = None
+        self._refresh()
+
+    def show_shortcuts(self) -> None:
+        """Help > Keyboard shortcuts."""
+        self._ask(SHORTCUTS, [("OK", None)])
+
     def sketch_from_viewer(self) -> None:
         self.set_view(view_from_camera(self.strand_panel.control.camera))
 
@@ -189,8 +281,16 @@ class App(DocumentActions, EditActions):
             return
         self.build_single()
 
+    def _refuse(self, problem: str | None) -> bool:
+        """Show why a build cannot start (at once, no worker); True when refused."""
+        if problem is not None:
+            self.error(problem)
+        return problem is not None
+
     def build_single(self) -> None:
         """Build the hair from the current view's sketch alone (the ``build`` operation)."""
+        if self.worker.busy or self._refuse(build_problem(self.session.state.sketch)):
+            return
         params = {"roots": int(self.config.roots), "seed": 0}
         if (self.config.s2o, self.config.o2v) != ("s2o", "o2v"):
             params.update(s2o=str(self.config.s2o), o2v=str(self.config.o2v))
@@ -198,7 +298,8 @@ class App(DocumentActions, EditActions):
 
     def update_hair(self) -> None:
         """Refine the current hair from this view's sketch with V2VNet (the ``edit`` operation)."""
-        if self.session.state.sketch is None:
+        sketch = self.session.state.sketch
+        if sketch is None or not sketch.mask:
             self.error(NO_EDIT_SKETCH)
             return
         params = {"roots": int(self.config.roots), "seed": 0}
@@ -238,6 +339,10 @@ class App(DocumentActions, EditActions):
         return [t for k, t in self.messages if k == "error"]
 
     def _ask(self, text: str, buttons) -> None:
+        """Show a message box; while one is shown, this one waits its turn (none replaces another)."""
+        if self.message_shown:
+            self._asks.append((text, buttons))
+            return
         dpg.set_value(self._modal_text, text)
         dpg.delete_item(self._modal_buttons, children_only=True)
         for label, action in buttons:
@@ -255,9 +360,21 @@ class App(DocumentActions, EditActions):
         dpg.configure_item(self._modal, show=False)
         if action is not None:
             action()
+        self._next_ask()
 
     def close_message(self) -> None:
+        """Dismiss the message box shown (the next waiting one, if any, shows)."""
         dpg.configure_item(self._modal, show=False)
+        self._next_ask()
+
+    def _next_ask(self) -> None:
+        if self._asks and not self.message_shown:
+            self._ask(*self._asks.pop(0))
+
+    @property
+    def message_text(self) -> str:
+        """The text of the message box shown ("" when none is)."""
+        return str(dpg.get_value(self._modal_text)) if self.message_shown else ""
 
     @property
     def message_shown(self) -> bool:
@@ -293,14 +410,29 @@ class App(DocumentActions, EditActions):
             dpg.configure_item(
                 self._progress, overlay=f"{stage} {time.perf_counter() - self.worker.started:.1f} s"
             )
+        origin = dpg.get_viewport_pos()
+        if not self.input.threaded:  # one sample per frame from dearpygui
+            mx, my = dpg.get_mouse_pos(local=False)
+            held = sum(bit for b, bit in _DPG_BUTTONS if dpg.is_mouse_button_down(b))
+            self.input.push_frame(origin[0] + mx, origin[1] + my, held)
+        samples = self.input.drain()
         if not self.message_shown and not any(dpg.is_item_shown(d) for d in self._dialogs.values()):
-            self._panel_event(self.sketch_panel.poll_mouse)
-            self.strand_panel.poll_mouse()
+            self._panel_event(lambda: self.sketch_panel.poll_mouse(samples, origin))
+            self.strand_panel.poll_mouse(samples, origin)
         if self._pending_view is not None and not dpg.is_mouse_button_down(dpg.mvMouseButton_Left):
             self.set_view(self._pending_view)
-        if self.strand_panel.draw():
+        drew = self.strand_panel.draw()
+        self._start_gl()
+        if drew:
             fps = self.strand_panel.fps
-            dpg.set_value(self._fps, f"strand view {fps:.0f} fps ({self.strand_panel.frame_ms:.1f} ms)")
+            dpg.set_value(self._fps, f"strand view {fps:.1f} fps ({self.strand_panel.frame_ms:.1f} ms)")
+
+    def _start_gl(self) -> None:
+        """Start the strand view's GL renderer, and draw the sketch backdrop with it too."""
+        if self.sketch_panel.gl is None and self.strand_panel._start_gl():
+            from hairsketch.app.backdrop import GLBackdrop
+
+            self.sketch_panel.use_gl(GLBackdrop(self.strand_panel.ctx, self.bust))
 
     def _on_worker(self, ev) -> None:
         if ev.type == "stage":
@@ -318,6 +450,7 @@ class App(DocumentActions, EditActions):
         elif self.session.state is not self._build_from:
             self.status("the sketch changed during the build; build again to use it")
         else:
+            self.worker_elapsed = ev.elapsed
             self.session.record(ev.op)
             n = len(self.session.state.strands)
             verb = "updated to" if ev.op["kind"] == "edit" else "built"
@@ -332,7 +465,11 @@ class App(DocumentActions, EditActions):
         if self.show_orientation and st.orientation is not None and st.field_view == st.view:
             orient = st.orientation
         self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection)
+        self.sketch_panel.set_warnings(sketch_warnings(st.sketch))
         self.strand_panel.set_strands(st.strands, st.selection)
+        if self.follow_view and self._followed != st.view:
+            self._followed = st.view
+            self.strand_panel.set_camera(camera_for_view(st.view, self.strand_panel.control.camera))
         for tag, v in zip(self._sliders, (st.view.yaw, st.view.pitch, st.view.roll), strict=True):
             dpg.set_value(tag, v)
         self._build_label()
@@ -377,8 +514,49 @@ class App(DocumentActions, EditActions):
         """
         self.worker.cancel()
         self.worker.wait(5.0)
+        self.input.stop()
         self.close_session()
         self.strand_panel.release()
+
+    # -- the loop ------------------------------------------------------------------------------
+    @property
+    def busy(self) -> bool:
+        """A build, the hair's shading or a backdrop is being computed."""
+        return self.worker.busy or self.strand_panel.shading or self.sketch_panel.rendering
+
+    @property
+    def changed(self) -> bool:
+        """Something waits to be shown: worker events, a view to commit, a panel to redraw."""
+        return (
+            self.worker.has_events
+            or self._pending_view is not None
+            or self.strand_panel.needs_draw
+            or self.sketch_panel.needs_poll
+        )
+
+    def run(self, max_frames: int | None = None, max_seconds: float | None = None, pacer=None) -> int:
+        """The main loop: a frame only when something changed (:mod:`~hairsketch.app.redraw`),
+        sleeping until input arrives otherwise; returns the frames drawn.
+
+        Without a sampling thread (no X) every iteration draws, as input is
+        only read by frames.
+        """
+        pacer = pacer or self.pacer
+        self.pacer = pacer
+        first = pacer.frames
+        end = None if max_seconds is None else time.perf_counter() + max_seconds
+        while dpg.is_dearpygui_running() and (max_frames is None or pacer.frames - first < max_frames):
+            now = time.perf_counter()
+            if end is not None and now >= end:
+                break
+            busy = self.busy
+            if not self.input.threaded or pacer.due(now, self.input.take_activity(), self.changed, busy):
+                self.frame()
+                pacer.drew(now)
+            else:
+                pacer.skipped += 1
+                self.input.wait_activity(pacer.wait_s(now, busy))
+        return pacer.frames - first
 
     # -- widgets (built in layout.py) -------------------------------------------------------
     def _make_ui(self) -> None:
@@ -399,10 +577,7 @@ def run_app(path=None, config: AppConfig = AppConfig(), max_frames: int | None =
     dpg.create_context()
     try:
         app = App(config, path)
-        frames = 0
-        while dpg.is_dearpygui_running() and (max_frames is None or frames < max_frames):
-            app.frame()
-            frames += 1
+        frames = app.run(max_frames)
         app.shutdown()
         return frames
     finally:

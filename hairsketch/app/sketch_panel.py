@@ -1,7 +1,9 @@
 """The sketch panel: a dearpygui drawlist over the bust and the current hair rendered in the current view.
 
-The backdrop (bust and hair drawn by the CPU renderer, the hair on a
-thread; optional orientation map of the last build, the mask in
+The backdrop (bust and hair drawn by the strand view's GPU renderer once its
+GL context exists, :class:`~hairsketch.app.backdrop.GLBackdrop`, in a
+fraction of a second on the UI thread; before that, or without GL, by the
+CPU renderer, the hair on a thread; optional orientation map of the last build, the mask in
 translucent red with a solid outline) is one RGBA texture composited with
 numpy; strokes are drawn as blue polylines with arrowheads at their tips.
 Input goes to a :class:`~hairsketch.app.sketch_tools.SketchTools`, or, while
@@ -21,6 +23,7 @@ import dearpygui.dearpygui as dpg
 import numpy as np
 
 from hairsketch.app.edit_tools import IMAGE_SIZE, EditOp, EditTools
+from hairsketch.app.input_queue import LEFT, PointerTracker
 from hairsketch.app.sketch_tools import ERASER_RADIUS, SKETCH_SIZE, SketchTools, arrowhead
 from hairsketch.core.frame import View
 from hairsketch.core.images import orientation_to_rgb
@@ -51,6 +54,25 @@ OVERLAY_GRID = 512
 QUICK_SIZE = 256  # the bust drawn at once while the full backdrop renders
 
 
+_MASKS: dict = {}
+
+
+def _mask_layers(sketch: Sketch) -> tuple[np.ndarray, np.ndarray]:
+    """(OVERLAY_GRID, OVERLAY_GRID) bool mask and its outline, kept for the last few masks
+    (the mask is filled once per change, not once per backdrop)."""
+    key = (tuple(sketch.image_size), tuple(np.asarray(p, np.float64).tobytes() for p in sketch.mask))
+    hit = _MASKS.get(key)
+    if hit is not None:
+        return hit
+    g = OVERLAY_GRID / sketch.image_size[0]
+    m = fill_polygons([p * g for p in sketch.mask], (OVERLAY_GRID, OVERLAY_GRID))
+    edge = m & ~(np.roll(m, 1, 0) & np.roll(m, -1, 0) & np.roll(m, 1, 1) & np.roll(m, -1, 1))
+    if len(_MASKS) > 8:
+        _MASKS.pop(next(iter(_MASKS)))
+    _MASKS[key] = (m, edge)
+    return m, edge
+
+
 def compose_backdrop(
     bust_rgb: np.ndarray, sketch: Sketch | None, orientation: np.ndarray | None = None
 ) -> np.ndarray:
@@ -68,9 +90,7 @@ def compose_backdrop(
         on = np.any(o > 0, axis=2, keepdims=True)
         rgb = np.where(on, 0.15 * rgb + 0.85 * o, rgb)
     if sketch is not None and sketch.mask:
-        g = OVERLAY_GRID / sketch.image_size[0]
-        m = fill_polygons([p * g for p in sketch.mask], (OVERLAY_GRID, OVERLAY_GRID))
-        edge = m & ~(np.roll(m, 1, 0) & np.roll(m, -1, 0) & np.roll(m, 1, 1) & np.roll(m, -1, 1))
+        m, edge = _mask_layers(sketch)
         k = s // OVERLAY_GRID
         m, edge = (a.repeat(k, 0).repeat(k, 1)[..., None] for a in (m, edge))
         tint = 0.32 if orientation is None else 0.12
@@ -94,10 +114,12 @@ class SketchPanel:
         self.orientation: np.ndarray | None = None
         self.strands = None
         self.show_hair = True
+        self.gl = None
+        """A :class:`~hairsketch.app.backdrop.GLBackdrop` once the GL context exists (else CPU)."""
         self._cache: dict = {}
         self._job: list | None = None
         self._shown_view: View | None = None
-        self._down = False
+        self._tracker = PointerTracker(LEFT)
         self._cursor: tuple | None = None
         with dpg.texture_registry():
             self.texture = dpg.add_dynamic_texture(
@@ -106,6 +128,8 @@ class SketchPanel:
         self.drawlist = dpg.add_drawlist(self.size, self.size, parent=parent)
         self.backdrop = dpg.draw_image(self.texture, (0, 0), (self.size, self.size), parent=self.drawlist)
         self.layer = dpg.add_draw_layer(parent=self.drawlist)
+        self.warn_layer = dpg.add_draw_layer(parent=self.drawlist)
+        self.warnings: list[str] = []
 
     # -- content -------------------------------------------------------------------------
     def bust_picture(self, view: View, size: int = BACKDROP_SIZE, strands=None) -> np.ndarray | None:
@@ -116,10 +140,15 @@ class SketchPanel:
         thread, and this returns None until that is done (:meth:`poll` shows
         it then).
         """
+        if self.gl is not None:  # the GPU draws it at once, hair and all
+            size = BACKDROP_SIZE
         key = (view, size, id(strands))
         hit = self._cache.get(key)
         if hit is not None:
             return hit[1]
+        if self.gl is not None:
+            self._store(key, strands, self.gl.picture(view, strands))
+            return self._cache[key][1]
         if size < BACKDROP_SIZE:
             self._store(key, None, self._render(view, size, None, 1))
             return self._cache[key][1]
@@ -143,6 +172,13 @@ class SketchPanel:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = (strands, img)  # holds strands, so its id stays unique
 
+    def use_gl(self, backdrop) -> None:
+        """Draw backdrops with ``backdrop`` (a GLBackdrop) from now on, and show one now."""
+        self.gl = backdrop
+        self._cache.clear()
+        self._job = None
+        self.refresh()
+
     def poll(self) -> None:
         """Show a backdrop with hair that a thread finished (call once per frame)."""
         job = self._job
@@ -151,6 +187,16 @@ class SketchPanel:
             self._store(job[0], job[2], job[1])
             if job[0] == (self._shown_view, BACKDROP_SIZE, id(self.strands)):
                 self.refresh()
+
+    @property
+    def rendering(self) -> bool:
+        """Whether a backdrop is being drawn on a thread."""
+        return self._job is not None and self._job[1] is None
+
+    @property
+    def needs_poll(self) -> bool:
+        """Whether :meth:`poll` has a finished backdrop to show."""
+        return self._job is not None and self._job[1] is not None
 
     def wait_backdrop(self, timeout: float = 60.0) -> None:
         """Block until the backdrop thread is done (tests, screenshots), then show it."""
@@ -197,6 +243,23 @@ class SketchPanel:
             img = compose_backdrop(picture, self.tools.shown, self.orientation)
         dpg.set_value(self.texture, img.reshape(-1))
         self.redraw()
+
+    def set_warnings(self, notes: list[str]) -> None:
+        """Show ``notes`` (see :mod:`~hairsketch.app.sketch_checks`) in yellow at the panel's top."""
+        if list(notes) == self.warnings:
+            return
+        self.warnings = list(notes)
+        dpg.delete_item(self.warn_layer, children_only=True)
+        for i, text in enumerate(self.warnings):
+            y = 6 + 20 * i
+            dpg.draw_rectangle(
+                (4, y - 2),
+                (12 + 7.6 * len(text), y + 17),
+                color=(0, 0, 0, 0),
+                fill=(20, 20, 20, 190),
+                parent=self.warn_layer,
+            )
+            dpg.draw_text((8, y), text, color=(255, 210, 90, 255), size=15, parent=self.warn_layer)
 
     def redraw(self) -> None:
         """Redraw strokes, arrowheads and the gesture in progress (cheap: call while dragging)."""
@@ -288,15 +351,11 @@ class SketchPanel:
         """Feed one ``press`` / ``drag`` / ``release`` in panel pixels; returns a sketch or, with an
         edit tool, an :class:`EditOp` to record. ``mode``: the selection mode of a press (add,
         subtract; Shift / Ctrl). An edit tool's ToolError passes through, the gesture dropped."""
-        self._cursor = (x, y)
         if self.editing:
+            self._cursor = (x, y)
             return self._edit_event(what, x, y, mode)
-        if what == "press":
-            self.tools.press(x, y)
-        elif what == "drag":
-            self.tools.drag(x, y)
-        else:
-            new = self.tools.release(x, y)
+        new = self._feed(what, x, y)
+        if what == "release":
             self.refresh()
             return new
         if self.tools.tool == "eraser":
@@ -305,7 +364,8 @@ class SketchPanel:
             self.redraw()
         return None
 
-    def _edit_event(self, what: str, x: float, y: float, mode: str | None) -> EditOp | None:
+    def _edit_event(self, what: str, x: float, y: float, mode: str | None, redraw: bool = True):
+        """One event to the edit tools; a release returns the :class:`EditOp` to record."""
         e = self.edit
         try:
             if what == "press":
@@ -318,31 +378,69 @@ class SketchPanel:
             e.cancel()
             raise
         finally:
-            self.redraw()
+            if redraw:
+                self.redraw()
         return None
 
-    def poll_mouse(self) -> Sketch | EditOp | None:
-        """Turn the real mouse over the drawlist into events (called once per frame)."""
-        x0, y0 = dpg.get_item_rect_min(self.drawlist)
-        mx, my = dpg.get_mouse_pos(local=False)
-        x, y = mx - x0, my - y0
-        down = dpg.is_mouse_button_down(dpg.mvMouseButton_Left)
-        inside = 0 <= x < self.size and 0 <= y < self.size
-        if down and not self._down and inside and dpg.is_item_hovered(self.drawlist):
-            self._down = True
-            self.event("press", x, y, _modifier_mode() if self.editing else None)
-        elif down and self._down:
-            self.event("drag", x, y)
-        elif not down and self._down:
-            self._down = False
-            return self.event("release", x, y)
-        elif (self.editing or self.tools.tool == "eraser") and inside and self._cursor != (x, y):
-            self._cursor = (x, y)
-            self.redraw()
-        elif self.editing and not inside and self._cursor is not None:  # no brush ring off the panel
-            self._cursor = None
-            self.redraw()
+    def _feed(self, what: str, x: float, y: float) -> Sketch | None:
+        """One event to the sketch tools (no redraw); a release returns the sketch to record."""
+        self._cursor = (x, y)
+        if what == "press":
+            self.tools.press(x, y)
+        elif what == "drag":
+            self.tools.drag(x, y)
+        else:
+            return self.tools.release(x, y)
         return None
+
+    def poll_mouse(self, samples, screen_origin) -> list[Sketch | EditOp]:
+        """Feed every pointer sample since the last frame (screen pixels; ``screen_origin``
+        is the window's) to the tools, in order; returns the sketches to record, in order.
+
+        Strokes keep their shape at any frame rate: each sample is a drag event,
+        and the strokes are redrawn once at the end.
+        """
+        x0, y0 = dpg.get_item_rect_min(self.drawlist)
+        origin = (screen_origin[0] + x0, screen_origin[1] + y0)
+        hovered = dpg.is_item_hovered(self.drawlist)
+
+        def inside(x, y):
+            return hovered and 0 <= x < self.size and 0 <= y < self.size
+
+        out = []
+        events = self._tracker.feed(samples, origin, inside)
+        if self.editing:
+            try:
+                for what, x, y, _ in events:
+                    mode = _modifier_mode() if what == "press" else None
+                    self._cursor = (x, y)
+                    new = self._edit_event(what, x, y, mode, redraw=False)
+                    if new is not None:
+                        out.append(new)
+            finally:
+                if events:
+                    self.redraw()
+            if not events and samples:  # the brush or handle ring follows the pointer
+                x, y = samples[-1].x - origin[0], samples[-1].y - origin[1]
+                cursor = (x, y) if 0 <= x < self.size and 0 <= y < self.size else None
+                if cursor != self._cursor:
+                    self._cursor = cursor
+                    self.redraw()
+            return out
+        for what, x, y, _ in events:
+            new = self._feed(what, x, y)
+            if new is not None:
+                out.append(new)
+        if events and self.tools.tool == "eraser":
+            self.refresh()
+        elif events:
+            self.redraw()
+        elif samples and self.tools.tool == "eraser":
+            x, y = samples[-1].x - origin[0], samples[-1].y - origin[1]
+            if 0 <= x < self.size and 0 <= y < self.size and self._cursor != (x, y):
+                self._cursor = (x, y)
+                self.redraw()
+        return out
 
     def resize(self, size: int) -> None:
         size = int(size)

@@ -22,8 +22,16 @@ from hairsketch.app.camera import OrbitCamera, gl_bytes
 from hairsketch.app.shaders import BUST_FS, BUST_VS, STRAND_FS, STRAND_VS, TEX_WIDTH
 from hairsketch.strands.strands import Strands
 
-__all__ = ["StrandStyle", "StrandRenderer", "bust_occlusion", "create_context", "strip_indices"]
+__all__ = [
+    "StrandStyle",
+    "StrandRenderer",
+    "bust_occlusion",
+    "create_context",
+    "software_gl",
+    "strip_indices",
+]
 
+LOD_STRANDS = 1500  # strands a level-of-detail frame draws at most (about)
 _MISSING = (
     "no OpenGL 3.3 context could be created ({why}); headless rendering needs EGL and Mesa: "
     "apt-get install libegl1 libgl1-mesa-dri (and libglfw3 xvfb for the window)"
@@ -44,6 +52,12 @@ def create_context() -> moderngl.Context:
             continue
         return ctx
     raise RuntimeError(_MISSING.format(why="; ".join(errors)))
+
+
+def software_gl(ctx: moderngl.Context) -> bool:
+    """Whether ``ctx`` renders on the CPU (Mesa llvmpipe / softpipe, SwiftShader)."""
+    name = str(ctx.info.get("GL_RENDERER", "")).lower()
+    return any(k in name for k in ("llvmpipe", "softpipe", "swiftshader", "software"))
 
 
 @dataclass(frozen=True)
@@ -142,8 +156,9 @@ def bust_occlusion(points: np.ndarray, bust, reach: float = 0.035, floor: float 
     return (floor + (1.0 - floor) * d * d * (3 - 2 * d)).astype(np.float32)
 
 
-def strip_indices(offsets: np.ndarray) -> np.ndarray:
-    """(K,) uint32 triangle-strip indices drawing every strand of ``offsets`` ((S + 1,) int64) as a ribbon.
+def strip_indices(offsets: np.ndarray, step: int = 1) -> np.ndarray:
+    """(K,) uint32 triangle-strip indices drawing every strand of ``offsets`` ((S + 1,) int64) as a ribbon
+    (every ``step``-th strand when ``step`` > 1: the level of detail drawn while the camera moves).
 
     Strand vertex ``i`` is GL vertices ``2i`` (left) and ``2i + 1`` (right). A
     strand of n >= 2 vertices gives ``2i0, 2i0, 2i0 + 1, ..., 2(i0 + n) - 1,
@@ -152,9 +167,10 @@ def strip_indices(offsets: np.ndarray) -> np.ndarray:
     Strands of fewer than 2 vertices are skipped.
     """
     offsets = np.asarray(offsets, np.int64)
-    counts = np.diff(offsets)
+    counts = np.diff(offsets)[:: max(int(step), 1)]
+    starts = offsets[:-1][:: max(int(step), 1)]
     keep = counts >= 2
-    first, n = offsets[:-1][keep], counts[keep]
+    first, n = starts[keep], counts[keep]
     lens = 2 * n + 2
     if len(lens) == 0:
         return np.zeros(0, np.uint32)
@@ -182,6 +198,9 @@ class StrandRenderer:
         self._bust_prog = ctx.program(vertex_shader=BUST_VS, fragment_shader=BUST_FS)
         self._strand_vao = None
         self._rows = None
+        self._lod_vao = None
+        self.lod_step = 1
+        """Every how many strands a level-of-detail frame draws (see :meth:`render`)."""
         self._textures: list[moderngl.Texture] = []
         self._n_segments = 0
         self._bust_vao = None
@@ -235,7 +254,11 @@ class StrandRenderer:
         if self._strand_vao is not None:
             self._strand_vao.release()
             self._index.release()
-        self._textures, self._n_segments, self._strand_vao, self._rows = [], 0, None, None
+        if self._lod_vao is not None:
+            self._lod_vao.release()
+            self._lod_index.release()
+        self._textures, self._n_segments, self._strand_vao, self._lod_vao = [], 0, None, None
+        self._rows = None
         if strands is None or strands.n_points < 2:
             return
         index = strip_indices(strands.offsets)
@@ -253,6 +276,13 @@ class StrandRenderer:
         self._index = self.ctx.buffer(index.tobytes())
         self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
         self._n_segments = len(index) - 2
+        self.lod_step = max(1, -(-len(strands) // LOD_STRANDS))
+        if self.lod_step > 1:
+            lod = strip_indices(strands.offsets, self.lod_step)
+            self._lod_index = self.ctx.buffer(lod.tobytes())
+            self._lod_vao = self.ctx.vertex_array(
+                self._strand_prog, [], self._lod_index, index_element_size=4
+            )
 
     def set_selection(self, selection: np.ndarray | None) -> None:
         """Highlight the (S,) bool ``selection`` of the strands shown (None: none); one small upload."""
@@ -309,11 +339,13 @@ class StrandRenderer:
         self._bust_buffers = [vbo, ibo, self._bust_vao]
 
     # -- drawing ----------------------------------------------------------------------
-    def render(self, camera: OrbitCamera, antialias: bool = True) -> None:
+    def render(self, camera: OrbitCamera, antialias: bool = True, lod: bool = False) -> None:
         """Draw the scene seen by ``camera`` into :attr:`framebuffer` (MSAA resolved).
 
         antialias=False skips MSAA for this frame (a fast frame while the user
-        drags, where MSAA is expensive, as on a software renderer).
+        drags, where MSAA is expensive, as on a software renderer); lod=True
+        draws every :attr:`lod_step`-th strand (at most about LOD_STRANDS),
+        twice as wide, for frames while the camera moves.
         """
         ctx, st = self.ctx, self.style
         target = self._msaa if antialias else self._resolved
@@ -340,7 +372,8 @@ class StrandRenderer:
             p["u_view"].write(view)
             p["u_proj"].write(proj)
             p["u_viewport"].value = (float(w), float(h))
-            p["u_min_px"].value = float(st.min_px_width)
+            lod = lod and self._lod_vao is not None
+            p["u_min_px"].value = float(st.min_px_width) * (2.0 if lod else 1.0)
             p["u_taper"].value = float(st.taper)
             p["u_jitter"].value = float(st.jitter)
             p["u_root_dark"].value = float(st.root_darkness)
@@ -351,7 +384,7 @@ class StrandRenderer:
             p["u_highlight"].value = tuple(float(x) for x in st.highlight)
             for unit, tex in enumerate(self._textures):
                 tex.use(unit)
-            self._strand_vao.render(moderngl.TRIANGLE_STRIP)
+            (self._lod_vao if lod else self._strand_vao).render(moderngl.TRIANGLE_STRIP)
         if target is not self._resolved:
             ctx.copy_framebuffer(self._resolved, target)
 

@@ -4,6 +4,9 @@ Left drag orbits, right or middle drag pans, the wheel zooms
 (:class:`~hairsketch.app.viewer.OrbitControl`); F frames the hair, R resets.
 A frame is drawn only when the camera, the size or the hair changed; the
 panel measures each frame (render, read back, upload) for the FPS figure.
+While a drag moves the camera and full frames are slow (software GL), frames
+are drawn without MSAA and with a level of detail (every k-th strand,
+``StrandRenderer.lod_step``); the full hair is drawn when the drag ends.
 The hair's fake self-shadowing (:func:`bust_occlusion`, a CPU pass over all
 vertices) runs on a thread: the hair appears unshaded at once and shaded
 a moment later.
@@ -18,16 +21,20 @@ import dearpygui.dearpygui as dpg
 import numpy as np
 
 from hairsketch.app.camera import OrbitCamera
+from hairsketch.app.input_queue import LEFT, MIDDLE, RIGHT, PointerTracker
 from hairsketch.app.viewer import SLOW_FRAME_MS, OrbitControl
 from hairsketch.strands.strands import Strands
 
 __all__ = ["StrandPanel"]
 
+_BUTTONS = {LEFT: 0, RIGHT: 1, MIDDLE: 2}  # input bits -> OrbitControl buttons
+
 
 class StrandPanel:
-    """``size`` = (width, height) screen pixels; ``samples`` MSAA samples."""
+    """``size`` = (width, height) screen pixels; ``samples`` MSAA samples (None: 4, or 0 on a
+    software renderer, see :func:`~hairsketch.app.strand_gl.software_gl`)."""
 
-    def __init__(self, parent, bust, size=(720, 640), samples: int = 4):
+    def __init__(self, parent, bust, size=(720, 640), samples: int | None = 4):
         self.bust = bust
         self.size = (int(size[0]), int(size[1]))
         home = OrbitCamera()
@@ -45,7 +52,8 @@ class StrandPanel:
         """Milliseconds of the last aliased frame drawn while dragging."""
         self.frames = 0
         self._dirty = True
-        self._down: int | None = None
+        self._smooth_pending = False
+        self._tracker = PointerTracker(LEFT | RIGHT | MIDDLE)
         self._occlusion: dict = {}
         self._pending: threading.Thread | None = None
         self.renderer = None
@@ -65,10 +73,13 @@ class StrandPanel:
         try:
             import moderngl
 
-            from hairsketch.app.strand_gl import StrandRenderer
+            from hairsketch.app.strand_gl import StrandRenderer, software_gl
 
             self.ctx = moderngl.create_context(require=330)
-            self.renderer = StrandRenderer(self.ctx, self.size, samples=self._samples)
+            samples = self._samples
+            if samples is None:
+                samples = 0 if software_gl(self.ctx) else 4
+            self.renderer = StrandRenderer(self.ctx, self.size, samples=samples)
             self.renderer.set_bust(self.bust.vertices, self.bust.faces, self.bust.vertex_normals)
             self.ctx.screen.use()
             strands, self.strands = self.strands, None
@@ -116,7 +127,7 @@ class StrandPanel:
         self.renderer.set_strands(strands, interim if occ is None else occ[1], selection)
         self._dirty = True
         if strands is not None and occ is None and len(strands):
-            self.control.bounds = strands.bounds
+            self.control.bounds = strands.bounds()
             t = threading.Thread(target=self._shade, args=(strands,), daemon=True)
             t.start()
             self._pending = t
@@ -158,6 +169,18 @@ class StrandPanel:
             self._occlusion.pop(next(iter(self._occlusion)))
         self._occlusion[id(strands)] = (strands, occ)  # keeps strands alive, so the id stays unique
 
+    @property
+    def shading(self) -> bool:
+        """Whether the shading thread is still running."""
+        return self._pending is not None and self._pending.is_alive()
+
+    @property
+    def needs_draw(self) -> bool:
+        """Whether :meth:`draw` has a new frame to draw (a change, or finished shading)."""
+        if self._smooth_pending and not self.control.dragging:
+            return True
+        return self._dirty or (self._pending is not None and not self._pending.is_alive())
+
     def wait_shading(self, timeout: float = 30.0) -> None:
         """Block until the shading thread is done (tests and screenshots)."""
         if self._pending is not None:
@@ -177,29 +200,34 @@ class StrandPanel:
         self._make_texture()
 
     # -- per frame ---------------------------------------------------------------------------
-    def poll_mouse(self) -> None:
+    def poll_mouse(self, samples, screen_origin) -> None:
+        """Feed every pointer sample since the last frame (screen pixels) to the orbit control:
+        a drag turns by the whole path the mouse went, whatever the frame rate."""
         if self.renderer is None:
             return
         x0, y0 = dpg.get_item_rect_min(self.image)
-        mx, my = dpg.get_mouse_pos(local=False)
-        x, y = mx - x0, my - y0
-        buttons = (dpg.mvMouseButton_Left, dpg.mvMouseButton_Right, dpg.mvMouseButton_Middle)
-        down = next((i for i, b in enumerate(buttons) if dpg.is_mouse_button_down(b)), None)
         hovered = dpg.is_item_hovered(self.image)
-        if down is not None and self._down is None and hovered:
-            self._down = down
-            self.control.press(down, x, y)
-        elif down is not None and self._down is not None:
-            before = self.control.camera
-            self.control.drag(x, y, self.size[1])
-            self._dirty |= self.control.camera != before
-        elif down is None and self._down is not None:
-            self._down = None
-            self.control.release()
+        w, h = self.size
+        before = self.control.camera
+        for what, x, y, bit in self._tracker.feed(
+            samples, (screen_origin[0] + x0, screen_origin[1] + y0), lambda x, y: hovered
+        ):
+            if what == "press":
+                self.control.press(_BUTTONS[bit], x, y)
+            elif what == "drag":
+                self.control.drag(x, y, h)
+            else:
+                self.control.drag(x, y, h)
+                self.control.release()
+                self._dirty = True  # the full frame once the drag ends
+        self._dirty |= self.control.camera != before
 
     def scroll(self, steps: float) -> None:
+        """Zoom toward the point under the mouse (when the mouse is over the view)."""
         if self.renderer is not None and dpg.is_item_hovered(self.image):
-            self.control.scroll(steps)
+            x0, y0 = dpg.get_item_rect_min(self.image)
+            mx, my = dpg.get_mouse_pos(local=False)
+            self.control.scroll(steps, (mx - x0, my - y0), self.size)
             self._dirty = True
 
     def key(self, name: str) -> None:
@@ -210,17 +238,20 @@ class StrandPanel:
         """Render and upload a frame when something changed; True when one was drawn."""
         if not self._start_gl():
             return False
-        cached = self._occlusion.get(id(self.strands)) if self.strands is not None else None
-        if cached is not None and self._pending is not None and not self._pending.is_alive():
-            self._pending = None
-            self.renderer.set_strands(self.strands, cached[1], self.selection)
-            self._dirty = True
+        if self._pending is not None and not self._pending.is_alive():
+            self._pending = None  # shading done (for these strands, or for ones shown before)
+            cached = self._occlusion.get(id(self.strands)) if self.strands is not None else None
+            if cached is not None:
+                self.renderer.set_strands(self.strands, cached[1], self.selection)
+                self._dirty = True
+        if self._smooth_pending and not self.control.dragging:
+            self._dirty, self._smooth_pending = True, False  # the drag ended: the full hair
         if not (self._dirty or force):
             return False
         # dragging with slow MSAA frames (software GL): aliased frames, one smooth frame on release
         fast = (self.control.dragging or self.previewing) and self.frame_ms > SLOW_FRAME_MS
         t = time.perf_counter()
-        self.renderer.render(self.control.camera, antialias=not fast)
+        self.renderer.render(self.control.camera, antialias=not fast, lod=fast)
         pixels = self.renderer.read()
         self.ctx.screen.use()
         np.multiply(pixels.reshape(-1), np.float32(1.0 / 255.0), out=self._buffer)
@@ -231,7 +262,8 @@ class StrandPanel:
         else:
             self.frame_ms = ms if self.frames == 0 else 0.8 * self.frame_ms + 0.2 * ms
         self.frames += 1
-        self._dirty = fast  # the smooth frame follows once the drag ends
+        self._dirty = False
+        self._smooth_pending = fast  # the full frame follows once the drag ends
         return True
 
     @property

@@ -215,9 +215,22 @@ class Collider:
         return q
 
 
+def prepare_tables(bust) -> None:
+    """Compute (or read from the disk cache) the tables growth needs for ``bust``, now."""
+    _padded_distance(bust, FULL)  # the distance table, and the bust's own grid under it
+
+
 @functools.lru_cache(maxsize=4)
 def _distance_table(bust):
     """``bust.sdf`` at FULL cell centres, flat float32, and FULL's world -> grid map."""
-    sdf = bust.sdf(FULL.cell_centers()).astype(np.float32)
-    sdf.flags.writeable = False
-    return sdf.ravel(), _grid_map(FULL)
+    n = int(np.prod(FULL.grid_shape))
+
+    def make():
+        return bust.sdf(FULL.cell_centers()).astype(np.float32).ravel()
+
+    if hasattr(bust, "stored"):  # a Bust: the disk cache (core/bust_cache.py), ms in a new process
+        sdf = bust.stored("full-sdf", make, lambda t: t.shape == (n,) and t.dtype == np.float32)
+    else:  # a bust seen in another view (pipeline.ViewedBust): per process only
+        sdf = make()
+        sdf.flags.writeable = False
+    return sdf, _grid_map(FULL)
