@@ -571,7 +571,14 @@ def _eval_pipeline(args):
 
 
 def _configure_build(p):
-    p.add_argument("sketch", help="sketch.json (mask polygons and strokes, with its view)")
+    p.add_argument("sketch", nargs="?", help="sketch.json (mask polygons and strokes, with its view)")
+    p.add_argument(
+        "--portrait",
+        metavar="PHOTO",
+        help="build from a photo (the 'portrait' extra): alone, its map goes straight to O2VNet; "
+        "with a sketch, the sketch's strokes (and its mask, else the photo's) go through S2ONet",
+    )
+    p.add_argument("--view", type=_view, help="the portrait's view, yaw,pitch,roll (default: the sketch's)")
     p.add_argument("-o", "--out", required=True, help="strands file to write (.obj, .data, .hair)")
     p.add_argument("--roots", type=int, default=10000, help="scalp roots to grow from (default 10000)")
     p.add_argument("--field", help="also write the predicted field (.npz)")
@@ -583,7 +590,11 @@ def _configure_build(p):
     )
 
 
-@command("build", "single-view pipeline: sketch.json -> S2ONet -> O2VNet -> grown strands", _configure_build)
+@command(
+    "build",
+    "single-view pipeline: sketch.json -> S2ONet -> O2VNet -> grown strands; or from a --portrait photo",
+    _configure_build,
+)
 def _build(args):
     from hairsketch.core.field import OrientationField
     from hairsketch.core.sketch import Sketch
@@ -592,11 +603,16 @@ def _build(args):
     from hairsketch.strands.growth import GrowthConfig
     from hairsketch.strands.io import save_strands
 
-    sketch = Sketch.load(args.sketch)
+    if args.sketch is None and args.portrait is None:
+        raise ValueError("give a sketch.json, a --portrait PHOTO, or both")
+    sketch = Sketch.load(args.sketch) if args.sketch else None
     t0 = time.perf_counter()
     growth = GrowthConfig(n_roots=args.roots)
     contour = None if args.no_contour else ContourConfig()
-    res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
+    if args.portrait:
+        res = _build_portrait(args, sketch, growth, contour)
+    else:
+        res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
     save_strands(args.out, res.strands)
     stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
     print(f"{args.out}: {len(res.strands)} strands in {time.perf_counter() - t0:.2f} s ({stages})")
@@ -606,6 +622,26 @@ def _build(args):
     if args.maps:
         _build_picture(res, args.maps)
         print(f"wrote {args.maps}")
+
+
+def _build_portrait(args, sketch, growth, contour):
+    """``build --portrait``: the image path, or with a sketch the strokes path (its mask, else
+    the photo's, and its strokes through S2ONet)."""
+    from hairsketch.core.frame import View
+    from hairsketch.pipeline import build_single_view
+    from hairsketch.tools.portrait.build import build_from_portrait, portrait_maps, portrait_sketch
+
+    view = args.view or (sketch.view if sketch else View())
+    maps = portrait_maps(args.portrait, view)
+    print(f"{args.portrait}: face found, scale {maps.alignment.scale:.3f}, angle {maps.alignment.angle:.1f} deg"
+          + (f" ({maps.note})" if maps.note else ""))
+    if sketch is None:
+        return build_from_portrait(maps, o2v=args.o2v, growth=growth, contour=contour)
+    if sketch.view != view:
+        raise ValueError(f"{args.sketch}: the sketch's view {sketch.view} is not the portrait's {view}")
+    if not sketch.mask:
+        sketch = portrait_sketch(maps, sketch.scaled_to(128).strokes)
+    return build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
 
 
 def _build_picture(res, path: str) -> None:

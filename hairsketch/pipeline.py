@@ -44,6 +44,7 @@ __all__ = [
     "Update",
     "ViewedBust",
     "build_from_maps",
+    "build_from_orientation",
     "build_single_view",
     "current_maps",
     "update_from_maps",
@@ -141,12 +142,44 @@ def build_from_maps(
     mask = np.asarray(mask, bool)
     if not mask.any():
         raise BuildError("the sketch has no hair mask: draw the hair contour first")
+    stage = _Stages(progress)
+    with stage("load"):
+        s2o_net, _ = _networks(s2o, o2v, mask)
+    with stage("s2o", "S2ONet"):
+        orientation = sketch_to_orientation(s2o_net, sketch_map, mask)
+    res = build_from_orientation(orientation, mask, view, bust, o2v, growth, progress, contour)
+    res.sketch_map = sketch_map
+    res.timings = {**stage.times, **{k: v for k, v in res.timings.items() if k != "load"}}
+    res.timings["load"] += stage.times["load"]
+    return res
+
+
+def build_from_orientation(
+    orientation: np.ndarray,
+    mask: np.ndarray,
+    view: View = View(),
+    bust: Bust | None = None,
+    o2v: str = "o2v",
+    growth: GrowthConfig | None = None,
+    progress=None,
+    contour: ContourConfig | None = ContourConfig(),
+) -> SingleView:
+    """The image path (no S2ONet): a dense root-to-tip map (2, S, S), unit on the mask, and
+    the mask (S, S) -> O2VNet (+ bust depth) -> contour -> strands. ``sketch_map`` of the
+    result is zero."""
+    mask = np.asarray(mask, bool)
+    if not mask.any():
+        raise BuildError("the hair mask is empty: draw the hair contour first")
+    orientation = np.where(mask, np.asarray(orientation, np.float32), 0.0).astype(np.float32)
     bust = bust or Bust.default()
     stage = _Stages(progress)
     with stage("load"):
-        s2o_net, o2v_net = _networks(s2o, o2v, mask)
-    with stage("s2o", "S2ONet"):
-        orientation = sketch_to_orientation(s2o_net, sketch_map, mask)
+        o2v_net = load_generator(o2v)
+        size = o2v_net.config.image_size
+        if mask.shape != (size, size) or orientation.shape != (2, size, size):
+            raise BuildError(
+                f"the maps are {mask.shape[1]} x {mask.shape[0]} pixels; the networks take {size} x {size}"
+            )
     with stage("o2v", "O2VNet"):
         depth = bust.depth_map(view, mask.shape[0], FULL)
         raw = raw_field(o2v_net, orientation, depth)
@@ -162,7 +195,7 @@ def build_from_maps(
         trim = None if contour is None or not contour.trim else (mask, contour.margin)
         strands = _grow(fld, bust, view, growth, trim)
     t = stage.times
-    return SingleView(view, sketch_map, mask, orientation, depth, fld, strands, t)
+    return SingleView(view, np.zeros_like(orientation), mask, orientation, depth, fld, strands, t)
 
 
 class _Stages:

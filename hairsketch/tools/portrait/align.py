@@ -1,0 +1,232 @@
+"""Face, landmarks, and the similarity that puts a photo on the bust in the sketch's view.
+
+**Landmarks.** dlib's frontal face detector (HOG) finds the faces and its
+5-point shape predictor (``shape_predictor_5_face_landmarks.dat`` of the
+``face-recognition-models`` package, CC0) places, in this order: the outer
+and inner corner of the eye on the image's right, the outer and inner
+corner of the other eye, and the base of the nose. With several faces the
+largest is used (ties: the detector's higher score) and :class:`Face` says
+how many there were.
+
+**The bust's landmarks** (:data:`BUST_LANDMARKS`) are the same five points,
+defined once in the bust's frame: their ``x, y`` are where the 5-point model
+puts them on the bust's own front render (its sculpted eyes are closed; the
+model's corners sit about 3 mm above and inside the eyelids' geometric
+corners), their ``z`` is the bust surface there. A photo of a head shaped
+like the bust therefore aligns exactly.
+
+**The fit** is the least-squares similarity (Umeyama: scale, rotation,
+translation, no reflection) from the photo's landmarks to the bust's,
+projected in the sketch's view. :class:`Alignment` holds it as a (2, 3)
+matrix from photo pixels to pixels of the 128 px sketch frame; other frame
+sizes scale it (:meth:`Alignment.matrix_for`). Pixel coordinates follow
+``frame.py``: pixel ``(c, r)`` covers ``[c, c+1) x [r, r+1)``; dlib's
+integer points are pixel indices, so ``+0.5`` makes them centres.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from hairsketch.core.frame import FULL, IMAGE_SIZE, View
+from hairsketch.tools.portrait import PortraitError, require
+
+__all__ = [
+    "Alignment",
+    "BUST_LANDMARKS",
+    "Face",
+    "LANDMARK_MODEL",
+    "adjust",
+    "align_photo",
+    "bust_landmarks_px",
+    "detect_face",
+    "fit_similarity",
+    "warp",
+]
+
+#: The five landmarks on the bust, world frame (module doc): eye on the image's right
+#: (the bust's left, +x) outer and inner corner, the other eye's outer and inner corner, nose base.
+BUST_LANDMARKS = np.array(
+    [
+        [0.048, 1.752, 0.0950],
+        [0.020, 1.752, 0.0995],
+        [-0.048, 1.752, 0.0950],
+        [-0.020, 1.752, 0.0995],
+        [0.000, 1.690, 0.1121],
+    ]
+)
+BUST_LANDMARKS.flags.writeable = False
+#: The landmark model file, in the ``face-recognition-models`` package (CC0).
+LANDMARK_MODEL = "shape_predictor_5_face_landmarks.dat"
+#: Faces are looked for in a copy of the photo at most this long (upsampled once).
+DETECT_SIDE = 800
+
+
+@dataclass(frozen=True)
+class Face:
+    """A detected face: box (4,) ``left, top, right, bottom`` and landmarks (5, 2) in photo
+    pixels (centres), the detector's score, and how many faces the photo had."""
+
+    box: np.ndarray
+    landmarks: np.ndarray
+    score: float
+    count: int = 1
+
+    @property
+    def note(self) -> str:
+        """A line for the user about the detection ('' when there is nothing to say)."""
+        return f"{self.count} faces found; using the largest" if self.count > 1 else ""
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """A similarity from photo pixels to sketch-frame pixels: ``frame = matrix @ (u, v, 1)``,
+    for the 128 px frame (see :meth:`matrix_for`)."""
+
+    matrix: np.ndarray
+
+    def __post_init__(self):
+        m = np.array(self.matrix, np.float64).reshape(2, 3)
+        if not np.all(np.isfinite(m)) or abs(np.linalg.det(m[:, :2])) < 1e-12:
+            raise PortraitError("the alignment must be a finite, invertible 2 x 3 similarity")
+        m.flags.writeable = False
+        object.__setattr__(self, "matrix", m)
+
+    def matrix_for(self, size: int) -> np.ndarray:
+        """(2, 3) photo pixels -> pixels of a ``size`` px frame (same extent as the sketch's)."""
+        return self.matrix * (size / IMAGE_SIZE)
+
+    @property
+    def scale(self) -> float:
+        return float(np.sqrt(abs(np.linalg.det(self.matrix[:, :2]))))
+
+    @property
+    def angle(self) -> float:
+        """Rotation in degrees (photo to frame, image axes)."""
+        return float(np.degrees(np.arctan2(self.matrix[1, 0], self.matrix[0, 0])))
+
+    def apply(self, points: np.ndarray, size: int = IMAGE_SIZE) -> np.ndarray:
+        """Photo pixels (..., 2) -> frame pixels (..., 2) at ``size``."""
+        m = self.matrix_for(size)
+        return np.asarray(points, np.float64) @ m[:, :2].T + m[:, 2]
+
+    def to_list(self) -> list[list[float]]:
+        return self.matrix.tolist()
+
+
+@functools.cache
+def _models():
+    dlib = require("dlib")
+    spec = importlib.util.find_spec("face_recognition_models")  # its __init__ needs pkg_resources
+    if spec is None or not spec.submodule_search_locations:
+        require("face_recognition_models")
+    path = os.path.join(list(spec.submodule_search_locations)[0], "models", LANDMARK_MODEL)
+    if not os.path.isfile(path):
+        raise PortraitError(f"the 'portrait' extra is incomplete: {path} is missing")
+    return dlib.get_frontal_face_detector(), dlib.shape_predictor(path), dlib
+
+
+def detect_face(rgb: np.ndarray) -> Face:
+    """The largest face of an (H, W, 3) uint8 photo and its five landmarks.
+
+    Raises :class:`PortraitError` when there is none (with the manual hint).
+    """
+    detector, predictor, dlib = _models()
+    h, w = rgb.shape[:2]
+    k = min(1.0, DETECT_SIDE / max(h, w))
+    small = rgb if k == 1.0 else _resize(rgb, k)
+    rects, scores, _ = detector.run(np.ascontiguousarray(small), 1, 0.0)
+    if len(rects) == 0:
+        raise PortraitError(
+            "no face found in the photo; use a frontal portrait, or place the photo by hand "
+            "(the app's Import portrait: drag to move, wheel to scale, Ctrl+wheel to rotate)"
+        )
+    boxes = np.array([[r.left(), r.top(), r.right() + 1, r.bottom() + 1] for r in rects], np.float64) / k
+    area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+    best = int(np.lexsort((-np.asarray(scores), -np.round(area)))[0])
+    b = boxes[best]
+    rect = dlib.rectangle(int(round(b[0])), int(round(b[1])), int(round(b[2])) - 1, int(round(b[3])) - 1)
+    shape = predictor(np.ascontiguousarray(rgb), rect)
+    pts = np.array([[p.x, p.y] for p in shape.parts()], np.float64) + 0.5
+    return Face(b, pts, float(scores[best]), len(rects))
+
+
+def _resize(rgb: np.ndarray, k: float) -> np.ndarray:
+    cv2 = require("cv2")
+    h, w = rgb.shape[:2]
+    return cv2.resize(rgb, (max(1, round(w * k)), max(1, round(h * k))), interpolation=cv2.INTER_AREA)
+
+
+def bust_landmarks_px(view: View = View(), size: int = IMAGE_SIZE) -> np.ndarray:
+    """(5, 2) float64: :data:`BUST_LANDMARKS` projected in ``view``, pixels of a ``size`` frame."""
+    return FULL.world_to_pixel(view.apply(BUST_LANDMARKS), size)
+
+
+def fit_similarity(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Least-squares similarity (no reflection) taking ``src`` (n, 2) to ``dst`` (n, 2): (2, 3)."""
+    src, dst = np.asarray(src, np.float64), np.asarray(dst, np.float64)
+    if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 2 or len(src) < 2:
+        raise ValueError(f"fit_similarity needs two (n >= 2, 2) point sets, got {src.shape} and {dst.shape}")
+    ms, md = src.mean(0), dst.mean(0)
+    a, b = src - ms, dst - md
+    var = (a**2).sum() / len(a)
+    if var < 1e-12:
+        raise PortraitError("the landmarks coincide; the alignment cannot be fitted")
+    u, s, vt = np.linalg.svd(b.T @ a / len(a))
+    d = np.diag([1.0, np.sign(np.linalg.det(u @ vt)) or 1.0])
+    r = u @ d @ vt
+    scale = float(np.trace(np.diag(s) @ d) / var)
+    t = md - scale * r @ ms
+    return np.column_stack([scale * r, t])
+
+
+def align_photo(face: Face, view: View = View()) -> Alignment:
+    """The similarity from the face's landmarks to the bust's in ``view`` (128 px frame)."""
+    return Alignment(fit_similarity(face.landmarks, bust_landmarks_px(view, IMAGE_SIZE)))
+
+
+def adjust(
+    alignment: Alignment,
+    move: tuple[float, float] = (0.0, 0.0),
+    scale: float = 1.0,
+    rotate: float = 0.0,
+    about: tuple[float, float] | None = None,
+) -> Alignment:
+    """A hand correction in the 128 px frame: scale by ``scale`` and rotate by ``rotate`` degrees
+    (image axes) about ``about`` (default: the frame centre), then move by ``move`` pixels."""
+    if not (np.isfinite(scale) and scale > 0):
+        raise PortraitError(f"the alignment scale must be positive, got {scale!r}")
+    c = np.asarray(about if about is not None else (IMAGE_SIZE / 2, IMAGE_SIZE / 2), np.float64)
+    a = np.radians(rotate)
+    r = scale * np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    t = c - r @ c + np.asarray(move, np.float64)
+    m = alignment.matrix
+    return Alignment(np.column_stack([r @ m[:, :2], r @ m[:, 2] + t]))
+
+
+def warp(rgb: np.ndarray, alignment: Alignment, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The photo in a ``size`` px sketch frame: (size, size, 3) uint8, and (size, size) bool,
+    the frame pixels the photo covers. Shrinking by more than 2x area-filters the photo first."""
+    cv2 = require("cv2")
+    m = alignment.matrix_for(size)
+    scale = float(np.sqrt(abs(np.linalg.det(m[:, :2]))))
+    src = np.ascontiguousarray(rgb)
+    if scale < 0.5:
+        h, w = src.shape[:2]
+        src = _resize(src, 2.0 * scale)
+        # pixel edges scale exactly under an area resize (per axis, after rounding the size)
+        m = m @ np.diag([w / src.shape[1], h / src.shape[0], 1.0])
+    # cv2 maps pixel centres at integers; ours sit at +0.5
+    shift = np.array([[1, 0, 0.5], [0, 1, 0.5], [0, 0, 1]], np.float64)
+    unshift = np.array([[1, 0, -0.5], [0, 1, -0.5], [0, 0, 1]], np.float64)
+    mc = (unshift @ np.vstack([m, [0, 0, 1]]) @ shift)[:2]
+    flags = cv2.INTER_LINEAR
+    out = cv2.warpAffine(src, mc, (size, size), flags=flags, borderMode=cv2.BORDER_REPLICATE)
+    ones = np.full(src.shape[:2], 255, np.uint8)
+    cover = cv2.warpAffine(ones, mc, (size, size), flags=cv2.INTER_NEAREST, borderValue=0) > 0
+    return out, cover

@@ -1,0 +1,163 @@
+"""A portrait's maps, and hair built from them (the image path and the strokes path).
+
+:func:`portrait_maps` runs the whole preparation on a photo: read it
+(:mod:`.image`), find the face and fit the alignment (:mod:`.align`, unless
+one is given, e.g. corrected by hand), warp it into the sketch's frame at
+:data:`WORK_SIZE` px, take the Gabor orientation there
+(:mod:`.orientation`), the automatic mask (:mod:`.mask`), and bring both
+down to the networks' 128 px, the orientation signed root to tip.
+
+:func:`build_from_portrait` is the image path: the map and mask go
+straight to O2VNet (+ bust depth), then growth, with the contour
+constraint as for sketches (:func:`hairsketch.pipeline.build_from_orientation`).
+:func:`portrait_sketch` is the strokes path's input: the portrait's mask as
+polygons with the user's strokes, for the usual S2ONet build.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hairsketch.core.frame import IMAGE_SIZE, View
+from hairsketch.tools.portrait import PortraitError
+from hairsketch.tools.portrait.align import Alignment, Face, align_photo, detect_face, warp
+from hairsketch.tools.portrait.image import read_photo
+from hairsketch.tools.portrait.mask import hair_mask
+from hairsketch.tools.portrait.orientation import (
+    crown_point,
+    downsample_orientation,
+    gabor_orientation,
+    propagate_sign,
+    undirected_to_world,
+)
+
+__all__ = ["WORK_SIZE", "PortraitMaps", "portrait_maps", "build_from_portrait", "portrait_sketch"]
+
+#: The side of the aligned frame the orientation and mask are computed at (4 x 128).
+WORK_SIZE = 512
+
+
+@dataclass
+class PortraitMaps:
+    """A prepared portrait. ``frame``/``cover``/``angle``/``confidence``/``frame_mask`` are
+    (WORK_SIZE, WORK_SIZE) in the aligned frame; ``mask`` (128, 128) bool and ``orientation``
+    (2, 128, 128) float32 (world x, y-up, root to tip, unit on the mask) are the networks'."""
+
+    photo: np.ndarray
+    face: Face | None
+    alignment: Alignment
+    view: View
+    frame: np.ndarray
+    cover: np.ndarray
+    angle: np.ndarray
+    confidence: np.ndarray
+    frame_mask: np.ndarray
+    mask: np.ndarray
+    orientation: np.ndarray
+    timings: dict
+    note: str = ""
+
+    @property
+    def face_box_frame(self) -> np.ndarray | None:
+        """(4,) the face box in WORK_SIZE frame pixels (the box of its corners), or None."""
+        return None if self.face is None else _box_in_frame(self.face.box, self.alignment, WORK_SIZE)
+
+
+def _box_in_frame(box: np.ndarray, alignment: Alignment, size: int) -> np.ndarray:
+    l, t, r, b = box
+    p = alignment.apply(np.array([[l, t], [r, t], [l, b], [r, b]], np.float64), size)
+    return np.array([p[:, 0].min(), p[:, 1].min(), p[:, 0].max(), p[:, 1].max()])
+
+
+def portrait_maps(
+    source,
+    view: View = View(),
+    alignment: Alignment | None = None,
+    mask: np.ndarray | None = None,
+    passes: int = 1,
+) -> PortraitMaps:
+    """Everything a build from ``source`` (a path, encoded bytes or an RGB array) needs (module doc).
+
+    ``alignment``: use this one instead of the detected face's; ``mask`` (128, 128) bool:
+    use this hair mask instead of the automatic one. Raises PortraitError for an unusable photo.
+    """
+    import time
+
+    times: dict[str, float] = {}
+    t0 = time.perf_counter()
+    photo = read_photo(source)
+    times["read"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    face = None
+    note = ""
+    if alignment is None:
+        face = detect_face(photo)
+        alignment = align_photo(face, view)
+        note = face.note
+        h, w = photo.shape[:2]
+        l, t, r, b = face.box
+        if l < 0 or t < 0 or r > w or b > h:
+            note = (note + "; " if note else "") + "the face touches the photo's edge: check the alignment"
+    frame, cover = warp(photo, alignment, WORK_SIZE)
+    times["align"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    angle, conf = gabor_orientation(frame, passes)
+    times["orientation"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    if mask is None:
+        if face is None:
+            raise PortraitError("without a detected face there is no automatic mask: draw the hair mask")
+        box = _box_in_frame(face.box, alignment, WORK_SIZE)
+        frame_mask = hair_mask(frame, cover, box, conf, view)
+        k = WORK_SIZE // IMAGE_SIZE
+        small = frame_mask.reshape(IMAGE_SIZE, k, IMAGE_SIZE, k).mean((1, 3)) >= 0.5
+    else:
+        small = np.asarray(mask, bool)
+        if small.shape != (IMAGE_SIZE, IMAGE_SIZE):
+            raise PortraitError(f"a portrait mask must be {IMAGE_SIZE} x {IMAGE_SIZE}, got {small.shape}")
+        frame_mask = np.kron(small, np.ones((WORK_SIZE // IMAGE_SIZE,) * 2, bool))
+    times["mask"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    orientation = map_from_angles(angle, conf, frame_mask, small, view)
+    times["sign"] = time.perf_counter() - t0
+    return PortraitMaps(
+        photo, face, alignment, view, frame, cover, angle, conf, frame_mask, small, orientation, times, note
+    )
+
+
+def map_from_angles(
+    angle: np.ndarray, confidence: np.ndarray, frame_mask: np.ndarray, mask: np.ndarray, view: View = View()
+) -> np.ndarray:
+    """(WORK_SIZE,)*2 undirected angles and confidence -> the networks' (2, 128, 128) root-to-tip
+    map on ``mask`` (the frame mask limits which pixels are averaged)."""
+    small, strength = downsample_orientation(angle, confidence, frame_mask, IMAGE_SIZE)
+    dirs = propagate_sign(small, strength, mask, crown_point(view, IMAGE_SIZE))
+    return undirected_to_world(dirs)
+
+
+def build_from_portrait(
+    maps: PortraitMaps,
+    bust=None,
+    o2v: str = "o2v",
+    growth=None,
+    progress=None,
+    contour="default",
+):
+    """The image path: the portrait's map and mask -> O2VNet -> strands (a ``SingleView``)."""
+    from hairsketch.models.contour import ContourConfig
+    from hairsketch.pipeline import build_from_orientation
+
+    contour = ContourConfig() if contour == "default" else contour
+    return build_from_orientation(maps.orientation, maps.mask, maps.view, bust, o2v, growth, progress, contour)
+
+
+def portrait_sketch(maps: PortraitMaps, strokes=(), image_size: int = IMAGE_SIZE):
+    """The strokes path: a Sketch in the portrait's view with its mask as polygons and
+    ``strokes`` ((m, 2) pixel polylines at ``image_size``, root to tip)."""
+    from hairsketch.core.sketch import Sketch, mask_to_polygons
+
+    polys = mask_to_polygons(maps.mask)
+    sketch = Sketch((IMAGE_SIZE, IMAGE_SIZE), maps.view, polys, ())
+    return sketch.scaled_to(image_size).with_strokes(tuple(strokes))
