@@ -633,8 +633,10 @@ def _build_portrait(args, sketch, growth, contour):
 
     view = args.view or (sketch.view if sketch else View())
     maps = portrait_maps(args.portrait, view)
-    print(f"{args.portrait}: face found, scale {maps.alignment.scale:.3f}, angle {maps.alignment.angle:.1f} deg"
-          + (f" ({maps.note})" if maps.note else ""))
+    print(
+        f"{args.portrait}: face found, scale {maps.alignment.scale:.3f}, angle {maps.alignment.angle:.1f} deg"
+        + (f" ({maps.note})" if maps.note else "")
+    )
     if sketch is None:
         return build_from_portrait(maps, o2v=args.o2v, growth=growth, contour=contour)
     if sketch.view != view:

@@ -150,7 +150,9 @@ def build_from_portrait(
     from hairsketch.pipeline import build_from_orientation
 
     contour = ContourConfig() if contour == "default" else contour
-    return build_from_orientation(maps.orientation, maps.mask, maps.view, bust, o2v, growth, progress, contour)
+    return build_from_orientation(
+        maps.orientation, maps.mask, maps.view, bust, o2v, growth, progress, contour
+    )
 
 
 def portrait_sketch(maps: PortraitMaps, strokes=(), image_size: int = IMAGE_SIZE):

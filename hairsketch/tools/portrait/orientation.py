@@ -58,8 +58,9 @@ SMOOTH_SIGMA = 1.5
 
 
 @functools.cache
-def gabor_bank(n: int = N_ORIENTATIONS, wavelength: float = 4.0, sigma_across: float = 1.8,
-               sigma_along: float = 3.0) -> np.ndarray:
+def gabor_bank(
+    n: int = N_ORIENTATIONS, wavelength: float = 4.0, sigma_across: float = 1.8, sigma_along: float = 3.0
+) -> np.ndarray:
     """(n, k, k) float32 zero-mean Gabor kernels; kernel ``i`` responds to strands at angle
     ``pi i / n`` (image axes: u right, v down, angle from +u toward +v)."""
     r = int(np.ceil(3 * max(sigma_across, sigma_along)))
@@ -68,7 +69,9 @@ def gabor_bank(n: int = N_ORIENTATIONS, wavelength: float = 4.0, sigma_across: f
     for t in np.pi * np.arange(n) / n:
         a = u * np.cos(t) + v * np.sin(t)
         c = -u * np.sin(t) + v * np.cos(t)
-        k = np.exp(-0.5 * (a**2 / sigma_along**2 + c**2 / sigma_across**2)) * np.cos(2 * np.pi * c / wavelength)
+        k = np.exp(-0.5 * (a**2 / sigma_along**2 + c**2 / sigma_across**2)) * np.cos(
+            2 * np.pi * c / wavelength
+        )
         k -= k.mean()
         out.append(k / np.abs(k).sum())
     return np.stack(out).astype(np.float32)
@@ -92,7 +95,9 @@ def _peak(resp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return tb.astype(np.float32), conf.astype(np.float32)
 
 
-def gabor_orientation(rgb: np.ndarray, passes: int = 1, n: int = N_ORIENTATIONS) -> tuple[np.ndarray, np.ndarray]:
+def gabor_orientation(
+    rgb: np.ndarray, passes: int = 1, n: int = N_ORIENTATIONS
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-pixel undirected strand angle and confidence of an image (module doc).
 
     rgb : (H, W, 3) uint8 or (H, W) float grey
@@ -124,8 +129,9 @@ def _smooth(angle: np.ndarray, weight: np.ndarray, sigma: float) -> np.ndarray:
     return ((0.5 * np.arctan2(s, c)) % np.pi).astype(np.float32)
 
 
-def downsample_orientation(angle: np.ndarray, confidence: np.ndarray, mask: np.ndarray,
-                           size: int) -> tuple[np.ndarray, np.ndarray]:
+def downsample_orientation(
+    angle: np.ndarray, confidence: np.ndarray, mask: np.ndarray, size: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Block-average undirected orientations to ``size`` px (module doc).
 
     angle, confidence : (S, S) with ``S`` a multiple of ``size``; mask : (S, S) bool
