@@ -570,6 +570,30 @@ def _eval_pipeline(args):
         print("\n" + format_pipeline_table(ev))
 
 
+def _configure_eval_portrait(p):
+    p.add_argument("--portraits", type=int, default=20, help="synthetic portraits (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="which held-out styles (default 0)")
+    p.add_argument(
+        "--strands", type=int, default=10000, help="strands per true style and grown (default 10000)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no per-portrait lines")
+
+
+@eval_target(
+    "portrait",
+    "synthetic portraits -> mask, orientation, image-path build, against the truth",
+    _configure_eval_portrait,
+)
+def _eval_portrait(args):
+    from hairsketch.tools.portrait.evaluate import evaluate_portraits, format_portrait_table
+
+    if args.portraits < 1:
+        raise ValueError("--portraits must be positive")
+    log = None if args.quiet else (lambda line: print(line, flush=True))
+    ev = evaluate_portraits(args.portraits, args.seed, args.strands, args.strands, log)
+    print(format_portrait_table(ev))
+
+
 def _configure_build(p):
     p.add_argument("sketch", nargs="?", help="sketch.json (mask polygons and strokes, with its view)")
     p.add_argument(

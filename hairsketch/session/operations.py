@@ -14,7 +14,10 @@ Kinds: ``view`` (turn the bust), ``sketch`` (the sketch of the current
 view), ``clear`` (drop the current view's sketch), ``build`` (the
 single-view pipeline on the current sketch), ``edit`` (the multi-view
 step: V2VNet updates the current hair from the current view's sketch;
-its outputs add ``rotated``, R(Y)). Later issues add the tools.
+its outputs add ``rotated``, R(Y)), ``portrait`` (a photo placed in a
+view: its mask becomes the view's sketch mask, and a ``build`` there with no
+strokes takes the photo's orientation map straight to O2VNet). Later issues
+add the tools.
 """
 
 from __future__ import annotations
@@ -54,6 +57,14 @@ class State:
     strands: Strands | None = None
     edited: bool = False
     """Whether the current hair went through a V2VNet edit since its last build."""
+    portraits: tuple[tuple[View, dict], ...] = ()
+    """(view, portrait) pairs: the photo placed in that view (see ``portrait`` below)."""
+
+    @property
+    def portrait(self) -> dict | None:
+        """The portrait of the current view (``image`` bytes, ``alignment``, ``mask``,
+        ``orientation``), or None."""
+        return next((p for v, p in self.portraits if v == self.view), None)
 
     @property
     def sketch(self) -> Sketch | None:
@@ -121,14 +132,18 @@ def _build_compute(state: State, params: dict, progress=None) -> dict:
     if sketch is None:
         raise OperationError("build: there is no sketch in this view; draw the hair contour first")
     growth = GrowthConfig(n_roots=int(params.get("roots", 10000)), seed=int(params.get("seed", 0)))
-    res = build_single_view(
-        sketch,
-        s2o=params.get("s2o", "s2o"),
-        o2v=params.get("o2v", "o2v"),
-        growth=growth,
-        progress=progress,
-        contour=ContourConfig() if params.get("contour", True) else None,
+    kw = dict(
+        growth=growth, progress=progress, contour=ContourConfig() if params.get("contour", True) else None
     )
+    if state.portrait is not None and not sketch.strokes:  # the image path: the photo's map, no S2ONet
+        from hairsketch.pipeline import build_from_orientation
+
+        mask = sketch.rasterize()[1]
+        res = build_from_orientation(
+            state.portrait["orientation"], mask, sketch.view, o2v=params.get("o2v", "o2v"), **kw
+        )
+    else:
+        res = build_single_view(sketch, s2o=params.get("s2o", "s2o"), o2v=params.get("o2v", "o2v"), **kw)
     return {
         "orientation": res.orientation.astype(np.float32),
         "field": res.field.astype(np.float32),
@@ -185,6 +200,50 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
     }
 
 
+# -- portrait (a photo aligned in a view: its mask becomes the view's sketch mask) -------------
+def _portrait_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.tools.portrait.align import Alignment
+    from hairsketch.tools.portrait.build import portrait_maps
+
+    if not isinstance(params, dict) or not isinstance(params.get("image"), bytes):
+        raise OperationError("portrait: params need the photo's 'image' bytes")
+    view = _view_params(params.get("view", {}))
+    given = params.get("alignment")
+    maps = portrait_maps(params["image"], view, None if given is None else Alignment(np.asarray(given)))
+    face = maps.face
+    return {
+        "alignment": np.asarray(maps.alignment.matrix, np.float64),
+        "face_box": np.zeros(0) if face is None else np.asarray(face.box, np.float64),
+        "landmarks": np.zeros((0, 2)) if face is None else np.asarray(face.landmarks, np.float64),
+        "mask": np.asarray(maps.mask, bool),
+        "orientation": np.asarray(maps.orientation, np.float32),
+        "note": maps.note,
+        "timings": dict(maps.timings),
+    }
+
+
+def _portrait_apply(state: State, params: dict, outputs: dict) -> State:
+    from hairsketch.core.sketch import mask_to_polygons
+
+    view = _view_params(params.get("view", {}))
+    try:
+        mask, ori = np.asarray(outputs["mask"], bool), np.asarray(outputs["orientation"], np.float32)
+        entry = {
+            "image": params["image"],
+            "alignment": np.asarray(outputs["alignment"]),
+            "mask": mask,
+            "orientation": ori,
+        }
+    except KeyError as e:
+        raise OperationError(f"portrait: the recorded operation lacks {e}") from None
+    old = next((s for v, s in state.sketches if v == view), None)
+    sketch = Sketch(mask.shape[::-1], view, mask_to_polygons(mask), ())
+    if old is not None:  # keep strokes drawn over an earlier photo
+        sketch = sketch.with_strokes(old.scaled_to(mask.shape[0]).strokes)
+    rest = tuple((v, p) for v, p in state.portraits if v != view)
+    return replace(state, view=view, portraits=(*rest, (view, entry))).with_sketch(sketch)
+
+
 def _nothing(state: State, params: dict, progress=None) -> dict:
     return {}
 
@@ -208,6 +267,7 @@ KINDS: dict[str, OpKind] = {
         OpKind("clear", _clear_apply),
         OpKind("build", _build_apply, _build_compute, heavy=True),
         OpKind("edit", _edit_apply, _edit_compute, heavy=True),
+        OpKind("portrait", _portrait_apply, _portrait_compute, heavy=True),
     )
 }
 
