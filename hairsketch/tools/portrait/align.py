@@ -10,14 +10,18 @@ how many there were.
 
 **The bust's landmarks** (:data:`BUST_LANDMARKS`) are the same five points,
 defined once in the bust's frame: their ``x, y`` are where the 5-point model
-puts them on the bust's own front render (its sculpted eyes are closed; the
-model's corners sit about 3 mm above and inside the eyelids' geometric
-corners), their ``z`` is the bust surface there. A photo of a head shaped
+puts them on the bust's own front render (512 px, :func:`landmarks_in_box`
+on :data:`BUST_FACE_BOX`; its sculpted eyes are closed, and the model's
+corners sit a few mm above and inside the eyelids' geometric corners), their
+``z`` is the bust surface there. A photo of a head shaped
 like the bust therefore aligns exactly.
 
 **The fit** is the least-squares similarity (Umeyama: scale, rotation,
 translation, no reflection) from the photo's landmarks to the bust's,
-projected in the sketch's view. :class:`Alignment` holds it as a (2, 3)
+projected in the sketch's view, refined three times by finding the landmarks
+again in the aligned frame (:func:`align_photo`): the 5-point model's
+points move with the face's scale and tilt, and are consistent only at the
+bust's own. :class:`Alignment` holds it as a (2, 3)
 matrix from photo pixels to pixels of the 128 px sketch frame; other frame
 sizes scale it (:meth:`Alignment.matrix_for`). Pixel coordinates follow
 ``frame.py``: pixel ``(c, r)`` covers ``[c, c+1) x [r, r+1)``; dlib's
@@ -53,11 +57,11 @@ __all__ = [
 #: (the bust's left, +x) outer and inner corner, the other eye's outer and inner corner, nose base.
 BUST_LANDMARKS = np.array(
     [
-        [0.048, 1.752, 0.0950],
-        [0.020, 1.752, 0.0995],
-        [-0.048, 1.752, 0.0950],
-        [-0.020, 1.752, 0.0995],
-        [0.000, 1.690, 0.1121],
+        [0.0510, 1.7537, 0.0950],
+        [0.0223, 1.7507, 0.0995],
+        [-0.0467, 1.7528, 0.0950],
+        [-0.0179, 1.7507, 0.0995],
+        [0.0017, 1.6892, 0.1121],
     ]
 )
 BUST_LANDMARKS.flags.writeable = False
@@ -65,6 +69,11 @@ BUST_LANDMARKS.flags.writeable = False
 LANDMARK_MODEL = "shape_predictor_5_face_landmarks.dat"
 #: Faces are looked for in a copy of the photo at most this long (upsampled once).
 DETECT_SIDE = 800
+#: The side of the aligned frame the refinement passes work in (the bust render's).
+REFINE_SIZE = 512
+#: The face box (l, t, r, b) the detector finds on the bust's front render at REFINE_SIZE px:
+#: the refinement runs the landmark model on it (jittered) in the aligned frame.
+BUST_FACE_BOX = (203.0, 107.0, 329.0, 232.0)
 
 
 @dataclass(frozen=True)
@@ -131,7 +140,7 @@ def _models():
     return dlib.get_frontal_face_detector(), dlib.shape_predictor(path), dlib
 
 
-def detect_face(rgb: np.ndarray) -> Face:
+def detect_face(rgb: np.ndarray, upsample: int = 1) -> Face:
     """The largest face of an (H, W, 3) uint8 photo and its five landmarks.
 
     Raises :class:`PortraitError` when there is none (with the manual hint).
@@ -140,7 +149,7 @@ def detect_face(rgb: np.ndarray) -> Face:
     h, w = rgb.shape[:2]
     k = min(1.0, DETECT_SIDE / max(h, w))
     small = rgb if k == 1.0 else _resize(rgb, k)
-    rects, scores, _ = detector.run(np.ascontiguousarray(small), 1, 0.0)
+    rects, scores, _ = detector.run(np.ascontiguousarray(small), upsample, 0.0)
     if len(rects) == 0:
         raise PortraitError(
             "no face found in the photo; use a frontal portrait, or place the photo by hand "
@@ -154,6 +163,26 @@ def detect_face(rgb: np.ndarray) -> Face:
     shape = predictor(np.ascontiguousarray(rgb), rect)
     pts = np.array([[p.x, p.y] for p in shape.parts()], np.float64) + 0.5
     return Face(b, pts, float(scores[best]), len(rects))
+
+
+def landmarks_in_box(rgb: np.ndarray, box) -> np.ndarray:
+    """(5, 2) the landmark model's points (pixel centres) in ``box`` (l, t, r, b), averaged over
+    27 jittered boxes (shifts of +-3 % of the box, scales 0.95..1.05): the model's points
+    follow its box, and the mean is steadier than any one."""
+    _, predictor, dlib = _models()
+    l, t, r, b = (float(x) for x in box)
+    c, half = np.array([(l + r) / 2, (t + b) / 2]), (r - l) / 2
+    img = np.ascontiguousarray(rgb)
+    out = []
+    for dx in (-0.03, 0.0, 0.03):
+        for dy in (-0.03, 0.0, 0.03):
+            for k in (0.95, 1.0, 1.05):
+                u, v, h = c[0] + dx * 2 * half, c[1] + dy * 2 * half, half * k
+                rect = dlib.rectangle(
+                    int(round(u - h)), int(round(v - h)), int(round(u + h)), int(round(v + h))
+                )
+                out.append([[p.x, p.y] for p in predictor(img, rect).parts()])
+    return np.mean(out, axis=0) + 0.5
 
 
 def _resize(rgb: np.ndarray, k: float) -> np.ndarray:
@@ -185,9 +214,26 @@ def fit_similarity(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     return np.column_stack([scale * r, t])
 
 
-def align_photo(face: Face, view: View = View()) -> Alignment:
-    """The similarity from the face's landmarks to the bust's in ``view`` (128 px frame)."""
-    return Alignment(fit_similarity(face.landmarks, bust_landmarks_px(view, IMAGE_SIZE)))
+def align_photo(
+    face: Face, view: View = View(), photo: np.ndarray | None = None, passes: int = 3
+) -> Alignment:
+    """The similarity from the face's landmarks to the bust's in ``view`` (128 px frame).
+
+    With the ``photo``, the fit is refined ``passes`` times: the photo is warped into the
+    frame at :data:`REFINE_SIZE` px by the current fit, where the face is upright and at the
+    bust's own scale; the landmarks are found again there in the bust's own face box
+    (:func:`landmarks_in_box`, as on the bust's render that defined :data:`BUST_LANDMARKS`),
+    taken back to photo pixels, and fitted again.
+    """
+    target = bust_landmarks_px(view, IMAGE_SIZE)
+    alignment = Alignment(fit_similarity(face.landmarks, target))
+    for _ in range(passes if photo is not None else 0):
+        frame, _ = warp(photo, alignment, REFINE_SIZE)
+        m = np.vstack([alignment.matrix_for(REFINE_SIZE), [0.0, 0.0, 1.0]])
+        inv = np.linalg.inv(m)[:2]
+        points = landmarks_in_box(frame, BUST_FACE_BOX) @ inv[:, :2].T + inv[:, 2]
+        alignment = Alignment(fit_similarity(points, target))
+    return alignment
 
 
 def adjust(

@@ -94,7 +94,7 @@ def portrait_maps(
     note = ""
     if alignment is None:
         face = detect_face(photo)
-        alignment = align_photo(face, view)
+        alignment = align_photo(face, view, photo)
         note = face.note
         h, w = photo.shape[:2]
         l, t, r, b = face.box
