@@ -66,7 +66,12 @@ def read_photo(source, name: str | None = None) -> np.ndarray:
     data = photo_bytes(source)
     try:
         im = Image.open(io.BytesIO(data))
-    except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError):
+    except Image.DecompressionBombError:
+        raise PortraitError(
+            f"{label}: the photo has far more than the limit of {MAX_PIXELS // 10**6} megapixels; "
+            "downscale it first"
+        ) from None
+    except (UnidentifiedImageError, OSError, ValueError):
         raise PortraitError(f"{label}: not an image file (PNG, JPEG, ... expected)") from None
     with im:
         w, h = im.size

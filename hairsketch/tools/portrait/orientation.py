@@ -53,6 +53,8 @@ __all__ = [
 N_ORIENTATIONS = 32
 #: Neighbours within this many pixels vote on a pixel's sign.
 SIGN_RADIUS = 2
+#: Where the outward-and-down rule's dot product is at least this, it decides alone.
+CLEAR = 0.5
 #: The final confidence-weighted smoothing of the angles, pixels (Gaussian sigma).
 SMOOTH_SIGMA = 1.5
 
@@ -194,14 +196,13 @@ def propagate_sign(angle: np.ndarray, weight: np.ndarray, mask: np.ndarray, crow
         du, dv = d[0, y, x], d[1, y, x]
         y0, y1, x0, x1 = max(0, y - r), min(s, y + r + 1), max(0, x - r), min(s, x + r + 1)
         nb = done[y0:y1, x0:x1]
-        vote = 0.0
-        if nb.any():
+        vote = du * ref_u[i] + dv * ref_v[i]
+        if abs(vote) < CLEAR and nb.any():
             ww = w[y0:y1, x0:x1][nb]
             mu = (out[0, y0:y1, x0:x1][nb] * ww).sum()
             mv = (out[1, y0:y1, x0:x1][nb] * ww).sum()
-            vote = (du * mu + dv * mv) / max(ww.sum(), 1e-12)
-        if abs(vote) < 0.3:
-            vote = du * ref_u[i] + dv * ref_v[i]
+            near = (du * mu + dv * mv) / max(ww.sum(), 1e-12)
+            vote = near if abs(near) > abs(vote) else vote
         sign = 1.0 if vote >= 0 else -1.0
         out[0, y, x], out[1, y, x] = sign * du, sign * dv
         done[y, x] = True
