@@ -18,7 +18,7 @@ like the bust therefore aligns exactly.
 
 **The fit** is the least-squares similarity (Umeyama: scale, rotation,
 translation, no reflection) from the photo's landmarks to the bust's,
-projected in the sketch's view, refined three times by finding the landmarks
+projected in the sketch's view, refined up to three times by finding the landmarks
 again in the aligned frame (:func:`align_photo`): the 5-point model's
 points move with the face's scale and tilt, and are consistent only at the
 bust's own. :class:`Alignment` holds it as a (2, 3)
@@ -223,17 +223,28 @@ def align_photo(
     frame at :data:`REFINE_SIZE` px by the current fit, where the face is upright and at the
     bust's own scale; the landmarks are found again there in the bust's own face box
     (:func:`landmarks_in_box`, as on the bust's render that defined :data:`BUST_LANDMARKS`),
-    taken back to photo pixels, and fitted again.
+    taken back to photo pixels, and fitted again; a later pass whose landmarks fit the
+    bust's worse than the pass before (mean residual) is dropped, and ends the refinement.
     """
     target = bust_landmarks_px(view, IMAGE_SIZE)
     alignment = Alignment(fit_similarity(face.landmarks, target))
+    residual = np.inf  # the detector's own fit is not comparable: the first pass is kept
     for _ in range(passes if photo is not None else 0):
         frame, _ = warp(photo, alignment, REFINE_SIZE)
         m = np.vstack([alignment.matrix_for(REFINE_SIZE), [0.0, 0.0, 1.0]])
         inv = np.linalg.inv(m)[:2]
         points = landmarks_in_box(frame, BUST_FACE_BOX) @ inv[:, :2].T + inv[:, 2]
-        alignment = Alignment(fit_similarity(points, target))
+        again = Alignment(fit_similarity(points, target))
+        r = _residual(again, points, target)
+        if r > residual:  # the landmarks agree less with the bust's: keep the last fit
+            break
+        alignment, residual = again, r
     return alignment
+
+
+def _residual(alignment: Alignment, points: np.ndarray, target: np.ndarray) -> float:
+    """Mean distance (128 px frame) between the fitted landmarks and the bust's."""
+    return float(np.linalg.norm(alignment.apply(points) - target, axis=1).mean())
 
 
 def adjust(

@@ -9,11 +9,15 @@ b)`` of width ``fw`` and height ``fh`` taken into the frame:
 * **hair** (sure foreground): the strip above the forehead, ``u`` in
   ``l + 0.25 fw .. r - 0.25 fw``, ``v`` in ``t - 0.2 fh .. t - 0.05 fh``;
   probably hair: the bust's scalp as seen in the view (the photo is aligned
-  to it), a band above the face box and beside it, and the strongly
-  oriented pixels (orientation confidence at or above :data:`ORIENTED`)
-  within two face widths of the face, since hair is the oriented region;
-* **background** (sure): the frame's border (3 %) and what the photo does
-  not cover; everything else is probably background.
+  to it), and the strongly oriented pixels (orientation confidence at or
+  above :data:`ORIENTED`) around the crown and temples, since hair is
+  the oriented region (``u`` in ``l - 0.35 fw .. r + 0.35 fw``, ``v`` in
+  ``t - 0.6 fh .. t + 0.5 fh``). Only these seed the hair's colour model:
+  hair that falls lower is found by its colour;
+* **background** (sure): the frame's border (3 %), what the photo does
+  not cover, and what lies beyond the hair's reach: more than 1.2 face
+  widths beside the face box or a face height above it; everything else is
+  probably background.
 
 OpenCV's GrabCut (colour mixture models and a graph cut, 4 iterations, at
 256 px) refines the labels. The result keeps the connected regions that
@@ -86,13 +90,13 @@ def hair_mask(
     scalp = scalp_region(view, g)
 
     labels = np.full((g, g), cv2.GC_PR_BGD, np.uint8)
-    near = np.zeros((g, g), bool)
-    _rect(near, l - fw, r + fw, t - fh, b + 1.5 * fh, True)
-    labels[near & (conf >= ORIENTED)] = cv2.GC_PR_FGD
+    crown = np.zeros((g, g), bool)
+    _rect(crown, l - 0.35 * fw, r + 0.35 * fw, t - 0.6 * fh, t + 0.5 * fh, True)
+    labels[crown & (conf >= ORIENTED)] = cv2.GC_PR_FGD
     labels[scalp] = cv2.GC_PR_FGD
-    _rect(labels, l - 0.1 * fw, r + 0.1 * fw, t - 0.45 * fh, t + 0.05 * fh, cv2.GC_PR_FGD)
-    _rect(labels, l - 0.3 * fw, l + 0.05 * fw, t, b, cv2.GC_PR_FGD)
-    _rect(labels, r - 0.05 * fw, r + 0.3 * fw, t, b, cv2.GC_PR_FGD)
+    reach = np.zeros((g, g), bool)
+    _rect(reach, l - 1.2 * fw, r + 1.2 * fw, t - 1.0 * fh, g, True)
+    labels[~reach] = cv2.GC_BGD
     _rect(labels, l + 0.25 * fw, r - 0.25 * fw, t - 0.2 * fh, t - 0.05 * fh, cv2.GC_FGD)
     _rect(labels, l + 0.2 * fw, r - 0.2 * fw, t + 0.25 * fh, b, cv2.GC_BGD)
     edge = max(1, int(round(0.03 * g)))

@@ -1,6 +1,7 @@
 """Dense hair orientation from a photo: a Gabor filter bank, refinement, and the root-to-tip sign.
 
-**Filters** (Paris et al. 2004; Chai et al. 2012): :data:`N_ORIENTATIONS`
+**Filters** (Paris et al. 2004; Chai et al. 2012): the grey image is first
+contrast-normalized locally (:func:`_normalize`); then :data:`N_ORIENTATIONS`
 even Gabor kernels ``K_t(a, n) = exp(-(a^2 / s_a^2 + n^2 / s_n^2) / 2)
 cos(2 pi n / lambda)`` (``a`` along the strand direction ``t``, ``n`` across
 it; zero mean), applied to the grey image. Each pixel takes the orientation
@@ -55,6 +56,10 @@ N_ORIENTATIONS = 32
 SIGN_RADIUS = 2
 #: Where the outward-and-down rule's dot product is at least this, it decides alone.
 CLEAR = 0.5
+#: The window of the local contrast normalization (Gaussian sigma, pixels).
+CONTRAST_SIGMA = 6.0
+#: Added to the local standard deviation (grey in [0, 1]): contrast below this is noise.
+NOISE_FLOOR = 0.05
 #: The final confidence-weighted smoothing of the angles, pixels (Gaussian sigma).
 SMOOTH_SIGMA = 1.5
 
@@ -110,7 +115,7 @@ def gabor_orientation(
         raise ValueError(f"the filter bank needs at least 24 orientations, got {n}")
     a = np.asarray(rgb)
     grey = a.astype(np.float32) @ np.float32([0.299, 0.587, 0.114]) / 255.0 if a.ndim == 3 else a
-    grey = np.asarray(grey, np.float32)
+    grey = _normalize(np.asarray(grey, np.float32))
     bank = gabor_bank(n)
     angle, conf = _peak(_responses(grey, bank))
     for _ in range(max(0, int(passes))):
@@ -120,6 +125,19 @@ def gabor_orientation(
     angle = _smooth(angle, conf, SMOOTH_SIGMA)
     scale = float(np.percentile(conf, 99)) if conf.size else 1.0
     return angle, np.clip(conf / max(scale, 1e-9), 0.0, 1.0).astype(np.float32)
+
+
+def _normalize(grey: np.ndarray) -> np.ndarray:
+    """Local contrast normalization: ``(g - mean) / (std + NOISE_FLOOR)`` over a Gaussian window
+    of :data:`CONTRAST_SIGMA` px, so that dark hair's strands count as much as blonde's."""
+    cv2 = require("cv2")
+
+    def blur(x):
+        return cv2.GaussianBlur(x, (0, 0), CONTRAST_SIGMA, borderType=cv2.BORDER_REFLECT)
+
+    mean = blur(grey)
+    std = np.sqrt(np.maximum(blur(grey * grey) - mean * mean, 0.0))
+    return ((grey - mean) / (std + NOISE_FLOOR)).astype(np.float32)
 
 
 def _smooth(angle: np.ndarray, weight: np.ndarray, sigma: float) -> np.ndarray:
