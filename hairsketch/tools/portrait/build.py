@@ -9,7 +9,9 @@ down to the networks' 128 px, the orientation signed root to tip.
 
 :func:`build_from_portrait` is the image path: the map and mask go
 straight to O2VNet (+ bust depth), then growth, with the contour
-constraint as for sketches (:func:`hairsketch.pipeline.build_from_orientation`).
+constraint as for sketches (:func:`hairsketch.pipeline.build_from_orientation`);
+the strands take the photo's hair colour (:func:`hair_color`, per-strand
+variation kept).
 :func:`portrait_sketch` is the strokes path's input: the portrait's mask as
 polygons with the user's strokes, for the usual S2ONet build.
 """
@@ -33,7 +35,14 @@ from hairsketch.tools.portrait.orientation import (
     undirected_to_world,
 )
 
-__all__ = ["WORK_SIZE", "PortraitMaps", "portrait_maps", "build_from_portrait", "portrait_sketch"]
+__all__ = [
+    "WORK_SIZE",
+    "PortraitMaps",
+    "portrait_maps",
+    "build_from_portrait",
+    "hair_color",
+    "portrait_sketch",
+]
 
 #: The side of the aligned frame the orientation and mask are computed at (4 x 128).
 WORK_SIZE = 512
@@ -150,9 +159,21 @@ def build_from_portrait(
     from hairsketch.pipeline import build_from_orientation
 
     contour = ContourConfig() if contour == "default" else contour
-    return build_from_orientation(
-        maps.orientation, maps.mask, maps.view, bust, o2v, growth, progress, contour
-    )
+    res = build_from_orientation(maps.orientation, maps.mask, maps.view, bust, o2v, growth, progress, contour)
+    color = hair_color(maps)
+    if color is not None and len(res.strands):
+        c = res.strands.colors.astype(np.float64)
+        res.strands = res.strands.with_colors(np.clip(c * (color / np.maximum(c.mean(0), 1e-6)), 0, 1))
+    return res
+
+
+def hair_color(maps: PortraitMaps) -> np.ndarray | None:
+    """(3,) linear RGB: the median colour of the photo under the frame's hair mask, or None."""
+    px = maps.frame[maps.frame_mask]
+    if len(px) == 0:
+        return None
+    srgb = np.median(px.astype(np.float64), axis=0) / 255.0
+    return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
 
 
 def portrait_sketch(maps: PortraitMaps, strokes=(), image_size: int = IMAGE_SIZE):
