@@ -5,7 +5,7 @@
 ``face-recognition-models`` package, CC0) places, in this order: the outer
 and inner corner of the eye on the image's right, the outer and inner
 corner of the other eye, and the base of the nose. With several faces the
-largest is used (ties: the detector's higher score) and :class:`Face` says
+largest is used (near-ties: the detector's higher score) and :class:`Face` says
 how many there were.
 
 **The bust's landmarks** (:data:`BUST_LANDMARKS`) are the same five points,
@@ -57,23 +57,27 @@ __all__ = [
 #: (the bust's left, +x) outer and inner corner, the other eye's outer and inner corner, nose base.
 BUST_LANDMARKS = np.array(
     [
-        [0.0510, 1.7537, 0.0950],
-        [0.0223, 1.7507, 0.0995],
-        [-0.0467, 1.7528, 0.0950],
-        [-0.0179, 1.7507, 0.0995],
-        [0.0017, 1.6892, 0.1121],
+        [0.0512, 1.7531, 0.0950],
+        [0.0227, 1.7506, 0.0995],
+        [-0.0462, 1.7526, 0.0950],
+        [-0.0174, 1.7504, 0.0995],
+        [0.0019, 1.6895, 0.1121],
     ]
 )
 BUST_LANDMARKS.flags.writeable = False
 #: The landmark model file, in the ``face-recognition-models`` package (CC0).
 LANDMARK_MODEL = "shape_predictor_5_face_landmarks.dat"
-#: Faces are looked for in a copy of the photo at most this long (upsampled once).
+#: Faces are looked for in a copy of the photo at most this long.
 DETECT_SIDE = 800
 #: The side of the aligned frame the refinement passes work in (the bust render's).
 REFINE_SIZE = 512
 #: The face box (l, t, r, b) the detector finds on the bust's front render at REFINE_SIZE px:
 #: the refinement runs the landmark model on it (jittered) in the aligned frame.
 BUST_FACE_BOX = (203.0, 107.0, 329.0, 232.0)
+#: The boxes the refinement averages over: (shift u, shift v) in box widths, and scale.
+JITTER = tuple(
+    (dx, dy, k) for dx, dy in ((0, 0), (-0.03, 0), (0.03, 0), (0, -0.03), (0, 0.03)) for k in (0.95, 1.05)
+)
 
 
 @dataclass(frozen=True)
@@ -140,8 +144,13 @@ def _models():
     return dlib.get_frontal_face_detector(), dlib.shape_predictor(path), dlib
 
 
-def detect_face(rgb: np.ndarray, upsample: int = 1) -> Face:
+def detect_face(rgb: np.ndarray, upsample: int = 0) -> Face:
     """The largest face of an (H, W, 3) uint8 photo and its five landmarks.
+
+    Faces are looked for in a copy at most :data:`DETECT_SIDE` px long, at ``upsample``
+    (0: faces of 80 px and up there), and once more upsampled when none is found.
+    Among the faces within 10 % of the largest's area (the detector's sizes are
+    coarse), the one with the highest score is taken.
 
     Raises :class:`PortraitError` when there is none (with the manual hint).
     """
@@ -150,6 +159,8 @@ def detect_face(rgb: np.ndarray, upsample: int = 1) -> Face:
     k = min(1.0, DETECT_SIDE / max(h, w))
     small = rgb if k == 1.0 else _resize(rgb, k)
     rects, scores, _ = detector.run(np.ascontiguousarray(small), upsample, 0.0)
+    if len(rects) == 0 and upsample == 0:  # small faces: look again at twice the size
+        rects, scores, _ = detector.run(np.ascontiguousarray(small), 1, 0.0)
     if len(rects) == 0:
         raise PortraitError(
             "no face found in the photo; use a frontal portrait, or place the photo by hand "
@@ -157,7 +168,8 @@ def detect_face(rgb: np.ndarray, upsample: int = 1) -> Face:
         )
     boxes = np.array([[r.left(), r.top(), r.right() + 1, r.bottom() + 1] for r in rects], np.float64) / k
     area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
-    best = int(np.lexsort((-np.asarray(scores), -np.round(area)))[0])
+    near_largest = area >= 0.9 * area.max()  # the detector's sizes are coarse: near-ties go by score
+    best = int(np.argmax(np.where(near_largest, np.asarray(scores), -np.inf)))
     b = boxes[best]
     rect = dlib.rectangle(int(round(b[0])), int(round(b[1])), int(round(b[2])) - 1, int(round(b[3])) - 1)
     shape = predictor(np.ascontiguousarray(rgb), rect)
@@ -167,21 +179,17 @@ def detect_face(rgb: np.ndarray, upsample: int = 1) -> Face:
 
 def landmarks_in_box(rgb: np.ndarray, box) -> np.ndarray:
     """(5, 2) the landmark model's points (pixel centres) in ``box`` (l, t, r, b), averaged over
-    27 jittered boxes (shifts of +-3 % of the box, scales 0.95..1.05): the model's points
-    follow its box, and the mean is steadier than any one."""
+    the :data:`JITTER` boxes: the model's points follow its box, and the mean is steadier
+    than any one."""
     _, predictor, dlib = _models()
     l, t, r, b = (float(x) for x in box)
     c, half = np.array([(l + r) / 2, (t + b) / 2]), (r - l) / 2
     img = np.ascontiguousarray(rgb)
     out = []
-    for dx in (-0.03, 0.0, 0.03):
-        for dy in (-0.03, 0.0, 0.03):
-            for k in (0.95, 1.0, 1.05):
-                u, v, h = c[0] + dx * 2 * half, c[1] + dy * 2 * half, half * k
-                rect = dlib.rectangle(
-                    int(round(u - h)), int(round(v - h)), int(round(u + h)), int(round(v + h))
-                )
-                out.append([[p.x, p.y] for p in predictor(img, rect).parts()])
+    for dx, dy, k in JITTER:
+        u, v, h = c[0] + dx * 2 * half, c[1] + dy * 2 * half, half * k
+        rect = dlib.rectangle(int(round(u - h)), int(round(v - h)), int(round(u + h)), int(round(v + h)))
+        out.append([[p.x, p.y] for p in predictor(img, rect).parts()])
     return np.mean(out, axis=0) + 0.5
 
 

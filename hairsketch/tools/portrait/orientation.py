@@ -51,7 +51,7 @@ __all__ = [
 ]
 
 #: Orientations of the filter bank over 180 degrees.
-N_ORIENTATIONS = 32
+N_ORIENTATIONS = 24
 #: Neighbours within this many pixels vote on a pixel's sign.
 SIGN_RADIUS = 2
 #: Where the outward-and-down rule's dot product is at least this, it decides alone.
@@ -94,12 +94,12 @@ def _peak(resp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = resp.shape[0]
     best = resp.argmax(0)
     top = np.take_along_axis(resp, best[None], 0)[0]
-    t = np.pi * np.arange(n) / n
-    tb = np.pi * best / n
-    d = np.abs(t[:, None, None] - tb[None])
-    d = np.minimum(d, np.pi - d)
-    conf = np.sqrt((d * (resp - top[None]) ** 2).sum(0))
-    return tb.astype(np.float32), conf.astype(np.float32)
+    i = np.arange(n)[:, None, None]
+    d = np.abs(i - best[None])
+    d = (np.minimum(d, n - d) * np.float32(np.pi / n)).astype(np.float32)  # angle between orientations
+    diff = resp - top[None]
+    conf = np.sqrt(np.einsum("ijk,ijk->jk", d, diff * diff))
+    return (best * np.float32(np.pi / n)).astype(np.float32), conf.astype(np.float32)
 
 
 def gabor_orientation(
