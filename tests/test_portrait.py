@@ -113,6 +113,30 @@ def test_astronaut_face_and_mask_on_her_head(astronaut):
     assert not m.mask[int((ft + fb) / 2), int((fl + fr) / 2)]  # not her face
 
 
+def test_several_faces_take_the_largest():
+    import cv2
+
+    a = skimage_data.astronaut()
+    big = cv2.resize(a, (717, 717))[0:400, 128:528]  # her face 1.4 times larger
+    photo = np.ascontiguousarray(np.concatenate([a[0:400, 20:420], big], axis=1))
+    face = detect_face(photo)
+    assert face.count == 2 and "2 faces found; using the largest" in face.note
+    assert face.box[0] > 400  # the big one, on the right
+
+
+def test_hand_adjustment_composes():
+    from hairsketch.tools.portrait.align import Alignment, adjust
+
+    al = Alignment(_similarity(0.3, 5.0, [10.0, 20.0]))
+    moved = adjust(al, move=(3.0, -2.0))
+    p = np.array([[100.0, 50.0]])
+    assert np.allclose(moved.apply(p) - al.apply(p), [[3.0, -2.0]])
+    turned = adjust(al, scale=2.0, rotate=90.0, about=(64.0, 64.0))
+    assert turned.scale == pytest.approx(0.6) and turned.angle == pytest.approx(95.0)
+    with pytest.raises(PortraitError, match="positive"):
+        adjust(al, scale=0.0)
+
+
 def test_not_an_image():
     with pytest.raises(PortraitError, match="not an image"):
         read_photo(b"this is not a photo")
