@@ -644,7 +644,9 @@ def _build(args):
         OrientationField(res.field).save(args.field)
         print(f"wrote {args.field}")
     if args.maps:
-        _build_picture(res, args.maps)
+        _build_picture(
+            res, args.maps, "portrait map" if args.portrait and not args.sketch else "S2ONet orientation"
+        )
         print(f"wrote {args.maps}")
 
 
@@ -670,7 +672,7 @@ def _build_portrait(args, sketch, growth, contour):
     return build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
 
 
-def _build_picture(res, path: str) -> None:
+def _build_picture(res, path: str, label: str = "S2ONet orientation") -> None:
     import numpy as np
 
     from hairsketch.core.bust import Bust
@@ -682,7 +684,7 @@ def _build_picture(res, path: str) -> None:
         np.kron(orientation_to_rgb(m, res.mask), np.ones((3, 3, 1), np.uint8))
         for m in (res.sketch_map, res.orientation)
     ]
-    save_png(path, side_by_side([*up, img], ["sketch and mask", "S2ONet orientation", "grown strands"]))
+    save_png(path, side_by_side([*up, img], ["sketch and mask", label, "grown strands"]))
 
 
 def _configure_replay(p):
