@@ -573,3 +573,32 @@ def test_app_command_refuses_bad_arguments_in_one_line(capsys, monkeypatch):
     if pytest.importorskip("dearpygui", reason="dearpygui not installed"):
         assert main(["app"]) == 2
         assert "no display" in capsys.readouterr().err
+
+
+def test_import_portrait_shows_the_photo_and_builds_from_it(app, tmp_path):
+    from dataclasses import replace
+
+    pytest.importorskip("dlib")
+    skimage_data = pytest.importorskip("skimage.data")
+    from PIL import Image
+
+    photo = tmp_path / "astronaut.jpg"
+    Image.fromarray(skimage_data.astronaut()).save(photo, quality=92)
+    app.import_portrait(str(tmp_path / "missing.jpg"))
+    assert "cannot read the photo" in app.errors[-1]
+    app.close_message()
+    before = app.screenshot()
+    app.import_portrait(str(photo))
+    _until_built(app, timeout=120)
+    st = app.session.state
+    assert st.portrait is not None and st.sketch is not None and st.sketch.mask
+    assert "photo aligned" in app.messages[-1][1]
+    shown = app.screenshot()
+    assert np.abs(shown.astype(int) - before.astype(int)).mean() > 1.0  # the photo under the sketch
+    app.set_photo_opacity(0.0)
+    app.config = replace(app.config, roots=300)
+    app.build()
+    _until_built(app, timeout=120)
+    assert not app.errors[1:], app.errors
+    assert app.session.state.strands is not None and len(app.session.state.strands) > 50
+    assert app.session.operations[-1]["kind"] == "build"

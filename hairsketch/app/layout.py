@@ -109,6 +109,7 @@ def make_ui(app) -> None:
         (".obj", ".abc", ".usd", ".usda", ".usdc", ".data", ".hair"),
         app.export_path,
     )
+    _dialog(app, "portrait", "Import a portrait", (".jpg", ".jpeg", ".png", ".*"), app.import_portrait)
     side, strand_size = _panel_sizes(int(w), int(h))
     with dpg.window(tag="main", menubar=True, no_scrollbar=True) as app._window:
         with dpg.menu_bar():
@@ -123,6 +124,17 @@ def make_ui(app) -> None:
                 dpg.add_menu_item(label="Save As...", callback=lambda: dpg.show_item(app._dialogs["save"]))
                 dpg.add_menu_item(
                     label="Export strands...", callback=lambda: dpg.show_item(app._dialogs["export"])
+                )
+                dpg.add_menu_item(
+                    label="Import portrait...", callback=lambda: dpg.show_item(app._dialogs["portrait"])
+                )
+                dpg.add_slider_float(
+                    label="photo opacity",
+                    default_value=0.6,
+                    min_value=0.0,
+                    max_value=1.0,
+                    width=120,
+                    callback=lambda s, v: app.set_photo_opacity(v),
                 )
                 app._recent_menu = dpg.add_menu(label="Recent files")
                 dpg.add_separator()

@@ -1,8 +1,9 @@
 """The hairsketch window: menus, toolbar, sketch panel (left), GPU strand view (right), status bar.
 
 Everything the user does becomes a session operation (``view``,
-``sketch``, ``clear``, ``build``, ``edit``: Update in a new view); undo, redo, saving and the autosave
-journal are the session's. Builds run on a :class:`Worker`; the UI thread
+``sketch``, ``clear``, ``build``, ``edit``: Update in a new view, ``portrait``: File > Import
+portrait..., the photo then shown under the sketch at the File menu's opacity); undo, redo,
+saving and the autosave journal are the session's. Builds run on a :class:`Worker`; the UI thread
 records the finished operation. Every error a user can cause is shown in a
 message box and the status bar, never raised.
 
@@ -198,6 +199,39 @@ class App(DocumentActions):
             params.update(s2o=str(self.config.s2o), v2v=str(self.config.v2v))
         self._start("edit", params, "updating from this view...")
 
+    # -- portrait import (the ``portrait`` operation; docs/PORTRAIT.md) ----------------------
+    def import_portrait(self, path) -> None:
+        """File > Import portrait...: align the photo to the bust in this view, its automatic mask
+        and map on the worker; the mask becomes this view's sketch mask (edit it, then Build)."""
+        try:
+            from hairsketch.tools.portrait.image import photo_bytes
+
+            image = photo_bytes(path)
+        except ValueError as e:
+            self.error(str(e))
+            return
+        self._start(
+            "portrait", {"image": image, "view": self.session.state.view.to_dict()}, "aligning the photo..."
+        )
+
+    def set_photo_opacity(self, value: float) -> None:
+        self.photo_opacity = float(np.clip(value, 0.0, 1.0))
+        self._refresh()
+
+    def _photo(self, st):
+        """The current view's photo in the sketch frame and its opacity, or None (cached)."""
+        p = st.portrait
+        if p is None:
+            return None
+        key = (id(p["image"]), p["alignment"].tobytes())
+        if getattr(self, "_photo_key", None) != key:
+            from hairsketch.tools.portrait.align import Alignment, warp
+            from hairsketch.tools.portrait.image import read_photo
+
+            self._photo_key = key
+            self._photo_rgb = warp(read_photo(p["image"]), Alignment(p["alignment"]), 512)[0]
+        return self._photo_rgb, getattr(self, "photo_opacity", 0.6)
+
     def _start(self, kind: str, params: dict, text: str) -> None:
         if self.worker.busy:
             return
@@ -311,6 +345,11 @@ class App(DocumentActions):
             self.error(f"Build failed: {text}")
         elif self.session.state is not self._build_from:
             self.status("the sketch changed during the build; build again to use it")
+        elif ev.op["kind"] == "portrait":
+            self.session.record(ev.op)
+            note = ev.op["outputs"].get("note", "")
+            self.status("photo aligned" + (f" ({note})" if note else "") + ": edit the mask, then Build")
+            self._refresh()
         else:
             self.session.record(ev.op)
             n = len(self.session.state.strands)
@@ -325,6 +364,7 @@ class App(DocumentActions):
         orient = None
         if self.show_orientation and st.orientation is not None and st.field_view == st.view:
             orient = st.orientation
+        self.sketch_panel.photo = self._photo(st)
         self.sketch_panel.show(st.sketch, st.view, orient, st.strands)
         self.strand_panel.set_strands(st.strands)
         for tag, v in zip(self._sliders, (st.view.yaw, st.view.pitch, st.view.roll), strict=True):

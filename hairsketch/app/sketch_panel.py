@@ -15,6 +15,7 @@ import time
 
 import dearpygui.dearpygui as dpg
 import numpy as np
+from PIL import Image
 
 from hairsketch.app.sketch_tools import ERASER_RADIUS, SKETCH_SIZE, SketchTools, arrowhead
 from hairsketch.core.frame import View
@@ -165,6 +166,12 @@ class SketchPanel:
         picture = self.bust_picture(view, strands=self.strands)
         if picture is None:  # being drawn on a thread: a quick bust meanwhile
             picture = self.bust_picture(view, QUICK_SIZE)
+        photo = getattr(self, "photo", None)  # (rgb (S, S, 3) uint8 in the sketch frame, opacity)
+        if photo is not None and photo[1] > 0:
+            rgb, a = photo
+            if rgb.shape != picture.shape:
+                rgb = np.asarray(Image.fromarray(rgb).resize(picture.shape[1::-1], Image.Resampling.BILINEAR))
+            picture = np.round(picture * (1 - a) + rgb * a).astype(np.uint8)
         img = compose_backdrop(picture, self.tools.shown, self.orientation)
         dpg.set_value(self.texture, img.reshape(-1))
         self.redraw()
