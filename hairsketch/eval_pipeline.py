@@ -31,7 +31,14 @@ from hairsketch.progress import Progress
 from hairsketch.strands.styles import generate_style
 from hairsketch.training.metrics import angle_deg, field_metrics
 
-__all__ = ["VIEWS", "compare_maps", "evaluate_pipeline", "format_pipeline_table"]
+__all__ = [
+    "VIEWS",
+    "compare_maps",
+    "evaluate_pipeline",
+    "format_pipeline_table",
+    "score_views",
+    "views_and_field_lines",
+]
 
 VIEWS = {
     "input (front)": View(),
@@ -46,6 +53,30 @@ def compare_maps(pred, true) -> dict[str, float]:
     union = (pred.mask | true.mask).sum()
     angle = angle_deg(pred.orientation, true.orientation, 0)[both].mean() if both.any() else 90.0
     return {"angle": float(angle), "iou": float(both.sum() / union) if union else 1.0}
+
+
+def score_views(grown, true, bust) -> dict[str, float]:
+    """``{"VIEW|angle": ..., "VIEW|iou": ...}`` of grown against true strands in each of VIEWS."""
+    row = {}
+    for name, view in VIEWS.items():
+        occ = bust.front_z(view, 128)
+        got = hair_maps(grown.rotated(view), size=128, occluder_z=occ)
+        want = hair_maps(true.rotated(view), size=128, occluder_z=occ)
+        for k, v in compare_maps(got, want).items():
+            row[f"{name}|{k}"] = v
+    return row
+
+
+def views_and_field_lines(m: dict) -> list[str]:
+    """The per-view table and the field line of a mean row (``score_views`` and ``field_*`` keys)."""
+    lines = [f"{'view':<18}{'angle':>9}{'IoU':>8}"]
+    for name in VIEWS:
+        lines.append(f"{name:<18}{m[name + '|angle']:>8.2f}°{m[name + '|iou']:>8.3f}")
+    return lines + [
+        "",
+        f"field: MSE {m['field_mse']:.4f}, angle {m['field_angle']:.2f}° over true cells, "
+        f"occupancy IoU {m['field_iou']:.3f}",
+    ]
 
 
 def evaluate_pipeline(
@@ -77,12 +108,7 @@ def evaluate_pipeline(
             row.update(
                 {f"field_{k}": v for k, v in field_metrics(built.field[None], s["field"][None]).items()}
             )
-            for name, view in VIEWS.items():
-                occ = bust.front_z(view, 128)
-                got = hair_maps(built.strands.rotated(view), size=128, occluder_z=occ)
-                want = hair_maps(true.rotated(view), size=128, occluder_z=occ)
-                for k, v in compare_maps(got, want).items():
-                    row[f"{name}|{k}"] = v
+            row.update(score_views(built.strands, true, bust))
             row["t_compare"] = time.perf_counter() - t0
             row["strands"] = len(built.strands)
             rows.append(row)
@@ -97,14 +123,7 @@ def format_pipeline_table(ev: dict) -> str:
         f"pipeline{'' if ev.get('contour', True) else ', network field alone (no contour)'}: "
         f"{ev['styles']} held-out styles, front-view traced sketch -> strands "
         f"({m['strands']:.0f} strands on average)",
-        f"{'view':<18}{'angle':>9}{'IoU':>8}",
-    ]
-    for name in VIEWS:
-        lines.append(f"{name:<18}{m[name + '|angle']:>8.2f}°{m[name + '|iou']:>8.3f}")
-    lines += [
-        "",
-        f"field: MSE {m['field_mse']:.4f}, angle {m['field_angle']:.2f}° over true cells, "
-        f"occupancy IoU {m['field_iou']:.3f}",
+        *views_and_field_lines(m),
         "stage times (s): "
         + ", ".join(
             f"{k[2:]} {m[k]:.3f}" for k in ("t_load", "t_s2o", "t_o2v", "t_contour", "t_growth") if k in m

@@ -48,8 +48,8 @@ def evaluate_portraits(
     """Score the portrait path on ``n`` synthetic portraits (module doc)."""
     from hairsketch.core.bust import Bust
     from hairsketch.core.frame import box_for_grid
-    from hairsketch.core.raster import hair_maps, voxelize
-    from hairsketch.eval_pipeline import VIEWS, compare_maps
+    from hairsketch.core.raster import voxelize
+    from hairsketch.eval_pipeline import score_views
     from hairsketch.strands.eval_growth import held_out_styles
     from hairsketch.strands.growth import GrowthConfig
     from hairsketch.tools.portrait.align import bust_landmarks_px
@@ -77,12 +77,7 @@ def evaluate_portraits(
         built = build_from_portrait(maps, bust, growth=GrowthConfig(n_roots=roots))
         true_field = voxelize(p["strands"], box_for_grid(built.field.shape[1:]))
         row.update({f"field_{k}": v for k, v in field_metrics(built.field[None], true_field[None]).items()})
-        for name, view in VIEWS.items():
-            occ = bust.front_z(view, 128)
-            got = hair_maps(built.strands.rotated(view), size=128, occluder_z=occ)
-            want = hair_maps(p["strands"].rotated(view), size=128, occluder_z=occ)
-            for k, v in compare_maps(got, want).items():
-                row[f"{name}|{k}"] = v
+        row.update(score_views(built.strands, p["strands"], bust))
         row["t_maps"] = t_maps
         row.update({f"t_{k}": v for k, v in built.timings.items()})
         rows.append(row)
@@ -98,7 +93,7 @@ def evaluate_portraits(
 
 
 def format_portrait_table(ev: dict) -> str:
-    from hairsketch.eval_pipeline import VIEWS
+    from hairsketch.eval_pipeline import views_and_field_lines
 
     m = ev["mean"]
     lines = [
@@ -109,14 +104,7 @@ def format_portrait_table(ev: dict) -> str:
         f"orientation: undirected {m['undirected']:.1f}°, directed {m['directed']:.1f}° "
         f"(sign agrees on {100 * m['sign_agree']:.1f} % of the shared mask)",
         "",
-        f"{'view':<18}{'angle':>9}{'IoU':>8}",
-    ]
-    for name in VIEWS:
-        lines.append(f"{name:<18}{m[name + '|angle']:>8.2f}°{m[name + '|iou']:>8.3f}")
-    lines += [
-        "",
-        f"field: MSE {m['field_mse']:.4f}, angle {m['field_angle']:.2f}° over true cells, "
-        f"occupancy IoU {m['field_iou']:.3f}",
+        *views_and_field_lines(m),
         "stage times (s): "
         + ", ".join(f"{k[2:]} {m[k]:.3f}" for k in ("t_maps", "t_o2v", "t_contour", "t_growth") if k in m),
     ]

@@ -75,7 +75,7 @@ def synthetic_portrait(family: str, seed: int, n_strands: int = 10000, photo_see
     pic = render(strands, bust, View(), cfg).astype(np.float32) / 255.0
     hair = hair_maps(strands, size=s).mask
     fg = np.isfinite(bust.front_z(View(), s)) | hair
-    fg = cv2.dilate(fg.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0 if rng.random() < 0 else fg
+    rng.random()  # a reserved draw: keeps the portraits measured in docs/PORTRAIT.md
     pic = np.where(fg[..., None], pic, clutter(rng, s, s))
 
     # the photo: a similarity of the frame, clutter around it
