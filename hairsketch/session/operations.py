@@ -139,9 +139,11 @@ def _build_compute(state: State, params: dict, progress=None) -> dict:
         from hairsketch.pipeline import build_from_orientation
 
         mask = sketch.rasterize()[1]
-        res = build_from_orientation(
-            state.portrait["orientation"], mask, sketch.view, o2v=params.get("o2v", "o2v"), **kw
-        )
+        from hairsketch.tools.portrait.build import recolor
+
+        p = state.portrait
+        res = build_from_orientation(p["orientation"], mask, sketch.view, o2v=params.get("o2v", "o2v"), **kw)
+        res.strands = recolor(res.strands, p.get("hair_color"))
     else:
         res = build_single_view(sketch, s2o=params.get("s2o", "s2o"), o2v=params.get("o2v", "o2v"), **kw)
     return {
@@ -203,7 +205,7 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
 # -- portrait (a photo aligned in a view: its mask becomes the view's sketch mask) -------------
 def _portrait_compute(state: State, params: dict, progress=None) -> dict:
     from hairsketch.tools.portrait.align import Alignment
-    from hairsketch.tools.portrait.build import portrait_maps
+    from hairsketch.tools.portrait.build import hair_color, portrait_maps
 
     if not isinstance(params, dict) or not isinstance(params.get("image"), bytes):
         raise OperationError("portrait: params need the photo's 'image' bytes")
@@ -217,6 +219,7 @@ def _portrait_compute(state: State, params: dict, progress=None) -> dict:
         "landmarks": np.zeros((0, 2)) if face is None else np.asarray(face.landmarks, np.float64),
         "mask": np.asarray(maps.mask, bool),
         "orientation": np.asarray(maps.orientation, np.float32),
+        "hair_color": np.asarray(hair_color(maps) if maps.mask.any() else np.zeros(0), np.float64),
         "note": maps.note,
         "timings": dict(maps.timings),
     }
@@ -234,6 +237,8 @@ def _portrait_apply(state: State, params: dict, outputs: dict) -> State:
             "mask": mask,
             "orientation": ori,
         }
+        color = np.asarray(outputs.get("hair_color", np.zeros(0)), np.float64)
+        entry["hair_color"] = color if color.shape == (3,) else None
     except KeyError as e:
         raise OperationError(f"portrait: the recorded operation lacks {e}") from None
     old = next((s for v, s in state.sketches if v == view), None)

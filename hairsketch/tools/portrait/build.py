@@ -160,11 +160,16 @@ def build_from_portrait(
 
     contour = ContourConfig() if contour == "default" else contour
     res = build_from_orientation(maps.orientation, maps.mask, maps.view, bust, o2v, growth, progress, contour)
-    color = hair_color(maps)
-    if color is not None and len(res.strands):
-        c = res.strands.colors.astype(np.float64)
-        res.strands = res.strands.with_colors(np.clip(c * (color / np.maximum(c.mean(0), 1e-6)), 0, 1))
+    res.strands = recolor(res.strands, hair_color(maps))
     return res
+
+
+def recolor(strands, color: np.ndarray | None):
+    """Strands whose mean colour is ``color`` (3,) linear RGB, per-strand variation kept."""
+    if color is None or len(strands) == 0:
+        return strands
+    c = strands.colors.astype(np.float64)
+    return strands.with_colors(np.clip(c * (np.asarray(color) / np.maximum(c.mean(0), 1e-6)), 0, 1))
 
 
 def hair_color(maps: PortraitMaps) -> np.ndarray | None:
