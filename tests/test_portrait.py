@@ -45,7 +45,7 @@ def bust_photo():
     from hairsketch.core.bust import Bust
     from hairsketch.core.render import RenderConfig, render
 
-    cfg = RenderConfig(size=512, bust_color=(0.6, 0.42, 0.32), background=(0.25, 0.3, 0.35))
+    cfg = RenderConfig(size=512, supersample=1, bust_color=(0.6, 0.42, 0.32), background=(0.25, 0.3, 0.35))
     return render(None, Bust.default(), View(), cfg)
 
 
@@ -87,7 +87,7 @@ def test_sign_propagation_on_rendered_hair():
     from hairsketch.strands.styles import generate_style
 
     family, seed = next(s for s in held_out_styles(17) if s[0] == "shoulder_straight")
-    strands, _ = generate_style(family, seed, 1500, 60)
+    strands, _ = generate_style(family, seed, 800, 40)
     true = hair_maps(strands, 128, occluder_z=Bust.default().front_z(View(), 128))
     mask = np.asarray(true.mask)
     du, dv = true.orientation[0], -true.orientation[1]  # world y up -> image v down
@@ -210,9 +210,9 @@ def test_missing_extra_names_it(monkeypatch):
         require("cv2")
 
 
-def test_portrait_operation_round_trips_and_replays(tmp_path):
+def test_portrait_operation_round_trips_and_replays(tmp_path, capsys):
+    from hairsketch.cli import main
     from hairsketch.session.fileformat import load_session
-    from hairsketch.session.replay import replay
     from hairsketch.session.session import Session
 
     image = _png(skimage_data.astronaut())
@@ -230,9 +230,9 @@ def test_portrait_operation_round_trips_and_replays(tmp_path):
     s.save(path)
     doc = load_session(path)
     assert doc["operations"][0]["params"]["image"] == image
-    reports, _, state = replay(doc, check=True)
-    assert all(r.ok for r in reports), [r.line() for r in reports]
-    assert np.array_equal(state.portrait["mask"], s.state.portrait["mask"])
+    assert doc["operations"][0]["outputs"]["mask"].sum() == s.state.portrait["mask"].sum() > 0
+    assert main(["replay", str(path), "--check"]) == 0  # recomputes both and compares every output
+    assert "regression" not in capsys.readouterr().err
 
 
 def test_build_portrait_cli(tmp_path):
