@@ -604,8 +604,39 @@ def _eval_pipeline(args):
         print("\n" + format_pipeline_table(ev))
 
 
+def _configure_eval_portrait(p):
+    p.add_argument("--portraits", type=int, default=20, help="synthetic portraits (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="which held-out styles (default 0)")
+    p.add_argument(
+        "--strands", type=int, default=10000, help="strands per true style and grown (default 10000)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no per-portrait lines")
+
+
+@eval_target(
+    "portrait",
+    "synthetic portraits -> mask, orientation, image-path build, against the truth",
+    _configure_eval_portrait,
+)
+def _eval_portrait(args):
+    from hairsketch.tools.portrait.evaluate import evaluate_portraits, format_portrait_table
+
+    if args.portraits < 1:
+        raise ValueError("--portraits must be positive")
+    log = None if args.quiet else (lambda line: print(line, flush=True))
+    ev = evaluate_portraits(args.portraits, args.seed, args.strands, args.strands, log)
+    print(format_portrait_table(ev))
+
+
 def _configure_build(p):
-    p.add_argument("sketch", help="sketch.json (mask polygons and strokes, with its view)")
+    p.add_argument("sketch", nargs="?", help="sketch.json (mask polygons and strokes, with its view)")
+    p.add_argument(
+        "--portrait",
+        metavar="PHOTO",
+        help="build from a photo (the 'portrait' extra): alone, its map goes straight to O2VNet; "
+        "with a sketch, the sketch's strokes (and its mask, else the photo's) go through S2ONet",
+    )
+    p.add_argument("--view", type=_view, help="the portrait's view, yaw,pitch,roll (default: the sketch's)")
     p.add_argument("-o", "--out", required=True, help=f"strands file to write: {_HAIR_FORMATS}")
     p.add_argument("--roots", type=int, default=10000, help="scalp roots to grow from (default 10000)")
     p.add_argument("--field", help="also write the predicted field (.npz)")
@@ -617,13 +648,20 @@ def _configure_build(p):
     )
 
 
-@command("build", "single-view pipeline: sketch.json -> S2ONet -> O2VNet -> grown strands", _configure_build)
+@command(
+    "build",
+    "single-view pipeline: sketch.json -> S2ONet -> O2VNet -> grown strands; or from a --portrait photo",
+    _configure_build,
+)
 def _build(args):
     from hairsketch.cli_checks import check_count
     from hairsketch.core.sketch import Sketch
 
     check_count("--roots", args.roots, "roots")
-    sketch = Sketch.load(args.sketch)  # a bad sketch is refused before the networks load
+    if args.sketch is None and args.portrait is None:
+        raise ValueError("give a sketch.json, a --portrait PHOTO, or both")
+    # a bad sketch is refused before the networks load
+    sketch = Sketch.load(args.sketch) if args.sketch else None
     from hairsketch.core.field import OrientationField
     from hairsketch.models.contour import ContourConfig
     from hairsketch.pipeline import build_single_view
@@ -633,7 +671,10 @@ def _build(args):
     t0 = time.perf_counter()
     growth = GrowthConfig(n_roots=args.roots)
     contour = None if args.no_contour else ContourConfig()
-    res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
+    if args.portrait:
+        res = _build_portrait(args, sketch, growth, contour)
+    else:
+        res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
     save_strands(args.out, res.strands)
     stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
     print(f"{args.out}: {len(res.strands)} strands in {time.perf_counter() - t0:.2f} s ({stages})")
@@ -641,11 +682,35 @@ def _build(args):
         OrientationField(res.field).save(args.field)
         print(f"wrote {args.field}")
     if args.maps:
-        _build_picture(res, args.maps)
+        _build_picture(
+            res, args.maps, "portrait map" if args.portrait and not args.sketch else "S2ONet orientation"
+        )
         print(f"wrote {args.maps}")
 
 
-def _build_picture(res, path: str) -> None:
+def _build_portrait(args, sketch, growth, contour):
+    """``build --portrait``: the image path, or with a sketch the strokes path (its mask, else
+    the photo's, and its strokes through S2ONet)."""
+    from hairsketch.core.frame import View
+    from hairsketch.pipeline import build_single_view
+    from hairsketch.tools.portrait.build import build_from_portrait, portrait_maps, portrait_sketch
+
+    view = args.view or (sketch.view if sketch else View())
+    maps = portrait_maps(args.portrait, view)
+    print(
+        f"{args.portrait}: face found, scale {maps.alignment.scale:.3f}, angle {maps.alignment.angle:.1f} deg"
+        + (f" ({maps.note})" if maps.note else "")
+    )
+    if sketch is None:
+        return build_from_portrait(maps, o2v=args.o2v, growth=growth, contour=contour)
+    if sketch.view != view:
+        raise ValueError(f"{args.sketch}: the sketch's view {sketch.view} is not the portrait's {view}")
+    if not sketch.mask:
+        sketch = portrait_sketch(maps, sketch.scaled_to(128).strokes)
+    return build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
+
+
+def _build_picture(res, path: str, label: str = "S2ONet orientation") -> None:
     import numpy as np
 
     from hairsketch.core.bust import Bust
@@ -657,7 +722,7 @@ def _build_picture(res, path: str) -> None:
         np.kron(orientation_to_rgb(m, res.mask), np.ones((3, 3, 1), np.uint8))
         for m in (res.sketch_map, res.orientation)
     ]
-    save_png(path, side_by_side([*up, img], ["sketch and mask", "S2ONet orientation", "grown strands"]))
+    save_png(path, side_by_side([*up, img], ["sketch and mask", label, "grown strands"]))
 
 
 def _configure_replay(p):

@@ -31,6 +31,8 @@ def pytest_collection_modifyitems(config, items):
         for item in items:
             if marker in item.keywords:
                 item.add_marker(skip)
+
+
 def pytest_configure(config):
     """Tests never touch the user's cache: a fresh XDG_CACHE_HOME (bust tables, app journals)."""
     os.environ.pop("HAIRSKETCH_CACHE_DIR", None)

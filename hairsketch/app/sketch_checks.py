@@ -22,11 +22,12 @@ CHECK_SIZE = 128  # sketch pixels of the grid the checks run on
 OUTSIDE = 0.5  # a stroke with more than this share of its points outside the mask is "outside"
 
 
-def build_problem(sketch: Sketch | None) -> str | None:
-    """Why Build cannot start from ``sketch`` (None when it can)."""
+def build_problem(sketch: Sketch | None, photo: bool = False) -> str | None:
+    """Why Build cannot start from ``sketch`` (None when it can); ``photo``: a portrait is placed
+    in the sketch's view, so a mask with no strokes builds from the photo's map (the image path)."""
     if sketch is None or not sketch.mask:
         return NO_MASK
-    if not sketch.strokes:
+    if not sketch.strokes and not photo:
         return NO_STROKES
     return None
 
@@ -45,14 +46,15 @@ def outside_strokes(sketch: Sketch, size: int = CHECK_SIZE) -> list[int]:
     return out
 
 
-def sketch_warnings(sketch: Sketch | None) -> list[str]:
-    """Short notes on ``sketch`` for the panel ([] when it looks fine or is empty)."""
+def sketch_warnings(sketch: Sketch | None, photo: bool = False) -> list[str]:
+    """Short notes on ``sketch`` for the panel ([] when it looks fine or is empty); ``photo`` as
+    for :func:`build_problem`."""
     if sketch is None:
         return []
     if sketch.strokes and not sketch.mask:
         return ["No mask yet: the strokes need a Mask + outline around them"]
     notes = []
-    if sketch.mask and not sketch.strokes:
+    if sketch.mask and not sketch.strokes and not photo:
         notes.append("The mask has no strokes yet: draw a few along the hair flow")
     bad = outside_strokes(sketch) if sketch.mask else []
     if bad:
