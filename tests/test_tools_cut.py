@@ -139,7 +139,13 @@ def test_apply_cut_replays_exactly():
 
 @pytest.mark.parametrize(
     "stroke, match",
-    [([[0, 0]], "at least 2"), ([[0, 0], [np.nan, 1]], "finite"), ([[1, 2, 3]], "shape"), ("ab", "list")],
+    [
+        ([[0, 0]], "at least 2"),
+        ([[0, 0], [np.nan, 1]], "finite"),
+        ([[1, 2, 3]], "shape"),
+        ("ab", "list"),
+        ([[0.0, 0.0], [0.0, 5.6e-307]], "no length"),  # found by the hypothesis test (an overflow)
+    ],
 )
 def test_bad_strokes(stroke, match):
     hair = _random_hair(np.random.default_rng(0), View())

@@ -103,6 +103,14 @@ def _check(strands, roots0, floor):
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(select_first=st.booleans(), steps=st.lists(step, min_size=1, max_size=5))
+@example(  # a shorten cut on a chord that dips into the bust (found by this test)
+    select_first=True,
+    steps=[
+        ("cut", {"stroke": [(0.0, 0.0), (0.0, 0.0)], "v": 0, "front_only": False}),
+        ("deform", {"dx": 0.0, "dy": 6.0, "v": 0, "radius": 5.0}),
+        ("lengthen", {"factor": 0.75}),
+    ],
+)
 @example(  # a trim end on a chord that dips into the bust (found by this test)
     select_first=True,
     steps=[

@@ -134,6 +134,15 @@ def _crossings(xy: np.ndarray, segment_mask: np.ndarray, stroke: np.ndarray):
     return np.concatenate(segs), np.concatenate(ts), np.concatenate(ss), cand
 
 
+def _distinct(poly: np.ndarray) -> np.ndarray:
+    """The polyline without points closer than 1e-6 px to the previous kept one."""
+    keep = [0]
+    for i in range(1, len(poly)):
+        if np.linalg.norm(poly[i] - poly[keep[-1]]) > 1e-6:
+            keep.append(i)
+    return poly[keep]
+
+
 def _intersect(p, r, q, s):
     """Pairwise crossings of segments ``p + t r`` (P, 2) and ``q + u s`` (Q, 2), t, u in [0, 1].
 
@@ -141,7 +150,7 @@ def _intersect(p, r, q, s):
     """
     rxs = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]  # (P, Q)
     qp = q[None, :, :] - p[:, None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):  # parallel pairs divide by 0; they are dropped below
         t = (qp[..., 0] * s[None, :, 1] - qp[..., 1] * s[None, :, 0]) / rxs
         u = (qp[..., 0] * r[:, None, 1] - qp[..., 1] * r[:, None, 0]) / rxs
     ok = (rxs != 0) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
@@ -211,7 +220,9 @@ def cut_strands(
     returns : :class:`CutResult`; :class:`ToolError` when the stroke crosses no strand
     """
     size = check_image_size(image_size, "cut")
-    stroke = check_polyline(stroke, "cut")
+    stroke = _distinct(check_polyline(stroke, "cut"))
+    if len(stroke) < 2:
+        raise ToolError("cut: the stroke has no length (its points coincide)")
     if len(strands) == 0:
         raise ToolError("cut: there is no hair to cut")
     xy, depth = project_points(strands.points, view, size, with_depth=front_only)
