@@ -194,15 +194,19 @@ def test_replay_check_passes_and_fails(hair, fake_build):
     s.do("cut", CUT)
     s.do("select", SCALP)
     s.do("trim", {"lasso": [[0, 0], [190, 0], [190, 512], [0, 512]], "image_size": SIZE})
+    s.do("color", {"root": [0.1, 0.1, 0.1], "tip": [0.9, 0.5, 0.2]})
+    s.do("lengthen", {"factor": 1.2})
     doc = s.to_doc()
     reports, _, state = replay(doc)
-    assert [r.kind for r in reports] == ["build", "cut", "select", "trim"]
+    assert [r.kind for r in reports] == ["build", "cut", "select", "trim", "color", "lengthen"]
     assert all(r.ok for r in reports), [r.line() for r in reports]
     assert state.strands.equals(s.state.strands)
     changes = [
         (1, "keep", lambda a: a - (np.arange(len(a)) == 7)),
         (2, "selection", lambda a: ~a),
         (3, "cut_t", lambda a: a * 0.5),
+        (4, "colors", lambda a: np.clip(a + 0.05, 0, 1)),
+        (5, "points", lambda a: a + np.float32(0.01)),
     ]
     for i, key, change in changes:
         ops = list(doc["operations"])
@@ -211,7 +215,8 @@ def test_replay_check_passes_and_fails(hair, fake_build):
         ops[i] = {**ops[i], "outputs": out}
         reports, _, _ = replay({**doc, "operations": ops})
         bad = [r for r in reports if not r.ok]
-        assert bad and bad[0].index == i and key in bad[0].line() and "MOVED" in bad[0].line()
+        name = {"colors": "strand colour", "points": "strand distance"}.get(key, key)
+        assert bad and bad[0].index == i and name in bad[0].line() and "MOVED" in bad[0].line()
 
 
 def test_edit_after_a_tool_starts_from_the_edited_strands(hair, monkeypatch):

@@ -11,7 +11,8 @@ compared with the stored one:
   the mean distance between matching vertices (strand by strand when the
   counts agree, else matched by nearest root; resampled to 16 vertices),
   within ``Tolerances.points``
-  (world units; 0.1 cell by default);
+  (world units; 0.1 cell by default), and the mean absolute difference of
+  their resampled vertex colours, within ``Tolerances.array``;
 * anything else: exact equality (timings are never compared).
 
 The report names each operation and every figure that moved.
@@ -73,11 +74,14 @@ class OpReport:
         return f"{self.index:>3} {self.kind:<8} {'ok  ' if self.ok else 'FAIL'} {self.seconds:6.2f} s  {figs}"
 
 
-def strand_distance(a, b, n: int = 16) -> float:
+def strand_distance(a, b, n: int = 16, colors: bool = False):
     """Mean distance of matching vertices after resampling to ``n``: strand i with
-    strand i when the counts agree (growth is ordered), else by nearest root (a to b)."""
+    strand i when the counts agree (growth is ordered), else by nearest root (a to b).
+    ``colors``: also the mean absolute difference of their (resampled) vertex colours,
+    returned as a pair."""
     if len(a) == 0 or len(b) == 0:
-        return 0.0 if len(a) == len(b) else float("inf")
+        d = 0.0 if len(a) == len(b) else float("inf")
+        return (d, d) if colors else d
     ra, rb = a.resampled(n), b.resampled(n)
     if len(a) == len(b):
         j = np.arange(len(b))
@@ -85,7 +89,12 @@ def strand_distance(a, b, n: int = 16) -> float:
         _, j = cKDTree(rb.roots).query(ra.roots)
     pa = ra.points.reshape(-1, n, 3)
     pb = rb.points.reshape(-1, n, 3)[j]
-    return float(np.linalg.norm(pa - pb, axis=2).mean())
+    dist = float(np.linalg.norm(pa - pb, axis=2).mean())
+    if not colors:
+        return dist
+    ca = ra.vertex_colors.reshape(-1, n, 3).astype(np.float64)
+    cb = rb.vertex_colors.reshape(-1, n, 3)[j].astype(np.float64)
+    return dist, float(np.abs(ca - cb).mean())
 
 
 def compare_outputs(stored: dict, new: dict, tol: Tolerances = Tolerances()) -> list[Figure]:
@@ -94,7 +103,9 @@ def compare_outputs(stored: dict, new: dict, tol: Tolerances = Tolerances()) -> 
     if all(k in stored for k in _STRAND_KEYS):
         a, b = strands_from(stored), strands_from(new)
         figs.append(Figure("strand count", abs(len(a) - len(b)) / max(len(a), 1), tol.count))
-        figs.append(Figure("strand distance", strand_distance(a, b), tol.points))
+        dist, color = strand_distance(a, b, colors=True)
+        figs.append(Figure("strand distance", dist, tol.points))
+        figs.append(Figure("strand colour", color, tol.array))
     for k in sorted(set(stored) | set(new)):
         if k in _STRAND_KEYS or k in _IGNORED:
             continue

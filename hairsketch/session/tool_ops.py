@@ -10,11 +10,11 @@ compactly, enough for ``apply`` to rebuild the hair exactly without the tool:
   strands that end at a new point and ``cut_t`` (C,) its parameter on the
   crossed segment (``tools.cut.apply_cut``), ``n_cut``, ``n_removed``;
 * select: ``selection`` (S,) bool;
-* deform: ``wisp_points`` the new vertices of the selected strands;
-* lengthen: ``wisp_counts`` and ``wisp_points`` (and ``wisp_colors`` when the
-  colours are per vertex) of the strands it changed, in order;
-* color: ``wisp_colors``, the colour rows of the strands it changed (one per
-  vertex when ``per_vertex``, else one per strand).
+* deform, lengthen, color: the strands they changed (the selection, or all
+  for lengthen and color without one), in order, as a strands record
+  (``points``, ``offsets``, ``colors``, ``widths``); replay compares it like a
+  build's strands, so a strand one vertex longer after a float-level change
+  upstream (the number of vertices a lengthen adds is discrete) is no regression.
 
 Every bad input raises :class:`~hairsketch.tools.errors.ToolError` from
 ``compute`` (a one-line message); nothing is recorded then. The selection is
@@ -30,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 
 from hairsketch.core.frame import View
-from hairsketch.session.operations import OperationError, State
+from hairsketch.session.operations import OperationError, State, strands_from, strands_outputs
 from hairsketch.strands.strands import Strands
 from hairsketch.tools.errors import ToolError
 
@@ -185,34 +185,45 @@ def _select_apply(state: State, params: dict, outputs: dict) -> State:
 
 
 # -- deform, lengthen, color: the selected strands change ------------------------
-def _rows(strands: Strands, idx: np.ndarray) -> np.ndarray:
-    """The vertex rows of the strands ``idx``, in order."""
-    counts = strands.counts[idx]
-    starts = np.repeat(strands.offsets[:-1][idx], counts)
-    return starts + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
-
-
-def splice_strands(strands: Strands, idx, counts, points, colors=None) -> Strands:
-    """``strands`` with strands ``idx`` (K,) replaced by new ones of ``counts`` (K,) vertices
-    ``points`` (sum counts, 3); ``colors``: their per-vertex colour rows (None: per-strand colours kept)."""
+def splice_strands(strands: Strands, idx, wisp: Strands) -> Strands:
+    """``strands`` with its strands ``idx`` (K,) replaced, in order, by the K strands of ``wisp``
+    (their vertices, colours and widths; per-vertex colours on either side make the result per vertex)."""
     idx = np.asarray(idx, dtype=np.int64)
-    counts = np.asarray(counts, dtype=np.int64)
     new_counts = strands.counts.copy()
-    new_counts[idx] = counts
+    new_counts[idx] = wisp.counts
     offsets = np.concatenate([[0], np.cumsum(new_counts)])
-    out = np.empty((offsets[-1], 3), np.float32)
     changed = np.zeros(len(strands), dtype=bool)
     changed[idx] = True
     keep_new = np.repeat(~changed, new_counts)
-    out[keep_new] = strands.points[np.repeat(~changed, strands.counts)]
-    out[~keep_new] = np.asarray(points, dtype=np.float32).reshape(-1, 3)
-    if colors is None:
-        col = strands.colors  # per strand: unchanged
-    else:
+    keep_old = np.repeat(~changed, strands.counts)
+    out = np.empty((offsets[-1], 3), np.float32)
+    out[keep_new] = strands.points[keep_old]
+    out[~keep_new] = wisp.points
+    if strands.per_vertex_colors or wisp.per_vertex_colors:
         col = np.empty((offsets[-1], 3), np.float32)
-        col[keep_new] = strands.vertex_colors[np.repeat(~changed, strands.counts)]
-        col[~keep_new] = colors
-    return Strands(out, offsets, col, strands.widths)
+        col[keep_new] = strands.vertex_colors[keep_old]
+        col[~keep_new] = wisp.vertex_colors
+    else:
+        col = np.array(strands.colors)
+        col[idx] = wisp.colors
+    widths = np.array(strands.widths)
+    widths[idx] = wisp.widths
+    return Strands(out, offsets, col, widths)
+
+
+def _wisp_outputs(out: Strands, idx: np.ndarray) -> dict:
+    """The changed strands ``idx`` of the tool's result, as a strands record (compared by replay
+    like a build's strands: count, matched vertex distance, colour)."""
+    return strands_outputs(out.subset(idx))
+
+
+def _apply_wisp(state: State, kind: str, outputs: dict, allow_none: bool) -> State:
+    strands, sel = _changed_base(state, kind, allow_none=allow_none)
+    idx = np.flatnonzero(sel)
+    wisp = strands_from(outputs)
+    if len(wisp) != len(idx):
+        raise OperationError(f"{kind}: the recorded {len(wisp)} strands do not fit the {len(idx)} selected")
+    return replace(state, strands=splice_strands(strands, idx, wisp))
 
 
 def _selection(state: State, strands: Strands, tool: str, allow_none: bool) -> np.ndarray:
@@ -231,18 +242,11 @@ def _deform_compute(state: State, params: dict, progress=None) -> dict:
         strands, sel, view, size, _need(params, "handle", "deform"), _need(params, "target", "deform"),
         _need(params, "radius", "deform"),
     )  # fmt: skip
-    return {"wisp_points": np.asarray(out.points[_rows(out, np.flatnonzero(sel))])}
+    return _wisp_outputs(out, np.flatnonzero(sel))
 
 
 def _deform_apply(state: State, params: dict, outputs: dict) -> State:
-    strands, sel = _changed_base(state, "deform")
-    pts = np.asarray(_recorded(outputs, "wisp_points", "deform"))
-    rows = _rows(strands, np.flatnonzero(sel))
-    if pts.shape != (len(rows), 3):
-        raise OperationError(f"deform: recorded points {pts.shape} do not fit the {len(rows)} wisp vertices")
-    p = np.array(strands.points)
-    p[rows] = pts
-    return replace(state, strands=strands.with_points(p))
+    return _apply_wisp(state, "deform", outputs, allow_none=False)
 
 
 def _changed_base(state: State, kind: str, allow_none: bool = False) -> tuple[Strands, np.ndarray]:
@@ -262,21 +266,11 @@ def _lengthen_compute(state: State, params: dict, progress=None) -> dict:
     strands = _hair(state, "lengthen")
     sel = _selection(state, strands, "lengthen", allow_none=True)
     out = lengthen_strands(strands, _need(params, "factor", "lengthen"), state.selection)
-    idx = np.flatnonzero(sel)
-    res = {"wisp_counts": np.asarray(out.counts[idx]), "wisp_points": np.asarray(out.points[_rows(out, idx)])}
-    if out.per_vertex_colors:
-        res["wisp_colors"] = np.asarray(out.colors[_rows(out, idx)])
-    return res
+    return _wisp_outputs(out, np.flatnonzero(sel))
 
 
 def _lengthen_apply(state: State, params: dict, outputs: dict) -> State:
-    strands, sel = _changed_base(state, "lengthen", allow_none=True)
-    idx = np.flatnonzero(sel)
-    counts = np.asarray(_recorded(outputs, "wisp_counts", "lengthen"))
-    pts = np.asarray(_recorded(outputs, "wisp_points", "lengthen"))
-    if counts.shape != idx.shape or pts.shape != (int(counts.sum()), 3) or counts.min(initial=2) < 2:
-        raise OperationError("lengthen: the recorded strands do not fit the selection")
-    return replace(state, strands=splice_strands(strands, idx, counts, pts, outputs.get("wisp_colors")))
+    return _apply_wisp(state, "lengthen", outputs, allow_none=True)
 
 
 def _color_compute(state: State, params: dict, progress=None) -> dict:
@@ -292,28 +286,11 @@ def _color_compute(state: State, params: dict, progress=None) -> dict:
         out = color_strands(strands, params["root"], params.get("tip"), state.selection)
     else:
         raise ToolError("color: params need a 'root' colour (and an optional 'tip') or a 'texture' image")
-    idx = np.flatnonzero(sel)
-    per_vertex = bool(out.per_vertex_colors)
-    rows = _rows(out, idx) if per_vertex else idx
-    return {"per_vertex": per_vertex, "wisp_colors": np.asarray(out.colors[rows])}
+    return _wisp_outputs(out, np.flatnonzero(sel))
 
 
 def _color_apply(state: State, params: dict, outputs: dict) -> State:
-    strands, sel = _changed_base(state, "color", allow_none=True)
-    idx = np.flatnonzero(sel)
-    cols = np.asarray(_recorded(outputs, "wisp_colors", "color"))
-    if bool(_recorded(outputs, "per_vertex", "color")):
-        rows = _rows(strands, idx)
-        if cols.shape != (len(rows), 3):
-            raise OperationError("color: the recorded colours do not fit the selection")
-        c = np.array(strands.vertex_colors)
-        c[rows] = cols
-    else:
-        if cols.shape != (len(idx), 3) or strands.per_vertex_colors:
-            raise OperationError("color: the recorded colours do not fit the selection")
-        c = np.array(strands.colors)
-        c[idx] = cols
-    return replace(state, strands=strands.with_colors(c))
+    return _apply_wisp(state, "color", outputs, allow_none=True)
 
 
 def _kinds():
