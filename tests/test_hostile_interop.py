@@ -39,7 +39,7 @@ def test_check_passes_on_identical_strands(hair):
 
 def test_check_sees_changed_colours(hair):
     other = Strands(hair.points, hair.offsets, np.clip(hair.colors + 0.05, 0, 1), hair.widths)
-    assert _failed(hair, other) == ["color max error"]
+    assert _failed(hair, other) == ["strand colour max error"]
 
 
 def test_check_sees_widths_times_ten(hair):

@@ -14,7 +14,8 @@ compared with the stored one:
   the mean distance between matching vertices (resampled to 16), averaged
   over the matched strands within ``Tolerances.points`` (0.1 cell) and at
   its largest within ``Tolerances.max_points`` (2 cells), so one moved
-  strand shows; the largest color difference (``Tolerances.colors``) and
+  strand shows; the largest colour difference of their resampled vertex colours, so
+  per-vertex colours count (``Tolerances.colors``) and
   relative width difference (``Tolerances.widths``) of matched strands;
 * an output recorded but not recomputed, or the reverse (deleted strands
   too): a failure;
@@ -152,8 +153,10 @@ def _strand_figures(stored: dict, new: dict, tol: Tolerances) -> list[Figure]:
     d, ia, ib = strand_distances(a, b)
     figs.append(Figure("strand distance", float(d.mean()), tol.points))
     figs.append(Figure("strand max distance", float(d.max()), tol.max_points))
-    dc = np.abs(a.colors[ia].astype(np.float64) - b.colors[ib].astype(np.float64))
-    figs.append(Figure("color max error", float(dc.max()), tol.colors))
+    n = 16
+    ca = a.resampled(n).vertex_colors.reshape(-1, n, 3)[ia].astype(np.float64)
+    cb = b.resampled(n).vertex_colors.reshape(-1, n, 3)[ib].astype(np.float64)
+    figs.append(Figure("strand colour max error", float(np.abs(ca - cb).max()), tol.colors))
     wa, wb = a.widths[ia].astype(np.float64), b.widths[ib].astype(np.float64)
     dw = np.abs(wa - wb) / np.maximum(np.abs(wa), 1e-12)
     figs.append(Figure("width max error", float(dw.max()), tol.widths))
