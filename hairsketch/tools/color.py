@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from hairsketch.strands.formats.alembic import groom_root_uv
+from hairsketch.strands.formats.common import linear_to_srgb, srgb_to_linear
 from hairsketch.strands.strands import Strands
 from hairsketch.tools.checks import check_hair, check_rgb, check_selection
 from hairsketch.tools.errors import ToolError
@@ -58,15 +59,13 @@ def color_strands(strands: Strands, root_rgb, tip_rgb=None, selection=None) -> S
 
 
 def srgb_encode(linear) -> np.ndarray:
-    """Linear RGB in [0, 1] to sRGB-encoded values in [0, 1] (the standard transfer curve)."""
-    c = np.clip(np.asarray(linear, np.float64), 0.0, 1.0)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+    """Linear RGB in [0, 1] to sRGB-encoded values in [0, 1], float64 (the formats' curve)."""
+    return linear_to_srgb(linear, np.float64)
 
 
 def srgb_decode(encoded) -> np.ndarray:
-    """Inverse of :func:`srgb_encode`."""
-    c = np.clip(np.asarray(encoded, np.float64), 0.0, 1.0)
-    return np.where(c <= 0.04045, c / 12.92, np.power((c + 0.055) / 1.055, 2.4))
+    """Inverse of :func:`srgb_encode` (values clipped to [0, 1] first)."""
+    return srgb_to_linear(np.clip(np.asarray(encoded, np.float64), 0.0, 1.0))
 
 
 def sample_image(image: np.ndarray, uv: np.ndarray) -> np.ndarray:

@@ -105,10 +105,11 @@ def check_counts(path, strands: int, points: int, where: str = "") -> None:
         raise StrandFileError(path, at + over("points", points, "holds"))
 
 
-def linear_to_srgb(c: np.ndarray) -> np.ndarray:
-    """Linear RGB in [0, 1] (..., 3) to sRGB-encoded values, the IEC 61966-2-1 curve (float32)."""
+def linear_to_srgb(c: np.ndarray, dtype=np.float32) -> np.ndarray:
+    """Linear RGB in [0, 1] (...) to sRGB-encoded values, the IEC 61966-2-1 curve (``dtype``);
+    values outside [0, 1] are clipped first."""
     c = np.clip(np.asarray(c, np.float64), 0.0, 1.0)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055).astype(np.float32)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055).astype(dtype)
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
