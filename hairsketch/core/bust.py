@@ -31,7 +31,18 @@ from hairsketch.core.frame import FULL, Box, View
 from hairsketch.core.mesher import mesh_sdf_grid, vertex_normals
 from hairsketch.core.zbuffer import Raster, rasterize_mesh
 
-__all__ = ["Bust", "BustError", "HAIRLINE", "HAIRLINE_AXIS_Z", "HEAD_RADIUS", "MIN_SCALP_AREA", "scalp_mask"]
+__all__ = [
+    "Bust",
+    "BustError",
+    "HAIRLINE",
+    "HAIRLINE_AXIS_Z",
+    "HEAD_RADIUS",
+    "MAX_HAIRLINE_DROP",
+    "MIN_SCALP_AREA",
+    "forehead_weight",
+    "hairline_azimuth",
+    "scalp_mask",
+]
 
 
 class BustError(ValueError):
@@ -73,21 +84,41 @@ HEAD_RADIUS = 0.2
 MIN_SCALP_AREA = 0.01
 
 
-def scalp_mask(points: np.ndarray) -> np.ndarray:
-    """The hairline rule: a point is scalp when ``y >= hairline(azimuth)``.
+#: The most a style may lower the forehead hairline (world units, about 3.3 cm).
+MAX_HAIRLINE_DROP = 0.04
+
+
+def hairline_azimuth(points: np.ndarray) -> np.ndarray:
+    """(...,) degrees in [0, 180]: the azimuth the hairline rule reads (0 the face, 180 the back)."""
+    p = np.asarray(points, dtype=np.float64)
+    return np.degrees(np.arctan2(np.abs(p[..., 0]), p[..., 2] - HAIRLINE_AXIS_Z))
+
+
+def forehead_weight(azimuth) -> np.ndarray:
+    """1 over the forehead (azimuth <= 45 degrees), 0 from the temples (62) back, linear between."""
+    return np.clip((62.0 - np.asarray(azimuth, np.float64)) / 17.0, 0.0, 1.0)
+
+
+def scalp_mask(points: np.ndarray, drop=0.0) -> np.ndarray:
+    """The hairline rule: a point is scalp when ``y >= hairline(azimuth) - drop``.
 
     The point must also lie in the head region: within :data:`HEAD_RADIUS`
     of the vertical axis ``x = 0, z = HAIRLINE_AXIS_Z`` and at ``y <= 2.1``.
 
     points : (..., 3) float world (canonical frame, not a rotated view)
+    drop : how far the hairline is lowered (a low fringe, a widow's peak): a float
+        lowers the forehead (azimuth up to 45 degrees, fading to 0 at the temples,
+        62), a callable ``azimuth degrees (...,) -> (...,)`` gives the drop itself;
+        0 is the rule above
     returns : (...,) bool; the rule ignores the surface, test surface points
     """
     p = np.asarray(points, dtype=np.float64)
     x, y, z = p[..., 0], p[..., 1], p[..., 2] - HAIRLINE_AXIS_Z
-    az = np.degrees(np.arctan2(np.abs(x), z))
+    az = hairline_azimuth(p)
     knots = np.asarray(HAIRLINE)
     near = (x * x + z * z <= HEAD_RADIUS**2) & (y <= 2.1)
-    return near & (y >= np.interp(az, knots[:, 0], knots[:, 1]))
+    low = drop(az) if callable(drop) else drop * forehead_weight(az)
+    return near & (y >= np.interp(az, knots[:, 0], knots[:, 1]) - low)
 
 
 class Bust:
@@ -245,17 +276,17 @@ class Bust:
             mask &= np.abs(self.sdf(points)) <= tol
         return mask
 
-    def _scalp_faces(self) -> tuple[np.ndarray, np.ndarray]:
+    def _scalp_faces(self, drop: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         def make():
             tri = self.vertices[self.faces]
-            any_in = scalp_mask(tri).any(axis=1)
+            any_in = scalp_mask(tri, drop).any(axis=1)
             ids = np.flatnonzero(any_in)
             area = 0.5 * np.linalg.norm(
                 np.cross(tri[ids, 1] - tri[ids, 0], tri[ids, 2] - tri[ids, 0]), axis=1
             )
             return ids, area
 
-        return self._cached("scalp_faces", make)
+        return self._cached("scalp_faces" if drop == 0.0 else ("scalp_faces", float(drop)), make)
 
     def scalp_area(self) -> float:
         """Approximate scalp area (world units squared), from face centroids."""
@@ -265,22 +296,26 @@ class Bust:
         centroids = self.vertices[self.faces[ids]].mean(axis=1)
         return float(area[scalp_mask(centroids)].sum())
 
-    def scalp_roots(self, n: int = 10000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    def scalp_roots(self, n: int = 10000, seed: int = 0, drop: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Blue-noise hair roots on the scalp, deterministic per seed.
+
+        drop : lower the hairline by this much (see :func:`scalp_mask`); 0 is the scalp rule
 
         returns : roots (n, 3) float32 on the mesh surface, normals (n, 3)
           float32 unit outward (interpolated vertex normals)
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise BustError(f"the number of roots must be a positive integer, got {n!r}")
-        ids, area = self._scalp_faces()
+        drop = float(drop)
+        ids, area = self._scalp_faces(drop)
         if ids.size == 0:
             raise BustError(f"{self.name}: the bust has no scalp")
 
         def make():
             rng = np.random.default_rng(int(seed))
             tri = self.vertices[self.faces[ids]]
-            p, face, bary = _poisson_disk(tri, area, scalp_mask, int(n), rng)
+            keep = scalp_mask if drop == 0.0 else (lambda q: scalp_mask(q, drop))
+            p, face, bary = _poisson_disk(tri, area, keep, int(n), rng)
             nrm = np.einsum("nk,nkc->nc", bary, self.vertex_normals[self.faces[ids[face]]])
             nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
             out = p.astype(np.float32), nrm.astype(np.float32)
@@ -292,7 +327,8 @@ class Bust:
         roots = [k for k in self._cache if isinstance(k, tuple) and k[0] == "roots"]
         if len(roots) >= 32:
             del self._cache[roots[0]]
-        return self._cached(("roots", int(n), int(seed)), make)
+        key = ("roots", int(n), int(seed)) if drop == 0.0 else ("roots", int(n), int(seed), drop)
+        return self._cached(key, make)
 
     # -- images -----------------------------------------------------------------
     def raster(self, view: View = View(), size: int = 128, box: Box = FULL) -> Raster:

@@ -16,7 +16,11 @@ from hairsketch.strands.strands import Strands
 from hairsketch.strands.styles.families import FAMILIES, sample_params
 from hairsketch.strands.styles.groom import clip_to_box
 
-__all__ = ["FAMILIES", "StyleError", "generate_style", "hair_color"]
+__all__ = ["FAMILIES", "GENERATOR_VERSION", "StyleError", "generate_style", "hair_color", "curl_record"]
+
+#: 2: the draped, layered, tucked, windswept, cropped and curled families and
+#: the lower hairlines of ``families_v2.py`` (the v1 families are unchanged, bit for bit).
+GENERATOR_VERSION = 2
 
 #: Hair colours (linear RGB) drawn per style, with per-strand variation.
 PALETTE = {
@@ -103,5 +107,17 @@ def generate_style(
         "n_vertices": int(n_vertices),
         "color": color_name,
         **params,
+        **curl_record(params),
     }
     return strands, info
+
+
+def curl_record(params: dict) -> dict:
+    """The curl a style was grown with: ``curl_radius`` (world units, the displacement
+    radius at full amplitude) and ``curl_frequency`` (turns or waves per world unit of
+    strand length), both 0 for straight hair."""
+    amp = float(params.get("curl", 0.0))
+    period = float(params.get("curl_period", 0.0))
+    if amp <= 0 or period <= 0:
+        return {"curl_radius": 0.0, "curl_frequency": 0.0}
+    return {"curl_radius": amp, "curl_frequency": 1.0 / period}

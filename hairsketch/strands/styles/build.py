@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hairsketch.strands.styles import groom
+from hairsketch.strands.styles.drape import drape_push, flyaway_offsets
 from hairsketch.strands.styles.groom import Growth
 from hairsketch.strands.styles.head import (
     face_push,
@@ -110,6 +111,19 @@ class Recipe:
     """0 drapes all long hair behind the shoulders, 1 drapes the side hair in front."""
     face_guard: Fn | None = None
     """roots -> (n,) strength of the push that keeps hair out of the face (default 1)."""
+    drape: Fn | None = None
+    """roots -> (n,) +-1, the lock's way over the shoulders (front / back; ``drape.drape_rule``);
+    None keeps the ``drape_front`` rule and the old shoulder push."""
+    steer: Callable[[np.ndarray, int], np.ndarray] | None = None
+    """Extra steering of the guides, ``(points (G, 3), step) -> (G, 3)`` (a tuck, the wind)."""
+    hairline: Callable[[np.ndarray], np.ndarray] | None = None
+    """azimuth degrees -> drop of the hairline (``drape.hairline_drop``); None: the scalp rule."""
+    root_offset: float = 0.0
+    """Roots sit a uniform random 0..root_offset above the scalp, along its normal."""
+    flyaways: tuple[float, float] = (0.0, 0.0)
+    """(fraction, reach): strands lifted off the hair toward the tip (``drape.flyaway_offsets``)."""
+    wind: tuple[float, float, float] | None = None
+    """The wind direction flyaways follow, or None."""
 
 
 def guide_setup(recipe: Recipe, roots: np.ndarray, normals: np.ndarray):
@@ -138,7 +152,10 @@ def guide_setup(recipe: Recipe, roots: np.ndarray, normals: np.ndarray):
 def grow_style(bust, recipe: Recipe, rng: np.random.Generator, n_strands: int, n_vertices: int):
     """Grow one style; returns (S, n_vertices, 3) float64 vertices and (S, 3) root normals."""
     seeds = rng.integers(0, 2**31 - 1, size=2)
-    s_roots, s_normals, _ = sample_roots(bust, n_strands, int(seeds[1]), recipe.taper)
+    s_roots, s_normals, _ = sample_roots(bust, n_strands, int(seeds[1]), recipe.taper, drop=recipe.hairline)
+    if recipe.root_offset > 0:
+        lift = rng.uniform(0.0, recipe.root_offset, size=len(s_roots))
+        s_roots = (s_roots + s_normals * lift[:, None].astype(np.float32)).astype(np.float32)
     gi = farthest_points(s_roots, recipe.n_guides, int(seeds[0]))
     g_roots, g_normals = s_roots[gi], s_normals[gi]
     lengths, first, comb, clearance = guide_setup(recipe, g_roots, g_normals)
@@ -152,7 +169,17 @@ def grow_style(bust, recipe: Recipe, rng: np.random.Generator, n_strands: int, n
     def drapes_front(r):
         return (r[:, 2] > z_front) & (np.abs(r[:, 0]) > 0.03)
 
-    front = np.where(drapes_front(g_roots), 1.0, -1.0)
+    if recipe.drape is None:
+        front = np.where(drapes_front(g_roots), 1.0, -1.0)
+        shoulders = shoulder_push
+    else:
+        front = np.asarray(recipe.drape(g_roots.astype(np.float64)), np.float64)
+        shoulders = drape_push
+
+        def drapes_front(r):  # the labels follow the lock's drape
+            return np.asarray(recipe.drape(np.asarray(r, np.float64))) > 0
+
+    extra = recipe.steer or (lambda p, k: 0.0)
     growth = recipe.growth(g_roots.astype(np.float64)) if callable(recipe.growth) else recipe.growth
     guides = groom.grow_chains(
         bust,
@@ -164,7 +191,7 @@ def grow_style(bust, recipe: Recipe, rng: np.random.Generator, n_strands: int, n
         growth,
         recipe.n_steps,
         offset_ramp=_ramp(clearance),
-        steer=lambda p, k: face_push(p, fw, sx) + shoulder_push(p, front),
+        steer=lambda p, k: face_push(p, fw, sx) + shoulders(p, front) + extra(p, k),
         shield=lambda p, k: face_shield(
             p, sx, (fw > 0.5) & ((k + 1) * lengths / recipe.n_steps > SHIELD_FROM)
         ),
@@ -224,6 +251,8 @@ def grow_style(bust, recipe: Recipe, rng: np.random.Generator, n_strands: int, n
     amp *= np.where(rng.random(len(s_roots)) < recipe.flyaway, 4.0, 1.0)
     frac = np.linspace(0.0, 1.0, n_vertices)[None, :] * np.ones((len(s_roots), 1))
     p += groom.frizz_offsets(rng, t * strand_len[:, None], frac, amp)
+    if recipe.flyaways[0] > 0:
+        p += flyaway_offsets(rng, t * strand_len[:, None], t_end * strand_len, *recipe.flyaways, recipe.wind)
     near = idx[:, 0]
     own = t * strand_len[:, None]
     active = (fw[near] > 0.5)[:, None] & (own > SHIELD_FROM)

@@ -407,3 +407,7 @@ _add(
     _bun,
     gather="bun",
 )
+
+
+# the second set of families (dataset v2) registers itself in FAMILIES
+from hairsketch.strands.styles import families_v2  # noqa: E402, F401

@@ -162,9 +162,11 @@ def hairline_weight(points: np.ndarray, k: int = 40) -> np.ndarray:
 ROOT_LAYOUTS = 16
 
 
-def sample_roots(bust, n: int, seed: int, taper: float, oversample: float = 1.4):
+def sample_roots(bust, n: int, seed: int, taper: float, oversample: float = 1.4, drop=None):
     """Scalp roots with density tapering to ``1 - taper`` of the interior at the hairline.
 
+    drop : None (the bust's scalp rule), or ``azimuth degrees (N,) -> (N,)`` how far the
+        hairline is lowered there (at most ``MAX_HAIRLINE_DROP``; see ``bust.scalp_mask``)
     returns : roots (n, 3) float32, normals (n, 3) float32, and the (n,) hairline weight
     """
     if n <= 0:
@@ -172,7 +174,17 @@ def sample_roots(bust, n: int, seed: int, taper: float, oversample: float = 1.4)
     m = int(np.ceil(n * oversample)) if taper > 0 else n
     # a few blue-noise layouts serve every style (the bust caches them); the
     # taper below still picks a different subset per seed
-    roots, normals = bust.scalp_roots(m, seed % ROOT_LAYOUTS)
+    if drop is None:
+        roots, normals = bust.scalp_roots(m, seed % ROOT_LAYOUTS)
+    else:
+        # one layout over the lowest hairline allowed, cut to this style's hairline
+        from hairsketch.core.bust import MAX_HAIRLINE_DROP, scalp_mask
+
+        roots, normals = bust.scalp_roots(int(np.ceil(1.15 * max(m, n))), seed % ROOT_LAYOUTS, MAX_HAIRLINE_DROP)
+        keep = scalp_mask(roots, lambda az: np.minimum(drop(az), MAX_HAIRLINE_DROP))
+        roots, normals = roots[keep], normals[keep]
+        if taper <= 0:
+            roots, normals = roots[:n], normals[:n]
     roots, normals = np.asarray(roots, np.float32), np.asarray(normals, np.float32)
     w = hairline_weight(roots) if len(roots) > 20 else np.ones(len(roots))
     if taper > 0:

@@ -1,7 +1,8 @@
-"""A contact sheet of generated hairstyles, each seen from the front and the side, on the bust.
+"""A contact sheet of generated hairstyles, each seen from the front, the side and the back, on the bust.
 
-``python -m hairsketch.strands.styles.sheet [out.png]`` rewrites
-``docs/images/styles.png`` (fixed seeds, so the sheet is reproducible).
+``python -m hairsketch.strands.styles.sheet [out.png [family ...]]`` rewrites
+``docs/images/styles.png`` (fixed seeds, so the sheet is reproducible); with
+families named, it draws only those (seeds 0 and 1).
 """
 
 from __future__ import annotations
@@ -21,19 +22,22 @@ __all__ = ["SHEET_STYLES", "contact_sheet"]
 SHEET_STYLES: tuple[tuple[str, int], ...] = tuple((f, 0) for f in FAMILIES) + tuple(
     (f, 1)
     for f in (
+        "long_draped",
+        "front_draped",
+        "layered",
+        "tucked",
+        "windswept",
+        "spiral_curls",
+        "loose_waves",
         "bob",
-        "long_wavy",
         "long_curly",
         "afro",
-        "bangs",
         "side_swept",
         "ponytail",
-        "bun",
-        "undercut",
-        "mohawk",
-        "pixie",
     )
 )
+#: Front, side (the bust's left, yaw 90) and back.
+SHEET_VIEWS = (View(), View(yaw=90.0), View(yaw=180.0))
 
 
 def contact_sheet(
@@ -42,13 +46,14 @@ def contact_sheet(
     n_strands: int = 10000,
     n_vertices: int = 100,
     size: int = 256,
-    columns: int = 4,
+    columns: int = 3,
     bust=None,
+    views=SHEET_VIEWS,
 ) -> np.ndarray:
-    """Render ``styles`` (family, seed) in a front and a side view (yaw 90) each, tiled in a grid.
+    """Render ``styles`` (family, seed) in ``views`` (front, side, back), tiled in a grid.
 
     path : where to write the PNG, or None
-    returns : (H, W, 3) uint8 image; each cell is two ``size`` square views with a caption
+    returns : (H, W, 3) uint8 image; each cell is one ``size`` square per view with a caption
     """
     from PIL import Image, ImageDraw
 
@@ -65,8 +70,8 @@ def contact_sheet(
     cells = []
     for family, seed in styles:
         strands, params = generate_style(family, seed, n_strands=n_strands, n_vertices=n_vertices, bust=bust)
-        views = [render(strands, bust, v, config) for v in (View(), View(yaw=90.0))]
-        cell = Image.fromarray(np.concatenate(views, axis=1))
+        pics = [render(strands, bust, v, config) for v in views]
+        cell = Image.fromarray(np.concatenate(pics, axis=1))
         draw = ImageDraw.Draw(cell)
         draw.text((6, 5), f"{family} #{seed}  ({params['color'].replace('_', ' ')})", fill=(235, 235, 235))
         cells.append(np.asarray(cell))
@@ -85,7 +90,11 @@ def contact_sheet(
 def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     out = Path(args[0]) if args else Path(__file__).resolve().parents[3] / "docs" / "images" / "styles.png"
-    contact_sheet(out)
+    fams = [a for a in args[1:]]
+    if fams:  # a sheet of some families only (seeds 0 and 1), for a closer look
+        contact_sheet(out, tuple((f, s) for f in fams for s in (0, 1)))
+    else:
+        contact_sheet(out)
     print(f"wrote {out}")
     return 0
 
