@@ -150,10 +150,31 @@ def _voxelize(args):
 
 def _configure_data(p):
     sub = p.add_subparsers(dest="data_command", metavar="ACTION", required=True)
-    b = sub.add_parser("build", help="build (or resume) a training dataset, with a progress bar")
+    b = sub.add_parser(
+        "build",
+        help="build (or resume) a training dataset, with a progress bar",
+        description="Build (or resume) a training dataset. The default is dataset v2: the v2 family mix, "
+        "views all round the head (yaw weighted front 0.5 / side 0.35 / back 0.15 among the random views), "
+        "65%% hand-drawn-like sketches. --version 1 rebuilds the first dataset (yaw +-30, traced sketches).",
+    )
     b.add_argument("--out", required=True, help="dataset folder (created; an existing build resumes)")
+    b.add_argument(
+        "--version", type=int, choices=[1, 2], default=2, help="dataset version and its defaults (default 2)"
+    )
     b.add_argument("--styles", type=int, default=660, help="number of hairstyles (default 660)")
     b.add_argument("--views", type=int, default=4, help="views per style; view 0 is the front (default 4)")
+    b.add_argument("--yaw", type=float, help="random views' yaw range, +- degrees (v2 180, v1 30)")
+    b.add_argument("--pitch", type=float, default=15.0, help="pitch range, +- degrees (default 15)")
+    b.add_argument("--roll", type=float, default=15.0, help="roll range, +- degrees (default 15)")
+    b.add_argument(
+        "--yaw-weights",
+        metavar="F,S,B",
+        help="shares of front (|yaw| < 45), side (45-135) and back (> 135) random views "
+        "(v2 default 0.5,0.35,0.15); 'uniform' for yaw uniform in +-yaw",
+    )
+    b.add_argument(
+        "--hand-share", type=float, help="share of views with a hand-drawn-like sketch (v2 0.65, v1 0)"
+    )
     b.add_argument(
         "--scale", choices=["full", "half"], default="half", help="field resolution (default half)"
     )
@@ -187,18 +208,18 @@ def _configure_data(p):
 def _data(args):
     from hairsketch.dataset.build import BuildConfig, build_dataset
     from hairsketch.dataset.reader import Dataset, dataset_stats, format_stats, sample_picture
-    from hairsketch.dataset.samples import SampleConfig
 
     if args.data_command == "build":
         if args.styles < 1 or args.views < 1 or args.strands < 1 or args.workers < 1:
             raise ValueError("--styles, --views, --strands and --workers must be positive")
-        config = BuildConfig(
+        config = BuildConfig.preset(
+            args.version,
             styles=args.styles,
             scale=args.scale,
             seed=args.seed,
             n_strands=args.strands,
             from_data=args.from_data,
-            sample=SampleConfig(views=args.views),
+            sample=_sample_options(args),
         )
         t0 = time.perf_counter()
         m = build_dataset(args.out, config, workers=args.workers)
@@ -237,6 +258,36 @@ def _data(args):
             raise ValueError(f"--index {args.index} is out of range: {args.dir} has {len(ds)} samples")
         save_png(args.out, sample_picture(ds[args.index]))
         print(f"{args.out}: sample {args.index} of {len(ds)}")
+
+
+def _sample_options(args) -> dict:
+    """The SampleConfig fields `data build` sets from its flags (the version's preset for the rest)."""
+    out: dict = {"views": args.views, "pitch": args.pitch, "roll": args.roll}
+    for name in ("pitch", "roll"):
+        if not 0 <= out[name] <= 90:
+            raise ValueError(f"--{name} must be between 0 and 90 degrees, got {out[name]:g}")
+    if args.yaw is not None:
+        if not 0 <= args.yaw <= 180:
+            raise ValueError(f"--yaw must be between 0 and 180 degrees, got {args.yaw:g}")
+        out["yaw"] = args.yaw
+    if args.yaw_weights is not None:
+        if args.yaw_weights.strip().lower() == "uniform":
+            out["yaw_weights"] = None
+        else:
+            try:
+                w = tuple(float(x) for x in args.yaw_weights.split(","))
+            except ValueError:
+                w = ()
+            if len(w) != 3 or min(w) < 0 or sum(w) <= 0:
+                raise ValueError(
+                    f"--yaw-weights takes three non-negative shares F,S,B, got {args.yaw_weights!r}"
+                )
+            out["yaw_weights"] = w
+    if args.hand_share is not None:
+        if not 0 <= args.hand_share <= 1:
+            raise ValueError(f"--hand-share must be between 0 and 1, got {args.hand_share:g}")
+        out["hand_share"] = args.hand_share
+    return out
 
 
 def _load_field(path: str):

@@ -28,9 +28,18 @@ def test_samples_have_the_documented_arrays(built):
     assert s["mask"].dtype == np.bool_ and s["mask"].any()
     assert s["field"].shape == (3, 48, 64, 64)
     assert s["depth"].max() <= 1 and (s["depth"] > 0).any()
-    # sketches lie on hair: traced strokes inside the mask
-    on = np.any(s["sketch"] != 0, axis=0)
-    assert on.any() and on[s["mask"]].sum() == on.sum()
+    # traced sketches lie on hair: traced strokes inside the mask (their vertices are; a
+    # diagonal step between two mask pixels may cut a corner pixel)
+    on = np.any(s["sketch_traced"] != 0, axis=0)
+    assert on.any() and on[s["mask"]].sum() >= 0.99 * on.sum()
+    assert s["sketch_mask"].dtype == np.bool_ and s["sketch_mask"].any()
+    kinds = [ds[i]["record"]["sketch_kind"] for i in range(len(ds))]
+    assert set(kinds) <= {"traced", "hand", "partial"}
+    for i in range(len(ds)):
+        r = ds[i]
+        if r["record"]["sketch_kind"] == "traced":
+            np.testing.assert_array_equal(r["sketch"], r["sketch_traced"])
+            np.testing.assert_array_equal(r["sketch_mask"], r["mask"])
     assert s["record"]["view_index"] == 1 and ds[0]["record"]["view"] == {
         "yaw": 0.0,
         "pitch": 0.0,
@@ -121,3 +130,48 @@ def test_data_show_errors_are_one_clear_line(built, tmp_path, capsys):
     assert main(["data", "stats", str(tmp_path)]) == 2
     assert "not a hairsketch dataset" in capsys.readouterr().err
     assert main(["data", "show", str(built), "--index", "3", "-o", str(tmp_path / "ok.png")]) == 0
+
+
+def test_dataset_v2_reads_back_and_v1_datasets_still_read(built, tmp_path):
+    # v2 (the default): the manifest says so, every record has a kind and a yaw bucket
+    ds = Dataset(built)
+    assert ds.manifest["dataset_version"] == 2 and ds.manifest["config"]["version"] == 2
+    assert all(r["yaw_bucket"] in ("front", "side", "back") for r in ds.records)
+    assert {p["family"] for p in ds.manifest["styles"]} <= set(
+        __import__("hairsketch.strands.styles", fromlist=["FAMILIES"]).FAMILIES
+    )
+    # v1: the preset rebuilds the old arrays only; a manifest from before versions reads as v1
+    v1 = BuildConfig.preset(1, styles=2, scale="half", n_strands=300, n_vertices=30, styles_per_shard=1,
+                            sample={"views": 2})  # fmt: skip
+    out = tmp_path / "v1"
+    build_dataset(out, v1, workers=1, progress=False)
+    with np.load(out / "shard_00000.npz") as z:
+        assert set(z.files) == {"orientation", "mask", "depth", "sketch", "sketch_random", "field"}
+    m = json.loads((out / "manifest.json").read_text())
+    for key in ("version",):
+        m["config"].pop(key)  # as a manifest written before dataset versions
+    for key in ("yaw_weights", "hand_share"):
+        m["config"]["sample"].pop(key)
+    m.pop("dataset_version")
+    (out / "manifest.json").write_text(json.dumps(m))
+    old = Dataset(out)
+    assert len(old) == 4 and old[1]["record"]["sketch_kind"] == "traced"
+    np.testing.assert_array_equal(old[1]["sketch_mask"], old[1]["mask"])
+    np.testing.assert_array_equal(old[1]["sketch_traced"], old[1]["sketch"])
+    assert abs(old[1]["record"]["view"]["yaw"]) <= 30.0
+    assert BuildConfig.from_dict(m["config"]) == v1  # the same settings: the old folder resumes
+    build_dataset(out, v1, workers=1, progress=False)
+    from hairsketch.training.data import load_split
+
+    a = load_split(out, "train", ("sketch_mask", "mask"))
+    np.testing.assert_array_equal(a["sketch_mask"], a["mask"])
+    assert set(a["sketch_kind"]) == {"traced"}
+
+
+def test_v1_plan_is_the_old_round_robin():
+    plan = plan_styles(BuildConfig.preset(1, styles=40))
+    from hairsketch.strands.styles.families_v2 import V1_FAMILIES
+
+    names = sorted(V1_FAMILIES)
+    assert [p["family"] for p in plan] == [names[i % len(names)] for i in range(40)]
+    assert [p["split"] for p in plan] == [split_of(i // len(names), i % len(names)) for i in range(40)]

@@ -177,12 +177,13 @@ def test_concave_polygon():
     assert _pixels(m) == expect
 
 
-def test_self_overlap_is_even_odd_within_a_polygon():
-    # the outer square, then the inner square, joined by a zero-width bridge: a square ring
+def test_a_polygon_is_the_union_of_its_loops_never_even_odd():
+    # the outer square, then the inner square, joined by a zero-width bridge: even-odd would
+    # cut a hole; the union of the two loops keeps all of the outer square (holes come from
+    # the eraser, which subtracts)
     ring = np.array([[0, 0], [8, 0], [8, 8], [0, 8], [0, 0], [2, 2], [2, 6], [6, 6], [6, 2], [2, 2]], float)
     m = fill_polygons([ring], (8, 8))
-    assert m[0, 0] and m[7, 7] and not m[3, 3] and not m[4, 4]
-    assert m.sum() == 64 - 16
+    assert m.sum() == 64
 
 
 def test_mask_to_polygons_is_exact():

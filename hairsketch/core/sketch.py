@@ -10,7 +10,9 @@ root to tip. The file is ``sketch.json`` version 1::
      "mask": [polygon, ...], "strokes": [polyline, ...]}
 
 Rasterization (:meth:`Sketch.rasterize`) gives the network input: the mask as
-the union of the polygons (each filled by the even-odd rule at pixel centres)
+the union of the polygons' loops (a lasso that crosses itself or overshoots
+its start is cut into its simple loops at the crossings, and every loop is
+filled, so no part of what it encloses is lost; see :func:`polygon_loops`)
 and the sparse sketch map holding the unit stroke tangent in the image plane's
 world axes (x right, y up) at every pixel a stroke passes through.
 """
@@ -37,6 +39,7 @@ __all__ = [
     "Sketch",
     "SketchError",
     "fill_polygons",
+    "polygon_loops",
     "draw_strokes",
     "mask_to_polygons",
 ]
@@ -204,30 +207,146 @@ class Sketch:
 
 # -- rasterization kernels ---------------------------------------------------
 def fill_polygons(polygons, shape: tuple[int, int]) -> np.ndarray:
-    """Union of polygons, each filled by the even-odd rule at pixel centres.
+    """Union of the simple loops of the polygons (:func:`polygon_loops`), filled at pixel centres.
 
     polygons : sequence of (k, 2) float pixel (u, v) polygons, closed implicitly
     shape : (H, W)
     returns : (H, W) bool
 
-    A scanline fill: each edge crosses the rows whose centre ``v = r + 0.5``
-    lies in ``[v_min, v_max)`` (half open, so a shared vertex counts once); a
-    pixel is inside when an odd number of crossings lie to the right of its
-    centre.
+    A self-crossing or overshooting lasso keeps every region any of its loops
+    encloses (never the even-odd rule's holes where it winds twice). Each
+    simple loop is a scanline fill: each edge crosses the rows whose centre
+    ``v = r + 0.5`` lies in ``[v_min, v_max)`` (half open, so a shared vertex
+    counts once); a pixel is inside when an odd number of crossings lie to the
+    right of its centre.
     """
     H, W = int(shape[0]), int(shape[1])
     out = np.zeros((H, W), dtype=bool)
     for poly in polygons:
-        p = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
-        if len(p) < 3:
-            continue
+        for loop in polygon_loops(poly):
+            _fill_simple(loop, out)
+    return out
+
+
+def polygon_loops(polygon) -> list[np.ndarray]:
+    """The simple loops of a closed polygon, cut at its self-crossings and revisited vertices.
+
+    polygon : (k, 2) float, closed implicitly
+    returns : list of (m, 2) float64 loops, m >= 3 (the polygon itself when it is simple)
+
+    Walking the polygon, each edge is tested against the path so far; where it
+    crosses an earlier edge (or returns to an earlier vertex), the part of the
+    path since that crossing is a closed loop: it is split off, and the walk
+    goes on from the crossing point. What is left at the end is the last loop.
+    """
+    p = np.asarray(polygon, dtype=np.float64).reshape(-1, 2)
+    if len(p) < 3:
+        return []
+    if len(p) == 3 or _is_simple(p):
+        return [p]
+    loops: list[np.ndarray] = []
+    path = [p[0]]
+    for q in list(p[1:]) + [p[0]]:
+        while True:
+            a = path[-1]
+            hit = _first_crossing(np.asarray(path), a, q)
+            if hit is None:
+                break
+            i, x = hit  # the new edge crosses path edge (i, i + 1) at x
+            loop = np.asarray([x] + path[i + 1 :])
+            if len(loop) >= 3:
+                loops.append(loop)
+            path = path[: i + 1] + [x]
+        same = [i for i, v in enumerate(path[:-1]) if np.all(np.abs(v - q) < 1e-9)]
+        if same:  # back at an earlier vertex: the path since then is a loop
+            i = same[0]
+            loop = np.asarray(path[i:])
+            if len(loop) >= 3:
+                loops.append(loop)
+            path = path[: i + 1]
+        elif np.any(np.abs(path[-1] - q) > 1e-12):
+            path.append(q)
+    if len(path) >= 3:
+        loops.append(np.asarray(path))
+    return loops
+
+
+def _is_simple(p: np.ndarray) -> bool:
+    """True when no two non-adjacent edges of the closed polygon (k, 2) meet and no vertex repeats."""
+    k = len(p)
+    if len(np.unique(np.round(p, 9), axis=0)) < k:
+        return False
+    a, b = p, np.roll(p, -1, axis=0)
+    i, j = np.triu_indices(k, 2)
+    keep = ~((i == 0) & (j == k - 1))  # the first and the last edge share a vertex
+    i, j = i[keep], j[keep]
+    return not _segments_cross(a[i], b[i], a[j], b[j]).any()
+
+
+def _segments_cross(a, b, c, d, eps: float = 1e-12) -> np.ndarray:
+    """(n,) bool: segment a-b and segment c-d meet (touching counts), all (n, 2)."""
+
+    def orient(p, q, r):
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (
+            r[..., 0] - p[..., 0]
+        )
+
+    o1, o2 = orient(a, b, c), orient(a, b, d)
+    o3, o4 = orient(c, d, a), orient(c, d, b)
+    proper = (o1 * o2 < -eps) & (o3 * o4 < -eps)
+    return (
+        proper
+        | ((np.abs(o1) <= eps) & _on(a, b, c))
+        | ((np.abs(o2) <= eps) & _on(a, b, d))
+        | ((np.abs(o3) <= eps) & _on(c, d, a))
+        | ((np.abs(o4) <= eps) & _on(c, d, b))
+    )
+
+
+def _on(p, q, r) -> np.ndarray:
+    """r lies in the bounding box of p-q (for collinear points: on the segment)."""
+    return (
+        (np.minimum(p[..., 0], q[..., 0]) <= r[..., 0])
+        & (r[..., 0] <= np.maximum(p[..., 0], q[..., 0]))
+        & (np.minimum(p[..., 1], q[..., 1]) <= r[..., 1])
+        & (r[..., 1] <= np.maximum(p[..., 1], q[..., 1]))
+    )
+
+
+def _first_crossing(path: np.ndarray, a: np.ndarray, q: np.ndarray):
+    """Where segment a-q first properly crosses an edge of the open path (n, 2), ending at a.
+
+    returns : (edge index i, crossing point (2,)) nearest a, or None; the last edge
+        (which ends at a) is not tested
+    """
+    if len(path) < 3:
+        return None
+    c, d = path[:-2], path[1:-1]
+    r, s = q - a, d - c
+    den = r[0] * s[:, 1] - r[1] * s[:, 0]
+    ok = np.abs(den) > 1e-12
+    den = np.where(ok, den, 1.0)
+    w = c - a
+    t = (w[:, 0] * s[:, 1] - w[:, 1] * s[:, 0]) / den  # along a-q
+    u = (w[:, 0] * r[1] - w[:, 1] * r[0]) / den  # along c-d
+    hit = ok & (t > 1e-9) & (t <= 1.0 + 1e-12) & (u >= 0.0) & (u < 1.0)
+    if not hit.any():
+        return None
+    i = int(np.flatnonzero(hit)[np.argmin(t[hit])])
+    return i, a + min(t[i], 1.0) * r
+
+
+def _fill_simple(p: np.ndarray, out: np.ndarray) -> None:
+    """Or the even-odd scanline fill of one polygon (k, 2) into ``out`` (H, W) bool."""
+    H, W = out.shape
+    if len(p) >= 3:
         a, b = p, np.roll(p, -1, axis=0)
         ylo, yhi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
         r0 = np.clip(np.ceil(ylo - 0.5), 0, H).astype(np.int64)
         r1 = np.clip(np.ceil(yhi - 0.5), 0, H).astype(np.int64)  # exclusive
         n = np.maximum(r1 - r0, 0)
         if n.sum() == 0:
-            continue
+            return
         e = np.repeat(np.arange(len(p)), n)
         row = r0[e] + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
         yc = row + 0.5
@@ -237,7 +356,6 @@ def fill_polygons(polygons, shape: tuple[int, int]) -> np.ndarray:
         hist = np.bincount(row * (W + 1) + left, minlength=H * (W + 1)).reshape(H, W + 1)
         right_of = np.cumsum(hist[:, ::-1], axis=1)[:, ::-1]  # crossings at index >= j
         out |= (right_of[:, 1:] & 1).astype(bool)
-    return out
 
 
 def draw_strokes(strokes, shape: tuple[int, int]) -> np.ndarray:

@@ -6,6 +6,14 @@ Layout of a dataset folder::
     shard_00000.npz         arrays of a few styles' samples, stacked (see samples.ARRAY_KEYS)
     shard_00000.json        the records of that shard; written last, so it marks the shard done
 
+Two dataset versions (``BuildConfig.version``): **2**, the default, draws the
+families by the weights of ``families_v2.V2_MIX`` (long, draped and layered
+hair about half), views all round the head (``SampleConfig.yaw_weights``) and
+hand-drawn-like sketches beside traced ones; **1** is the paper's settings of
+the first build (every v1 family in turn, yaw +-30, traced sketches), which
+``BuildConfig.preset(1)`` and ``hairsketch data build --version 1`` rebuild
+bit for bit. Manifests written before versions existed read as version 1.
+
 A build resumes: shards whose record file exists are skipped. Each file is
 written to a temporary name and renamed, so stopping at any time leaves
 only whole shards behind.
@@ -39,6 +47,8 @@ class DatasetError(ValueError):
 class BuildConfig:
     """A dataset build. The same config always builds the same samples."""
 
+    version: int = 2
+    """Dataset version: 2 (the v2 family mix; set ``sample`` for its views and sketches) or 1."""
     styles: int = 660
     """Number of hairstyles (the paper's database has 653)."""
     scale: str = "half"
@@ -60,12 +70,27 @@ class BuildConfig:
         return asdict(self)
 
     @classmethod
+    def preset(cls, version: int = 2, **kw) -> BuildConfig:
+        """The default build of dataset ``version`` (1 or 2), with ``kw`` overriding fields;
+        a ``sample`` given as a dict overrides the preset's sample fields."""
+        if version not in (1, 2):
+            raise DatasetError(f"unknown dataset version {version!r}; choose 1 or 2")
+        sample = kw.pop("sample", {})
+        if isinstance(sample, dict):
+            sample = SampleConfig.v1(**sample) if version == 1 else SampleConfig(**sample)
+        return cls(version=version, sample=sample, **kw)
+
+    @classmethod
     def from_dict(cls, d: dict) -> BuildConfig:
+        """The config as stored in a manifest; keys a v1 manifest lacks take their v1 values."""
         d = dict(d)
         s = dict(d.pop("sample", {}))
-        if "strokes" in s:
-            s["strokes"] = tuple(s["strokes"])
-        return cls(**d, sample=SampleConfig(**s))
+        version = d.pop("version", 1)
+        for key in ("strokes", "yaw_weights"):
+            if s.get(key) is not None:
+                s[key] = tuple(s[key])
+        sample = SampleConfig.v1(**s) if version == 1 else SampleConfig(**s)
+        return cls(version=version, **d, sample=sample)
 
 
 def split_of(rank_in_family: int, family_index: int = 0) -> str:
@@ -93,20 +118,17 @@ def plan_styles(config: BuildConfig) -> list[dict]:
             {"style": i, "family": "usc", "source": str(f), "seed": i, "split": split_of(i)}
             for i, f in enumerate(files)
         ]
-    from hairsketch.strands.styles import FAMILIES
+    from hairsketch.strands.styles.families_v2 import family_mix
 
-    names = sorted(FAMILIES)
-    plan = []
+    names = family_mix(config.version)
+    index = {f: k for k, f in enumerate(sorted(set(names)))}
+    plan, rank = [], {}
     for i in range(config.styles):
         seed = int(np.random.SeedSequence([config.seed, i]).generate_state(1)[0])
-        plan.append(
-            {
-                "style": i,
-                "family": names[i % len(names)],
-                "seed": seed,
-                "split": split_of(i // len(names), i % len(names)),
-            }
-        )
+        family = names[i % len(names)]
+        k = rank.get(family, 0)
+        rank[family] = k + 1
+        plan.append({"style": i, "family": family, "seed": seed, "split": split_of(k, index[family])})
     return plan
 
 
@@ -226,7 +248,7 @@ def _check_same_config(out: Path, config: BuildConfig) -> None:
     path = out / "manifest.json"
     if not path.exists():
         return
-    old = load_manifest(out, rebuild=False)["config"]
+    old = json.loads(json.dumps(BuildConfig.from_dict(load_manifest(out, rebuild=False)["config"]).to_dict()))
     new = json.loads(json.dumps(config.to_dict()))  # as stored: tuples become lists
     if old != new:
         diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
@@ -249,6 +271,7 @@ def _manifest(config: BuildConfig, plan: list[dict], samples: list[dict]) -> dic
         "version": VERSION,
         "hairsketch": __version__,
         "generator_version": GENERATOR_VERSION,
+        "dataset_version": config.version,
         "config": config.to_dict(),
         "styles": plan,
         "style_splits": splits,

@@ -11,14 +11,19 @@ import numpy as np
 
 from hairsketch.dataset.build import DatasetError, load_manifest
 
-__all__ = ["Dataset", "dataset_stats", "format_stats", "sample_picture"]
+__all__ = ["Dataset", "dataset_stats", "format_stats", "sample_picture", "V1_FALLBACK"]
+
+#: Arrays of v2 samples that a v1 sample stands in for with another of its arrays.
+V1_FALLBACK = {"sketch_mask": "mask", "sketch_traced": "sketch"}
 
 
 class Dataset:
     """Random access to the samples of a dataset folder.
 
-    ``ds[i]`` is a dict of float32 / bool arrays (see ``samples.ARRAY_KEYS``)
-    plus ``"record"``, the sample's manifest entry.
+    ``ds[i]`` is a dict of float32 / bool arrays (see ``samples.ARRAY_KEYS`` and
+    ``samples.V2_KEYS``) plus ``"record"``, the sample's manifest entry. Samples of
+    a v1 dataset get the v2 arrays from :data:`V1_FALLBACK` (their sketch is traced,
+    its mask the true one) and ``sketch_kind`` ``"traced"``.
     """
 
     def __init__(self, root: str | os.PathLike, split: str | None = None):
@@ -29,6 +34,8 @@ class Dataset:
             if split not in ("train", "val", "test"):
                 raise DatasetError(f"split must be train, val or test, got {split!r}")
             samples = [s for s in samples if s["split"] == split]
+        for r in samples:
+            r.setdefault("sketch_kind", "traced")
         self.records = samples
         self._load = lru_cache(maxsize=4)(self._load_shard)
 
@@ -50,6 +57,9 @@ class Dataset:
         shard = self._load(rec["shard"])
         k = rec["offset"]
         out = {key: (v[k] if v.dtype == np.bool_ else v[k].astype(np.float32)) for key, v in shard.items()}
+        for key, stand_in in V1_FALLBACK.items():
+            if key not in out and stand_in in out:
+                out[key] = out[stand_in]
         out["record"] = rec
         return out
 
@@ -58,6 +68,10 @@ def dataset_stats(root: str | os.PathLike, bins: int = 10) -> dict:
     """Counts per family and split, and histograms of strand length and field occupancy."""
     ds = Dataset(root)
     per = Counter((r["family"], r["split"]) for r in ds.records)
+    kinds = Counter(r.get("sketch_kind", "traced") for r in ds.records)
+    from hairsketch.dataset.samples import yaw_bucket
+
+    buckets = Counter(yaw_bucket(r["view"]["yaw"]) for r in ds.records)
     families = sorted({r["family"] for r in ds.records})
     lengths = np.array([r["length_mean"] for r in ds.records if r["view_index"] == 0])
     occupancy = []
@@ -73,6 +87,9 @@ def dataset_stats(root: str | os.PathLike, bins: int = 10) -> dict:
         "complete": ds.manifest["complete"],
         "bytes": size,
         "families": {f: {s: per[(f, s)] for s in ("train", "val", "test")} for f in families},
+        "sketch_kinds": dict(sorted(kinds.items())),
+        "yaw_buckets": {b: buckets.get(b, 0) for b in ("front", "side", "back")},
+        "dataset_version": ds.manifest.get("dataset_version", 1),
         "length_hist": np.histogram(lengths, bins=bins) if lengths.size else None,
         "occupancy_hist": np.histogram(occupancy, bins=bins) if occupancy.size else None,
     }
@@ -87,6 +104,12 @@ def format_stats(st: dict) -> str:
     ]
     for f, c in st["families"].items():
         lines.append(f"{f:<20}{c['train']:>7}{c['val']:>6}{c['test']:>6}")
+    lines += [
+        "",
+        f"dataset version {st['dataset_version']}; sketch kinds: "
+        + ", ".join(f"{k} {v}" for k, v in st["sketch_kinds"].items()),
+        "views by yaw: " + ", ".join(f"{k} {v}" for k, v in st["yaw_buckets"].items()),
+    ]
     for name, key, fmt in (
         ("mean strand length per style (units)", "length_hist", "{:.3f}"),
         ("field occupancy per sample (fraction of cells)", "occupancy_hist", "{:.4f}"),
@@ -128,7 +151,7 @@ def sample_picture(sample: dict, scale: int = 3) -> np.ndarray:
         f"{rec['family']} #{rec['style']} ({rec['split']})",
         "mask",
         "bust depth",
-        f"traced sketch ({rec['strokes']})",
+        f"{rec.get('sketch_kind', 'traced')} sketch ({rec['strokes']})",
         "random selection",
         "field, front cells (x, y)",
     ]

@@ -8,13 +8,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from hairsketch.dataset.build import DatasetError
-from hairsketch.dataset.reader import Dataset
+from hairsketch.dataset.reader import V1_FALLBACK, Dataset
 from hairsketch.progress import Progress
 
 __all__ = ["load_split", "batch", "flip_x"]
 
 #: keys whose first channel is an x component (negated by a left-right flip)
-_VECTOR_KEYS = ("orientation", "sketch", "sketch_random", "field", "rotated")
+_VECTOR_KEYS = ("orientation", "sketch", "sketch_random", "sketch_traced", "field", "rotated")
 
 
 def load_split(
@@ -31,13 +31,15 @@ def load_split(
         for rec in records:
             shard = ds._load(rec["shard"])
             for k in keys:
-                if k not in shard:
+                src = k if k in shard else V1_FALLBACK.get(k, k)  # a v1 shard stands in
+                if src not in shard:
                     raise DatasetError(f"{root}: shard {rec['shard']} has no array {k!r}")
-                out[k].append(shard[k][rec["offset"]])
+                out[k].append(shard[src][rec["offset"]])
             bar.update(1)
     arrays = {k: np.stack(v) for k, v in out.items()}
     arrays["style"] = np.array([r["style"] for r in records])
     arrays["family"] = np.array([r["family"] for r in records])
+    arrays["sketch_kind"] = np.array([r.get("sketch_kind", "traced") for r in records])
     return arrays
 
 

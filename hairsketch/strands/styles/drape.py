@@ -97,7 +97,9 @@ def tuck_push(points: np.ndarray, side: float, strength: float = 1.0) -> np.ndar
     return (strength * zone)[:, None] * (-2.5 * EZ - 0.6 * side * EX)
 
 
-def wind_push(points: np.ndarray, step: int, n_steps: int, direction: np.ndarray, strength: float) -> np.ndarray:
+def wind_push(
+    points: np.ndarray, step: int, n_steps: int, direction: np.ndarray, strength: float
+) -> np.ndarray:
     """A steady wind (N, 3): ``strength`` along the unit ``direction``, growing along each chain."""
     w = strength * (step / max(n_steps, 1)) ** 0.7
     return np.broadcast_to(w * np.asarray(direction, np.float64), np.shape(points)).copy()

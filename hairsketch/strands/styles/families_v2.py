@@ -33,7 +33,7 @@ import numpy as np
 from hairsketch.strands.styles import recipes
 from hairsketch.strands.styles.drape import DRAPE_MODES, drape_rule, hairline_drop, tuck_push, wind_push
 from hairsketch.strands.styles.families import _CURL, _FALL, _SHORT, _WAVE, FAMILIES, Family, _with_part
-from hairsketch.strands.styles.head import EX, EZ, head_angles, smoothstep
+from hairsketch.strands.styles.head import EX, head_angles, smoothstep
 
 __all__ = ["ROOT_OFFSET", "V1_FAMILIES", "V2_FAMILIES", "V2_MIX", "family_mix"]
 
@@ -68,7 +68,9 @@ def _v2(recipe, p: dict, drape_mode: str | None = None, steer=None, **extra):
         side = recipes.side_of(p)
         split, phase = p.get("drape_split", 1.6), p.get("drape_phase", 0.0)
         drape = lambda r: drape_rule(r, drape_mode, side, split, phase)  # noqa: E731
-    return dataclasses.replace(recipe, hairline=line, root_offset=ROOT_OFFSET, drape=drape, steer=steer, **extra)
+    return dataclasses.replace(
+        recipe, hairline=line, root_offset=ROOT_OFFSET, drape=drape, steer=steer, **extra
+    )
 
 
 def _diagonal(p: dict):

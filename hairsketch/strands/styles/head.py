@@ -180,7 +180,9 @@ def sample_roots(bust, n: int, seed: int, taper: float, oversample: float = 1.4,
         # one layout over the lowest hairline allowed, cut to this style's hairline
         from hairsketch.core.bust import MAX_HAIRLINE_DROP, scalp_mask
 
-        roots, normals = bust.scalp_roots(int(np.ceil(1.15 * max(m, n))), seed % ROOT_LAYOUTS, MAX_HAIRLINE_DROP)
+        roots, normals = bust.scalp_roots(
+            int(np.ceil(1.15 * max(m, n))), seed % ROOT_LAYOUTS, MAX_HAIRLINE_DROP
+        )
         keep = scalp_mask(roots, lambda az: np.minimum(drop(az), MAX_HAIRLINE_DROP))
         roots, normals = roots[keep], normals[keep]
         if taper <= 0:
