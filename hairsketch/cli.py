@@ -196,6 +196,20 @@ def _configure_data(p):
     v.add_argument("--yaw", type=float, default=135.0, help="new views' yaw range, +- degrees (default 135)")
     v.add_argument("--seed", type=int, default=0, help="seed of views and crops (default 0)")
     v.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes (default 2)")
+    c = sub.add_parser(
+        "compare",
+        help="how alike two style collections are: nearest-style distances both ways, length, "
+        "curliness and drape side by side",
+        description="Compare two style collections. Each is gen:VERSION[:N[:SEED]] (the first N styles "
+        "a dataset build of that version grows, default 51) or a folder of .data / .hair / .obj files.",
+    )
+    c.add_argument("a", help="collection A: gen:1, gen:2:60 or a folder of strand files")
+    c.add_argument("b", help="collection B")
+    c.add_argument("--png", help="write the histograms to this PNG")
+    c.add_argument(
+        "--strands", type=int, default=3000, help="strands grown per generated style (default 3000)"
+    )
+    c.add_argument("--per-style", type=int, default=300, help="strands compared per style (default 300)")
     s = sub.add_parser("stats", help="counts per family and split; strand length and occupancy histograms")
     s.add_argument("dir", help="dataset folder")
     w = sub.add_parser("show", help="draw one sample's maps to a PNG")
@@ -204,7 +218,11 @@ def _configure_data(p):
     w.add_argument("-o", "--out", required=True, help="output PNG")
 
 
-@command("data", "training data: build a dataset, print its statistics, show a sample", _configure_data)
+@command(
+    "data",
+    "training data: build a dataset, compare style collections, print statistics, show a sample",
+    _configure_data,
+)
 def _data(args):
     from hairsketch.dataset.build import BuildConfig, build_dataset
     from hairsketch.dataset.reader import Dataset, dataset_stats, format_stats, sample_picture
@@ -248,6 +266,17 @@ def _data(args):
         m = build_v2v_pairs(args.out, config, workers=args.workers)
         counts = {k: sum(1 for s in m["samples"] if s["split"] == k) for k in ("train", "val", "test")}
         print(f"{args.out}: {len(m['samples'])} pairs {counts}, {time.perf_counter() - t0:.0f} s")
+    elif args.data_command == "compare":
+        from hairsketch.dataset.compare import compare, compare_plot, format_compare, load_collection
+
+        if args.strands < 1 or args.per_style < 1:
+            raise ValueError("--strands and --per-style must be positive")
+        a, b = (load_collection(x, args.per_style, args.strands, quiet=False) for x in (args.a, args.b))
+        r = compare(a, b)
+        print(format_compare(r))
+        if args.png:
+            compare_plot(r, args.png)
+            print(f"wrote {args.png}")
     elif args.data_command == "stats":
         print(format_stats(dataset_stats(args.dir)))
     else:

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from hairsketch.core.bust import Bust
+from hairsketch.core.bust import MAX_HAIRLINE_DROP, Bust, forehead_weight, scalp_mask
 from hairsketch.core.frame import FULL
 from hairsketch.strands.styles import FAMILIES, StyleError, generate_style
 from hairsketch.strands.styles.families import sample_params
+from hairsketch.strands.styles.families_v2 import ROOT_OFFSET, V1_FAMILIES
 from hairsketch.strands.styles.groom import clip_to_box, first_crossing, resample_prefix
 
 N_STRANDS, N_VERTICES = 300, 40
@@ -67,9 +68,17 @@ def test_style_geometry(family):
     assert np.all(FULL.contains(pts)), "a vertex lies outside the volume box"
 
     roots = strands.roots.astype(np.float64)
-    assert np.all(bust().is_scalp(roots)), "a root is off the scalp"
-    dist = _mesh_distance(roots)
-    assert dist.max() <= ROOT_TOL, f"root {dist.max():.2e} from the bust surface"
+    if family in V1_FAMILIES:
+        assert np.all(bust().is_scalp(roots)), "a root is off the scalp"
+        dist = _mesh_distance(roots)
+        assert dist.max() <= ROOT_TOL, f"root {dist.max():.2e} from the bust surface"
+    else:  # v2: a lower hairline, and roots up to ROOT_OFFSET off the scalp
+        h = bust().sdf(roots)
+        # a root moved up to ROOT_OFFSET along the scalp normal: its y moved as much at most
+        low = lambda az: MAX_HAIRLINE_DROP * forehead_weight(az) + ROOT_OFFSET  # noqa: E731
+        assert np.all(scalp_mask(roots, low)), "a root is below the lowest hairline"
+        assert h.min() >= -ROOT_TOL and h.max() <= ROOT_OFFSET + 1e-3, (h.min(), h.max())
+        assert h.max() > 0.5 * ROOT_OFFSET, "roots do not leave the scalp"
 
     not_root = np.ones(len(pts), bool)
     not_root[strands.offsets[:-1]] = False

@@ -68,33 +68,44 @@ def drape_rule(roots: np.ndarray, mode: str, side: float, split: float, phase: f
 def drape_push(points: np.ndarray, front, strength: float = 1.0) -> np.ndarray:
     """Steering (N, 3) that takes hair over the front (``front`` +1) or the back (-1) of the shoulders.
 
-    The zone starts a neck's length above the shoulders (y 1.64) and covers
-    them out to the arms; within it each chain is drawn toward a depth in
-    front of the chest (z 0.1) or behind the back (z -0.13), the harder the
-    farther it is from it, and a little toward the neck, so it leaves the
-    shoulder on its front or back slope. Below the shoulders the pull fades
-    and the chain falls onto the chest or the back, which hold it (the SDF).
+    The zone starts at the jaw (y 1.72), so that hair is turned while it is
+    still beside the neck, and covers the shoulders down to the chest (y 1.3).
+    Within it each chain is drawn toward a depth in front of the chest
+    (z 0.1) or behind the back (z -0.13), the harder the farther it is from
+    it, and sideways toward the side of the neck (``|x|`` 0.1, where the
+    shoulder is lowest), so that a lock from the back of the head comes
+    forward around the neck instead of sliding out along the shoulder to the
+    arm. Below the shoulders the pull fades and the chain falls onto the
+    chest or the back, which hold it (the SDF).
     """
     p = np.asarray(points, np.float64)
     f = np.asarray(front, np.float64)
-    zone = smoothstep(1.3, 1.42, p[:, 1]) * smoothstep(1.66, 1.56, p[:, 1])
-    zone = zone * smoothstep(0.035, 0.07, np.abs(p[:, 0])) * smoothstep(0.3, 0.25, np.abs(p[:, 0]))
+    zone = smoothstep(1.3, 1.42, p[:, 1]) * smoothstep(1.72, 1.6, p[:, 1])
+    # front locks are steered from the midline out (a lock from the nape comes round the neck)
+    inner = np.where(f > 0, 1.0, smoothstep(0.02, 0.05, np.abs(p[:, 0])))
+    zone = zone * inner * smoothstep(0.32, 0.26, np.abs(p[:, 0]))
     target = np.where(f > 0, 0.1, -0.13)
     gap = np.clip((target - p[:, 2]) / 0.06, -1.0, 1.0)
-    inward = -np.sign(p[:, 0]) * smoothstep(0.06, 0.14, np.abs(p[:, 0]))
-    return (strength * zone)[:, None] * (1.6 * gap[:, None] * EZ + 0.5 * inward[:, None] * EX)
+    sx = np.where(p[:, 0] >= 0, 1.0, -1.0)
+    # toward |x| = 0.1 beside the neck: hard for locks that must cross the shoulder
+    lateral = sx * np.clip((0.1 - np.abs(p[:, 0])) / 0.04, -1.0, 1.0) * np.where(f > 0, 1.2, 0.4)
+    return (strength * zone)[:, None] * (1.6 * gap[:, None] * EZ + lateral[:, None] * EX)
 
 
 def tuck_push(points: np.ndarray, side: float, strength: float = 1.0) -> np.ndarray:
     """Steering (N, 3) that tucks hair on ``side`` (+-1) behind the ear.
 
-    Hair beside the face on that side, from the temple to below the ear, is
-    drawn back past the ear (to z -0.05) and against the head.
+    Hair beside the face on that side, from the temple down, ahead of the
+    back of the ear, is drawn toward a point just behind the top of the ear
+    (where tucked hair gathers), and leaves it falling down behind the ear.
     """
     p = np.asarray(points, np.float64)
-    zone = smoothstep(0.02, 0.05, side * p[:, 0]) * smoothstep(1.62, 1.68, p[:, 1])
-    zone = zone * smoothstep(1.86, 1.8, p[:, 1]) * smoothstep(-0.07, -0.03, p[:, 2])
-    return (strength * zone)[:, None] * (-2.5 * EZ - 0.6 * side * EX)
+    way = np.array([side * 0.088, 1.765, -0.055])
+    zone = smoothstep(0.0, 0.03, side * p[:, 0]) * smoothstep(1.62, 1.7, p[:, 1])
+    zone = zone * smoothstep(-0.06, -0.035, p[:, 2])
+    d = way - p
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    return (2.0 * strength * zone)[:, None] * d
 
 
 def wind_push(
