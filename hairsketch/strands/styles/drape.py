@@ -89,6 +89,8 @@ def drape_push(points: np.ndarray, front, strength: float = 1.0) -> np.ndarray:
     sx = np.where(p[:, 0] >= 0, 1.0, -1.0)
     # toward |x| = 0.1 beside the neck: hard for locks that must cross the shoulder
     lateral = sx * np.clip((0.1 - np.abs(p[:, 0])) / 0.04, -1.0, 1.0) * np.where(f > 0, 1.2, 0.4)
+    # once in front of the shoulders a lock is let go, to spread over the chest
+    lateral = lateral * np.where(f > 0, smoothstep(0.06, 0.0, p[:, 2]), 1.0)
     return (strength * zone)[:, None] * (1.6 * gap[:, None] * EZ + lateral[:, None] * EX)
 
 
