@@ -140,7 +140,9 @@ def _curly(p):
 
 
 def _add(name, summary, ranges, length_range, median_range, build):
-    FAMILIES[name] = Family(name, summary, dict(ranges), tuple(length_range), tuple(median_range), build)
+    # v1's ``drape`` (the share of side hair in front) is replaced by the drape rule here
+    ranges = {k: v for k, v in ranges.items() if k != "drape"}
+    FAMILIES[name] = Family(name, summary, ranges, tuple(length_range), tuple(median_range), build)
 
 
 _add(
