@@ -47,12 +47,20 @@ def test_draped_strands_never_penetrate_the_bust():
 
 
 def test_hair_rests_on_the_shoulders():
-    # draped hair touches the shoulders: vertices within 6 mm of the bust at shoulder height
+    # a quarter of the strands that cross the shoulders (beside the neck, out to the arms) touch
+    # them: within 1 cm of the bust there, the clearance of the bottom layer
     strands, _ = style("long_draped", 0)
-    pts = strands.points.astype(np.float64)
-    band = (pts[:, 1] < SHOULDER_Y + 0.02) & (pts[:, 1] > SHOULDER_Y - 0.08) & (np.abs(pts[:, 0]) > 0.08)
-    near = bust().sdf(pts[band]) < 0.008
-    assert band.sum() > 100 and near.mean() > 0.2, (band.sum(), near.mean())
+    closest = []
+    for i in range(len(strands)):
+        q = strands.strand(i).astype(np.float64)
+        on = (np.abs(q[:, 0]) > 0.09) & (np.abs(q[:, 0]) < 0.2) & (q[:, 1] < SHOULDER_Y + 0.06) & (
+            q[:, 1] > SHOULDER_Y - 0.06
+        )
+        if on.sum() >= 2:
+            closest.append(bust().sdf(q[on]).min())
+    closest = np.asarray(closest)
+    print(f"{len(closest)} strands cross the shoulders, {np.mean(closest < 0.01):.2f} within 1 cm of them")
+    assert len(closest) > 0.2 * len(strands) and np.mean(closest < 0.01) >= 0.25
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -99,8 +107,9 @@ def test_layered_styles_have_the_stated_length_spread(seed):
 
 def test_crop_is_even_and_10_to_12_cm():
     strands, p = style("crop", 0)
-    med = np.median(strands.lengths)
-    assert 0.08 <= med <= 0.15 and np.percentile(strands.lengths, 90) / np.percentile(strands.lengths, 10) < 1.6
+    lengths = strands.lengths
+    assert 0.08 <= np.median(lengths) <= 0.15
+    assert np.percentile(lengths, 90) / np.percentile(lengths, 10) < 1.6
 
 
 def test_curls_are_recorded():
@@ -115,7 +124,9 @@ def test_v1_families_are_unchanged_and_the_v2_mix_favours_long_hair():
     assert family_mix(1) == sorted(V1_FAMILIES)
     mix = family_mix(2)
     assert set(mix) == set(V2_FAMILIES) and len(mix) == sum(V2_MIX.values())
-    long_ = {"long_draped", "front_draped", "layered", "loose_waves", "long_straight", "long_wavy", "long_curly",
-             "spiral_curls", "tucked", "middle_part", "side_part", "shoulder_straight"}  # fmt: skip
+    long_ = {
+        "long_draped", "front_draped", "layered", "loose_waves", "long_straight", "long_wavy",
+        "long_curly", "spiral_curls", "tucked", "middle_part", "side_part", "shoulder_straight",
+    }  # fmt: skip
     share = np.mean([f in long_ for f in mix])
     assert share >= 0.5, share

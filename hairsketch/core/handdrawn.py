@@ -18,9 +18,9 @@ evenly spaced strokes over the whole mask). A hobbyist draws differently;
    (0.5-2 px) away from where it was traced.
 5. **Off the mask.** Sometimes (``off_mask``) one stroke overshoots its tip by
    6-20 px straight on, leaving the mask; its index is reported.
-6. **Lasso.** The mask's outline, simplified to 10-30 points a little off
-   the true outline (0-2 px), overshooting its start by 1-3 points and now
-   and then crossing itself; its mask is the *union of its loops*
+6. **Lasso.** The outline, simplified to 10-30 points (Douglas-Peucker by
+   count, so corners stay), a little off the true outline (0-2 px),
+   overshooting its start by 1-3 points and now and then crossing itself; its mask is the *union of its loops*
    (:func:`~hairsketch.core.sketch.fill_polygons`), never an even-odd fill.
 
 A sketch is ``"hand"`` when its coverage is at least ``partial_below`` and
@@ -314,7 +314,7 @@ def lasso_from_mask(mask: np.ndarray, rng, config: HandConfig = HandConfig()) ->
         k = min(k, len(loop))
         start = int(rng.integers(len(loop)))
         ring = np.roll(loop, -start, axis=0)
-        idx = np.linspace(0, len(ring), k, endpoint=False).astype(int)
+        idx = _simplify(ring, k)
         p = ring[idx] + rng.normal(0.0, config.lasso_jitter / 2.0, size=(k, 2)).clip(
             -config.lasso_jitter, config.lasso_jitter
         )
@@ -325,6 +325,36 @@ def lasso_from_mask(mask: np.ndarray, rng, config: HandConfig = HandConfig()) ->
         over = p[1 : 1 + extra] + rng.normal(0.0, 1.0, size=(min(extra, k - 1), 2))
         out.append(np.concatenate([p, over]))
     return out
+
+
+def _simplify(ring: np.ndarray, k: int) -> np.ndarray:
+    """Indices (k,) into the closed outline ``ring`` (n, 2) of a k-point simplification, in order.
+
+    Douglas-Peucker by count: start from the first point and the one farthest
+    from it, then add the outline point farthest from the simplified polygon's
+    edge between its neighbours until there are ``k``, so corners and the
+    narrow parts of the hair are kept as a person's lasso keeps them.
+    """
+    n = len(ring)
+    far = int(np.argmax(np.linalg.norm(ring - ring[0], axis=1)))
+    keep = sorted({0, far})
+    while len(keep) < min(k, n):
+        best, gain = -1, -1.0
+        for a, b in zip(keep, keep[1:] + [keep[0] + n], strict=True):
+            j = np.arange(a + 1, b) % n
+            if j.size == 0:
+                continue
+            p, q = ring[a % n], ring[b % n]
+            d = q - p
+            L = max(np.hypot(*d), 1e-9)
+            dist = np.abs(d[0] * (ring[j, 1] - p[1]) - d[1] * (ring[j, 0] - p[0])) / L
+            i = int(np.argmax(dist))
+            if dist[i] > gain:
+                best, gain = int(j[i]), float(dist[i])
+        if best < 0:
+            break
+        keep = sorted(set(keep) | {best})
+    return np.asarray(keep, np.int64)
 
 
 def _signed_area(p: np.ndarray) -> float:
