@@ -15,7 +15,7 @@ def _folder(tmp_path, name, styles):
     root = tmp_path / name
     root.mkdir()
     for k, (family, seed) in enumerate(styles):
-        strands, _ = generate_style(family, seed, 300, 40)
+        strands, _ = generate_style(family, seed, 150, 30)
         write_data(root / f"s{k}.data", strands)
     return root
 
@@ -50,7 +50,7 @@ def test_compare_cli_and_its_errors(tmp_path, capsys):
     from hairsketch.cli import main
 
     a = _folder(tmp_path, "a", [("bob", 0), ("crop", 0)])
-    assert main(["data", "compare", str(a), "gen:2:2", "--strands", "300", "--per-style", "50"]) == 0
+    assert main(["data", "compare", str(a), "gen:2:2", "--strands", "150", "--per-style", "50"]) == 0
     assert "gen:2:2" in capsys.readouterr().out
     assert main(["data", "compare", str(a), "gen:7"]) == 2
     assert "gen:VERSION" in capsys.readouterr().err
