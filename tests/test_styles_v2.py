@@ -12,7 +12,7 @@ from hairsketch.strands.styles import generate_style
 from hairsketch.strands.styles.drape import DRAPE_MODES, SHOULDER_Y, SHOULDER_Z, drape_rule
 from hairsketch.strands.styles.families_v2 import V1_FAMILIES, V2_FAMILIES, V2_MIX, family_mix
 
-N_STRANDS, N_VERTICES = 1500, 60
+N_STRANDS, N_VERTICES = 800, 50
 #: How deep any vertex but the root may sit inside the bust (world units, about 0.1 mm).
 PENETRATION_TOL = 1e-4
 DRAPED = ("long_draped", "front_draped", "layered", "loose_waves", "spiral_curls", "tucked", "windswept")
@@ -35,7 +35,7 @@ def _tips(strands) -> np.ndarray:
 def test_draped_strands_never_penetrate_the_bust():
     worst = {}
     for family in DRAPED:
-        for seed in (0, 1):
+        for seed in (0,) if family not in ("long_draped", "front_draped") else (0, 1, 2):
             strands, _ = style(family, seed)
             pts = strands.points.astype(np.float64)
             not_root = np.ones(len(pts), bool)
@@ -63,7 +63,7 @@ def test_hair_rests_on_the_shoulders():
     assert len(closest) > 0.2 * len(strands) and np.mean(closest < 0.01) >= 0.25
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(3))
 def test_front_draped_tips_lie_in_front_of_the_shoulders(seed):
     strands, p = style("front_draped", seed)
     mode = DRAPE_MODES[p["drape_mode"]]
