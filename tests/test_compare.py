@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from hairsketch.dataset.compare import compare, compare_plot, format_compare, load_collection, style_distance
 from hairsketch.strands.io import write_data

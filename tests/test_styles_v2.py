@@ -53,8 +53,11 @@ def test_hair_rests_on_the_shoulders():
     closest = []
     for i in range(len(strands)):
         q = strands.strand(i).astype(np.float64)
-        on = (np.abs(q[:, 0]) > 0.09) & (np.abs(q[:, 0]) < 0.2) & (q[:, 1] < SHOULDER_Y + 0.06) & (
-            q[:, 1] > SHOULDER_Y - 0.06
+        on = (
+            (np.abs(q[:, 0]) > 0.09)
+            & (np.abs(q[:, 0]) < 0.2)
+            & (q[:, 1] < SHOULDER_Y + 0.06)
+            & (q[:, 1] > SHOULDER_Y - 0.06)
         )
         if on.sum() >= 2:
             closest.append(bust().sdf(q[on]).min())

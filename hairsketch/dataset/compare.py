@@ -86,6 +86,7 @@ def load_collection(spec: str, per_style: int = 300, n_strands: int = 3000, quie
         from hairsketch.strands.styles import generate_style
 
         plan = plan_styles(BuildConfig.preset(version, styles=n, seed=seed))
+
         def grow(p):
             return generate_style(p["family"], p["seed"], n_strands)[0]
 
