@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from hairsketch.core.bust import MAX_HAIRLINE_DROP, Bust, forehead_weight, scalp_mask
+from hairsketch.core.bust import HAIRLINE, MAX_HAIRLINE_DROP, Bust, forehead_weight, hairline_azimuth
 from hairsketch.core.frame import FULL
 from hairsketch.strands.styles import FAMILIES, StyleError, generate_style
 from hairsketch.strands.styles.families import sample_params
@@ -74,9 +74,13 @@ def test_style_geometry(family):
         assert dist.max() <= ROOT_TOL, f"root {dist.max():.2e} from the bust surface"
     else:  # v2: a lower hairline, and roots up to ROOT_OFFSET off the scalp
         h = bust().sdf(roots)
-        # a root moved up to ROOT_OFFSET along the scalp normal: its y moved as much at most
-        low = lambda az: MAX_HAIRLINE_DROP * forehead_weight(az) + ROOT_OFFSET  # noqa: E731
-        assert np.all(scalp_mask(roots, low)), "a root is below the lowest hairline"
+        # a root moved up to ROOT_OFFSET along the scalp normal: its y moved as much at most, and
+        # where the hairline steps (beside the ears) its azimuth by a few degrees
+        az = hairline_azimuth(roots)
+        knots = np.asarray(HAIRLINE)
+        line = np.min([np.interp(az + d, knots[:, 0], knots[:, 1]) for d in np.linspace(-5, 5, 11)], axis=0)
+        lowest = line - MAX_HAIRLINE_DROP * forehead_weight(az) - ROOT_OFFSET
+        assert np.all(roots[:, 1] >= lowest), "a root is below the lowest hairline"
         assert h.min() >= -ROOT_TOL and h.max() <= ROOT_OFFSET + 1e-3, (h.min(), h.max())
         assert h.max() > 0.5 * ROOT_OFFSET, "roots do not leave the scalp"
 
