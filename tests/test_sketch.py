@@ -269,3 +269,17 @@ def test_scaled_to_non_square_and_identity():
     assert s.scaled_to((200, 100)) is s
     with pytest.raises(SketchError):
         s.scaled_to(0)
+
+
+def test_long_lassos_fill_by_the_nonzero_rule_and_lose_no_area():
+    from hairsketch.core.sketch import MAX_LOOP_POINTS, fill_polygons
+
+    n = 2 * MAX_LOOP_POINTS  # past the loop walk: the nonzero rule
+    t = np.linspace(0, 2.4 * np.pi, n, endpoint=False)  # a circle drawn 1.2 times round
+    over = np.stack([64 + 40 * np.cos(t), 64 + 40 * np.sin(t)], 1)
+    once = over[: int(n / 1.2)]
+    np.testing.assert_array_equal(fill_polygons([over], (128, 128)), fill_polygons([once], (128, 128)))
+    s = np.linspace(0, 2 * np.pi, n, endpoint=False)  # a figure eight: both lobes are kept
+    eight = np.stack([64 + 50 * np.sin(s), 64 + 25 * np.sin(2 * s)], 1)
+    filled = fill_polygons([eight], (128, 128))
+    assert filled[64, 40] and filled[64, 88] and not filled[20, 64]
