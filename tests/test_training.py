@@ -176,7 +176,8 @@ def test_data_parallel_with_gloo_on_two_processes(train_data, tmp_path):
         "dist.all_gather(gathered, flat)\n"
         "assert all(torch.equal(gathered[0], g) for g in gathered), 'ranks diverged'\n"
         "assert set(seen) == {2}, seen\n"
-        "print('rank', dist.get_rank(), 'ok', len(seen), flush=True)\n"
+        # one write per rank, so the two ranks' lines cannot interleave in the pipe
+        "sys.stdout.write(f'rank {dist.get_rank()} ok {len(seen)}\\n'); sys.stdout.flush()\n"
         "loop.finish_distributed()\n"
         # skip interpreter finalization: gloo's work objects freed there can abort a
         # finished process ("terminate called without an active exception"; pytorch#179291)

@@ -155,11 +155,16 @@ def score_growth(
     return out
 
 
-def held_out_styles(n_styles: int, seed: int = 0) -> list[tuple[str, int]]:
-    """The (family, seed) of each held-out style (see the module doc)."""
-    from hairsketch.strands.styles import FAMILIES
+def held_out_styles(n_styles: int, seed: int = 0, families=None) -> list[tuple[str, int]]:
+    """The (family, seed) of each held-out style (see the module doc).
 
-    fams = sorted(FAMILIES)
+    families : the families to cycle through, sorted; by default generator 1's
+        (``V1_FAMILIES``), so that the figures measured before generator 2's
+        families existed stay reproducible; pass ``FAMILIES`` for all of them
+    """
+    from hairsketch.strands.styles.families_v2 import V1_FAMILIES
+
+    fams = sorted(V1_FAMILIES if families is None else families)
     return [(fams[i % len(fams)], HELD_OUT_SEED + 1000 * int(seed) + i) for i in range(int(n_styles))]
 
 
