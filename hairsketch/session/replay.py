@@ -102,20 +102,29 @@ def match_strands(a, b, n: int = 16) -> tuple[np.ndarray, np.ndarray]:
     if len(a) == len(b):
         i = np.arange(len(a))
         return i, i
-    small, large = (a, b) if len(a) < len(b) else (b, a)
+    return _match_resampled(a.resampled(n), b.resampled(n), n)
+
+
+def _match_resampled(ra, rb, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`match_strands` of strands already resampled to ``n`` vertices each."""
+    if len(ra) == len(rb):
+        i = np.arange(len(ra))
+        return i, i
+    small, large = (ra, rb) if len(ra) < len(rb) else (rb, ra)
     ks, kl = _root_keys(small, n), _root_keys(large, n)
     _, j = cKDTree(kl).query(ks)
     j = np.asarray(j, np.int64)
     i = np.arange(len(small))
     keep = np.unique(j, return_index=True)[1]  # the first claim of each strand of the larger set
     i, j = i[keep], j[keep]
-    return (i, j) if len(a) < len(b) else (j, i)
+    return (i, j) if len(ra) < len(rb) else (j, i)
 
 
-def _root_keys(s, n: int) -> np.ndarray:
-    """(S, 6): the root and the second of ``n`` resampled vertices (the start of the first segment)."""
-    r = s.resampled(n).points.reshape(-1, n, 3)
-    return np.concatenate([r[:, 0], r[:, 1]], axis=1)
+def _root_keys(r, n: int) -> np.ndarray:
+    """(S, 6): the root and the second vertex (the start of the first segment) of strands resampled
+    to ``n`` vertices."""
+    p = r.points.reshape(-1, n, 3)
+    return np.concatenate([p[:, 0], p[:, 1]], axis=1)
 
 
 def strand_distances(a, b, n: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -123,9 +132,14 @@ def strand_distances(a, b, n: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndar
     and the pairs ``(ia, ib)``."""
     if len(a) == 0 or len(b) == 0:
         return np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64)
-    ia, ib = match_strands(a, b, n)
-    pa = a.resampled(n).points.reshape(-1, n, 3)[ia]
-    pb = b.resampled(n).points.reshape(-1, n, 3)[ib]
+    return _resampled_distances(a.resampled(n), b.resampled(n), n)
+
+
+def _resampled_distances(ra, rb, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`strand_distances` of strands already resampled to ``n`` vertices each."""
+    ia, ib = _match_resampled(ra, rb, n)
+    pa = ra.points.reshape(-1, n, 3)[ia]
+    pb = rb.points.reshape(-1, n, 3)[ib]
     return np.linalg.norm(pa - pb, axis=2).mean(axis=1), ia, ib
 
 
@@ -150,12 +164,13 @@ def _strand_figures(stored: dict, new: dict, tol: Tolerances) -> list[Figure]:
         if len(a) != len(b):
             figs.append(Figure("strand distance", float("inf"), tol.points))
         return figs
-    d, ia, ib = strand_distances(a, b)
+    n = 16
+    ra, rb = a.resampled(n), b.resampled(n)  # once: matching, distances and colours share them
+    d, ia, ib = _resampled_distances(ra, rb, n)
     figs.append(Figure("strand distance", float(d.mean()), tol.points))
     figs.append(Figure("strand max distance", float(d.max()), tol.max_points))
-    n = 16
-    ca = a.resampled(n).vertex_colors.reshape(-1, n, 3)[ia].astype(np.float64)
-    cb = b.resampled(n).vertex_colors.reshape(-1, n, 3)[ib].astype(np.float64)
+    ca = ra.vertex_colors.reshape(-1, n, 3)[ia].astype(np.float64)
+    cb = rb.vertex_colors.reshape(-1, n, 3)[ib].astype(np.float64)
     figs.append(Figure("strand colour max error", float(np.abs(ca - cb).max()), tol.colors))
     wa, wb = a.widths[ia].astype(np.float64), b.widths[ib].astype(np.float64)
     dw = np.abs(wa - wb) / np.maximum(np.abs(wa), 1e-12)
