@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hairsketch.app.sketch_tools import MIN_LASSO_AREA, MIN_STEP, SKETCH_SIZE, _polygon_area
+from hairsketch.app.sketch_tools import MIN_LASSO_AREA, SKETCH_SIZE, Gesture, _polygon_area
 from hairsketch.core.frame import View
 from hairsketch.tools.errors import ToolError
 
@@ -78,7 +78,7 @@ def _rgb(value, what: str) -> list[float]:
 
 
 @dataclass
-class EditTools:
+class EditTools(Gesture):
     """The active edit tool, its settings and the gesture in progress (see the module doc).
 
     strands : the current hair (None before a build); selection : (S,) bool or None
@@ -126,20 +126,6 @@ class EditTools:
         self.radius = float(np.clip(radius, *RADIUS_RANGE))
 
     @property
-    def scale(self) -> float:
-        """Sketch pixels per panel pixel."""
-        return SKETCH_SIZE / float(self.panel_size)
-
-    @property
-    def active(self) -> bool:
-        return bool(self._points)
-
-    @property
-    def preview(self) -> np.ndarray:
-        """(n, 2) float64 sketch-pixel samples of the gesture in progress (empty when none)."""
-        return np.array(self._points, np.float64).reshape(-1, 2)
-
-    @property
     def n_selected(self) -> int:
         return 0 if self.selection is None else int(np.count_nonzero(self.selection))
 
@@ -154,7 +140,7 @@ class EditTools:
             return
         if self.strands is None or len(self.strands) == 0:
             raise ToolError(NO_HAIR.format(tool=self.tool.replace("_", " ")))
-        p = (float(x) * self.scale, float(y) * self.scale)
+        p = self._sample(x, y)
         if self.tool == "deform":
             if self.n_selected == 0:
                 raise ToolError(NO_SELECTION)
@@ -169,13 +155,13 @@ class EditTools:
     def drag(self, x: float, y: float) -> None:
         if not self._points:
             return
-        p = (float(x) * self.scale, float(y) * self.scale)
+        p = self._sample(x, y)
         if self.tool == "deform":
             if p != self._points[-1]:
                 self._points = [self._points[0], p]
                 self.preview_strands = self._deform.solve(np.array(p))
-        elif np.hypot(p[0] - self._points[-1][0], p[1] - self._points[-1][1]) >= MIN_STEP:
-            self._points.append(p)
+        else:
+            self._keep(p)
 
     def release(self, x: float, y: float) -> EditOp | None:
         """End the gesture; returns the operation to record, or None when it did nothing."""

@@ -41,6 +41,7 @@ __all__ = [
     "MIN_STEP",
     "SKETCH_SIZE",
     "TOOLS",
+    "Gesture",
     "SketchTools",
     "arrowhead",
     "point_segment_distance",
@@ -109,8 +110,43 @@ def arrowhead(polyline: np.ndarray, size: float = 10.0) -> np.ndarray | None:
     return np.stack([tip, back + side * size * 0.5, back - side * size * 0.5])
 
 
+class Gesture:
+    """What the sketch panel's tools share: panel pixels to sketch pixels, and the gesture's samples.
+
+    A subclass has ``panel_size`` (the panel's side in screen pixels) and ``_points`` (the
+    gesture's kept samples, sketch pixels).
+    """
+
+    panel_size: float
+    _points: list
+
+    @property
+    def scale(self) -> float:
+        """Sketch pixels per panel pixel."""
+        return SKETCH_SIZE / float(self.panel_size)
+
+    @property
+    def active(self) -> bool:
+        """Whether a gesture is in progress (between press and release)."""
+        return bool(self._points)
+
+    @property
+    def preview(self) -> np.ndarray:
+        """(n, 2) float64 sketch-pixel samples of the gesture in progress (empty when none)."""
+        return np.array(self._points, np.float64).reshape(-1, 2)
+
+    def _sample(self, x: float, y: float) -> tuple[float, float]:
+        """Panel pixels -> sketch pixels."""
+        return (float(x) * self.scale, float(y) * self.scale)
+
+    def _keep(self, p: tuple[float, float]) -> None:
+        """Append ``p`` to the gesture when it lies ``MIN_STEP`` or more from the last kept sample."""
+        if np.hypot(p[0] - self._points[-1][0], p[1] - self._points[-1][1]) >= MIN_STEP:
+            self._points.append(p)
+
+
 @dataclass
-class SketchTools:
+class SketchTools(Gesture):
     """The active tool and the gesture in progress over one view's sketch (see the module doc).
 
     sketch : the sketch shown (the session's, or an empty one in ``view``)
@@ -146,28 +182,13 @@ class SketchTools:
         self._points, self._erasing = [], None
 
     @property
-    def scale(self) -> float:
-        """Sketch pixels per panel pixel."""
-        return SKETCH_SIZE / float(self.panel_size)
-
-    @property
-    def active(self) -> bool:
-        """Whether a gesture is in progress (between press and release)."""
-        return bool(self._points)
-
-    @property
-    def preview(self) -> np.ndarray:
-        """(n, 2) float64 sketch-pixel samples of the gesture in progress (empty when none)."""
-        return np.array(self._points, np.float64).reshape(-1, 2)
-
-    @property
     def shown(self) -> Sketch:
         """What the panel draws now: the sketch, with the eraser's removals so far."""
         return self._erasing if self._erasing is not None else self.sketch
 
     # -- events -------------------------------------------------------------------------
     def press(self, x: float, y: float) -> None:
-        p = (float(x) * self.scale, float(y) * self.scale)
+        p = self._sample(x, y)
         self._points = [p]
         if self.tool == "eraser":
             self._erase_mask = not _near_strokes(self.sketch.strokes, np.array(p)).any()
@@ -176,12 +197,12 @@ class SketchTools:
     def drag(self, x: float, y: float) -> None:
         if not self._points:
             return
-        p = (float(x) * self.scale, float(y) * self.scale)
+        p = self._sample(x, y)
         if self.tool == "eraser":
             self._points.append(p)
             self._erasing = self._erase(self._erasing, np.array(p), self._erase_mask)
-        elif np.hypot(p[0] - self._points[-1][0], p[1] - self._points[-1][1]) >= MIN_STEP:
-            self._points.append(p)
+        else:
+            self._keep(p)
 
     def release(self, x: float, y: float) -> Sketch | None:
         """End the gesture; returns the new sketch to record, or None when nothing changed."""
