@@ -410,7 +410,8 @@ def _configure_train(p):
     p.add_argument(
         "--variant",
         default="full",
-        help="ablation: s2o full|random (random-selection sketches); o2v full|no_proj|2d; "
+        help="ablation: s2o full|random (random-selection sketches)|residual (corrects the strokes' "
+        "diffusion, copies the strokes); o2v full|no_proj|2d; "
         "v2v full|no_proj|2d (2d: the Delanoy-style 2D-only update)",
     )
     p.add_argument("--steps", type=int, default=2000, help="generator steps (default 2000)")
@@ -458,6 +459,11 @@ def _configure_train(p):
         metavar="CHECKPOINT.pt",
         help="start from another run's checkpoint (same network, preset, batch, seed), at its step",
     )
+    p.add_argument(
+        "--init",
+        metavar="WEIGHTS.pt",
+        help="start the generator from these weights (same network, preset, variant): fine-tune",
+    )
     p.add_argument("--export", metavar="WEIGHTS.pt", help="at the end, write float16 generator weights here")
     p.add_argument("--best", action="store_true", help="export the best generator on the validation split")
 
@@ -501,6 +507,7 @@ def _train(args):
         val_every=args.val_every,
         threads=args.threads,
         device=args.device,
+        init_from=args.init,
     )
     out = args.out or os.path.join("runs", f"{args.network}-{args.variant}")
     try:
@@ -516,7 +523,7 @@ def _train(args):
         steps = f"{done} steps" + (f" of {config.steps}" if done < config.steps else "")
         print(f"{out}: {steps}, {history['wall']:.0f} s; validation {figures}")
         if args.export:
-            export_weights(os.path.join(out, "checkpoint.pt"), args.export, best=args.best)
+            export_weights(os.path.join(out, "checkpoint.pt"), args.export, best=args.best, data=args.data)
             print(f"wrote {args.export}")
             if args.network in ("o2v", "v2v"):
                 from hairsketch.training.evaluate import calibrate_weights
@@ -754,6 +761,7 @@ def _build(args):
     if args.portrait:
         res = _build_portrait(args, sketch, growth, contour)
     else:
+        _say_view_note(sketch.view, (args.s2o, args.o2v))
         res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
     save_strands(args.out, res.strands)
     stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
@@ -768,6 +776,15 @@ def _build(args):
         print(f"wrote {args.maps}")
 
 
+def _say_view_note(view, names) -> None:
+    """Warn on stderr when ``view`` is outside the views the networks were trained on."""
+    from hairsketch.models.inference import view_note
+
+    note = view_note(view, names)
+    if note:
+        print(f"note: {note}", file=sys.stderr)
+
+
 def _build_portrait(args, sketch, growth, contour):
     """``build --portrait``: the image path, or with a sketch the strokes path (its mask, else
     the photo's, and its strokes through S2ONet)."""
@@ -776,6 +793,7 @@ def _build_portrait(args, sketch, growth, contour):
     from hairsketch.tools.portrait.build import build_from_portrait, portrait_maps, portrait_sketch
 
     view = args.view or (sketch.view if sketch else View())
+    _say_view_note(view, (args.o2v,) if sketch is None else (args.s2o, args.o2v))
     maps = portrait_maps(args.portrait, view)
     print(
         f"{args.portrait}: face found, scale {maps.alignment.scale:.3f}, angle {maps.alignment.angle:.1f} deg"

@@ -220,11 +220,21 @@ def test_eval_tables_score_every_method(train_data):
 
     # the networks at the data's real sizes (cpu preset), random weights: the numbers are poor, the table real
     torch.manual_seed(0)
-    s2o = evaluate_s2o(train_data, {"S2ONet": S2OGenerator(S2OConfig.cpu()).eval()}, split="val", quiet=True)
-    assert s2o["_samples"] == {"samples": 2, "styles": 1}
+    nets = {
+        "S2ONet": S2OGenerator(S2OConfig.cpu()).eval(),
+        "S2ONet residual": S2OGenerator(S2OConfig.cpu().with_residual()).eval(),
+    }
+    s2o = evaluate_s2o(train_data, nets, split="val", quiet=True)
+    assert s2o["_samples"]["samples"] == 2 and s2o["_samples"]["styles"] == 1
+    assert sum(s2o["_samples"]["kinds"].values()) == 2
     lap = s2o["Laplacian diffusion"]
     assert 0 < lap["mse"] < s2o["S2ONet"]["mse"] and lap["angle"] < 45
+    # an untrained residual network is the diffusion; at stroke pixels the diffusion is the stroke
+    assert abs(s2o["S2ONet residual"]["mse"] - lap["mse"]) < 1e-6
+    assert abs(s2o["copy the strokes"]["stroke_mse"] - lap["stroke_mse"]) < 1e-4  # float16 strokes, renormalized
+    assert s2o["copy the strokes"]["mse"] > lap["mse"]
+    assert set(lap["by_kind"]) == set(s2o["_samples"]["kinds"])
     o2v = evaluate_o2v(train_data, {"O2VNet": O2VGenerator(O2VConfig.cpu()).eval()}, split="val", quiet=True)
     assert 0 <= o2v["O2VNet"]["iou"] <= 1 and o2v["O2VNet"]["angle"] > 0
     table = format_models_table(s2o, o2v, {"S2ONet": 0.01, "O2VNet": 0.1})
-    assert "Laplacian diffusion" in table and "MSE/Lap" in table and "IoU" in table and "10.0 ms" in table
+    assert "Laplacian diffusion" in table and "/Lap" in table and "IoU" in table and "10.0 ms" in table

@@ -3,7 +3,8 @@
 :func:`build_problem` is the one-line reason Build refuses at once (no
 worker starts); :func:`sketch_warnings` are the notes the sketch panel shows
 while the user draws: strokes that lie outside the mask (S2ONet only reads
-the sketch inside it, so they steer nothing) and a mask with no strokes yet.
+the sketch inside it, so they steer nothing), a mask with no strokes yet, and
+a view the shipped networks were not trained on.
 """
 
 from __future__ import annotations
@@ -62,4 +63,10 @@ def sketch_warnings(sketch: Sketch | None, photo: bool = False) -> list[str]:
         notes.append(
             f"{n} stroke{'s' if n > 1 else ''} outside the mask: only strokes inside it steer the hair"
         )
+    if sketch.mask or sketch.strokes:
+        from hairsketch.models.inference import view_note
+
+        note = view_note(sketch.view)
+        if note:
+            notes.append(note[0].upper() + note[1:])
     return notes

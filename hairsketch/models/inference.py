@@ -36,6 +36,8 @@ __all__ = [
     "raw_update",
     "unit_field",
     "update_field",
+    "trained_views",
+    "view_note",
 ]
 
 WEIGHTS_DIR = Path(__file__).with_name("weights")
@@ -88,7 +90,8 @@ def _build(network: str, preset: str, variant: str) -> nn.Module:
     if preset not in PRESETS:
         raise WeightsError(f"unknown preset {preset!r} in weights sidecar (known: {', '.join(PRESETS)})")
     if network == "s2o":
-        return S2OGenerator(getattr(S2OConfig, preset)())
+        cfg = getattr(S2OConfig, preset)()
+        return S2OGenerator(cfg.with_residual() if variant == "residual" else cfg)
     if network == "o2v":
         cfg = getattr(O2VConfig, preset)()
         return O2VGenerator(replace(cfg, unet=False) if variant == "2d" else cfg)
@@ -136,12 +139,19 @@ def is_update(model: nn.Module) -> bool:
 
 
 def sketch_to_orientation(model: nn.Module, sketch_map: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """S2ONet: sketch map (2, S, S) + mask (S, S) -> dense orientation map (2, S, S), unit on the mask."""
+    """S2ONet: sketch map (2, S, S) + mask (S, S) -> dense orientation map (2, S, S), unit on the mask.
+
+    The residual variant gets the strokes' Laplacian diffusion as its last two input channels."""
     s = model.config.image_size
     if sketch_map.shape != (2, s, s) or mask.shape != (s, s):
         raise ValueError(f"S2ONet needs a (2, {s}, {s}) sketch and a ({s}, {s}) mask")
     m = np.asarray(mask, bool)
-    out = _run(model, np.concatenate([sketch_map, m[None].astype(np.float32)]))
+    x = [sketch_map, m[None].astype(np.float32)]
+    if model.config.residual:  # the residual variant corrects the strokes' diffusion
+        from hairsketch.models.laplace import diffuse_strokes
+
+        x.append(diffuse_strokes(sketch_map, m))
+    out = _run(model, np.concatenate(x))
     length = np.sqrt((out**2).sum(0))
     good = m & (length > 1e-6)
     out[:, good] /= length[good]
@@ -194,3 +204,44 @@ def update_field(
             f"V2VNet needs a {shape} field, a (2, {s}, {s}) orientation map and a ({s}, {s}) depth map"
         )
     return unit_field(model, raw_update(model, rotated, np.concatenate([orientation, depth[None]])))
+
+
+#: The views of dataset v1's samples, which weights without a ``"data"`` entry in their
+#: sidecar were trained on: yaw within 30 degrees of the front, pitch and roll within 15.
+V1_VIEWS = {"yaw": 30.0, "pitch": 15.0, "roll": 15.0}
+
+
+def trained_views(name_or_path: str | os.PathLike) -> dict[str, float]:
+    """The largest |yaw|, |pitch| and |roll| (degrees) of the views a weights file was
+    trained on (its sidecar's ``data.views``, written by ``train --export``; else v1's)."""
+    path = _path(name_or_path)
+    side = path.with_suffix(".json")
+    stamp = side.stat().st_mtime_ns if side.is_file() else 0
+    return dict(_trained_views(str(path), stamp))
+
+
+@lru_cache(maxsize=16)
+def _trained_views(path: str, stamp: int) -> tuple[tuple[str, float], ...]:
+    views = weights_info(path).get("data", {}).get("views") or V1_VIEWS
+    return tuple((k, float(views.get(k, V1_VIEWS[k]))) for k in V1_VIEWS)
+
+
+def view_note(view, names=("s2o", "o2v")) -> str | None:
+    """One line when ``view`` (a :class:`~hairsketch.core.frame.View`) lies outside the views
+    the networks ``names`` were trained on, else None; a missing weights file says nothing
+    here (the build names it)."""
+    angles = {"yaw": (view.yaw + 180.0) % 360.0 - 180.0, "pitch": view.pitch, "roll": view.roll}
+    for name in names:
+        try:
+            limits = trained_views(name)
+        except WeightsError:
+            continue
+        out = [k for k in limits if limits[k] < 180.0 and abs(angles[k]) > limits[k] + 1e-6]
+        if out:
+            have = ", ".join(f"{k} {angles[k]:.0f}°" for k in out)
+            trained = ", ".join(f"{k} within ±{limits[k]:.0f}°" for k in out)
+            return (
+                f"this view ({have}) lies outside the views the shipped networks were trained on "
+                f"({trained}); expect a poorer build"
+            )
+    return None

@@ -8,6 +8,14 @@ Conventions
 * Generator output ``(B, 2, H, W)`` float in [-1, 1]: the 2D orientation
   ``(x, y)``, ``tanh`` then multiplied by the mask, so it is exactly zero
   outside the hair.
+* Residual variant (``config.residual``, our addition; the paper's S2ONet has
+  neither part): the input has two more channels, ``(dx, dy)`` at indices 3, 4,
+  the Laplacian diffusion of the strokes over the mask
+  (:func:`hairsketch.models.laplace.diffuse_strokes`). The network predicts a
+  correction to that diffusion, from a head initialized to zero, so an
+  untrained network *is* the diffusion. A full-resolution path (two 3 x 3
+  convs on the input, never downsampled) joins the decoder before the head,
+  and at stroke pixels the output is the stroke itself.
 * Critic input ``(B, 5, H, W)`` = ``cat([orientation (2), condition (3)], 1)``
   (see :func:`critic_input`); output ``(B,)`` scores, high = real (WGAN).
 * Critic features: ``features[0]`` is the critic input itself, and
@@ -29,7 +37,7 @@ linear layer to a scalar.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 from torch import nn
@@ -74,6 +82,11 @@ class S2OConfig:
     """Output channels of the critic's stride-2 conv layers."""
     critic_slope: float = 0.2
     """Negative slope of the critic's LeakyReLU."""
+    residual: bool = False
+    """Predict a correction to the strokes' diffusion (input channels 3, 4) with a
+    full-resolution path, and copy the strokes at stroke pixels (module docstring)."""
+    full_res_channels: int = 8
+    """Channels of the residual variant's full-resolution path."""
 
     def __post_init__(self) -> None:
         if self.in_channels < 1 or self.out_channels < 1:
@@ -84,6 +97,8 @@ class S2OConfig:
             raise ValueError("S2OConfig: down_channels and up_channels must be non-empty and of equal length")
         if not self.critic_channels or self.n_residual < 0:
             raise ValueError("S2OConfig: bad critic_channels or n_residual")
+        if self.residual and self.in_channels != 5:
+            raise ValueError("S2OConfig: the residual variant takes 5 input channels (sketch, mask, diffusion)")
         sizes = (*self.down_channels, *self.up_channels, *self.critic_channels)
         if min(sizes) < 1:
             raise ValueError("S2OConfig: channel counts must be positive")
@@ -118,6 +133,10 @@ class S2OConfig:
             critic_channels=(4, 8, 8, 8),
         )
 
+    def with_residual(self) -> S2OConfig:
+        """The same sizes as the residual variant: diffusion in, strokes copied out."""
+        return replace(self, residual=True, in_channels=5)
+
 
 class S2OGenerator(nn.Module):
     """Encoder - residual blocks - decoder generator of S2ONet.
@@ -150,7 +169,20 @@ class S2OGenerator(nn.Module):
             ]
             c = out
         self.up = nn.Sequential(*up)
+        self.fine: nn.Module | None = None
+        if config.residual:
+            f = config.full_res_channels
+            self.fine = nn.Sequential(
+                nn.Conv2d(config.in_channels, f, 3, padding=1),
+                nn.ReLU(inplace=True),
+                nn.Conv2d(f, f, 3, padding=1),
+                nn.ReLU(inplace=True),
+            )
+            c += f
         self.head = nn.Conv2d(c, config.out_channels, 3, padding=1)
+        if config.residual:  # an untrained residual network is the diffusion itself
+            nn.init.zeros_(self.head.weight)
+            nn.init.zeros_(self.head.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         cfg = self.config
@@ -161,7 +193,12 @@ class S2OGenerator(nn.Module):
             raise ValueError(f"S2OGenerator: H, W must be multiples of {factor}, got {tuple(x.shape[2:])}")
         mask = x[:, cfg.mask_channel : cfg.mask_channel + 1]
         y = self.up(self.residual(self.down(x)))
-        return torch.tanh(self.head(y)) * mask
+        if self.fine is None:
+            return torch.tanh(self.head(y)) * mask
+        stroke = x[:, :2]
+        out = x[:, 3:5] + self.head(torch.cat([y, self.fine(x)], 1))
+        on_stroke = stroke.abs().sum(1, keepdim=True) > 0
+        return torch.where(on_stroke, stroke, out) * mask
 
 
 class S2OCritic(nn.Module):

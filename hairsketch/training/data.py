@@ -3,18 +3,24 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from collections.abc import Sequence
 
 import numpy as np
+
+from hairsketch.fileio import atomic_write
 
 from hairsketch.dataset.build import DatasetError
 from hairsketch.dataset.reader import V1_FALLBACK, Dataset
 from hairsketch.progress import Progress
 
-__all__ = ["load_split", "batch", "flip_x"]
+__all__ = ["DERIVED_KEYS", "load_split", "batch", "flip_x", "diffusion_cache"]
+
+#: Keys a task derives from the stored arrays (``Task.prepare``), never read from a shard.
+DERIVED_KEYS = ("diffusion",)
 
 #: keys whose first channel is an x component (negated by a left-right flip)
-_VECTOR_KEYS = ("orientation", "sketch", "sketch_random", "sketch_traced", "field", "rotated")
+_VECTOR_KEYS = ("orientation", "sketch", "sketch_random", "sketch_traced", "field", "rotated", "diffusion")
 
 
 def load_split(
@@ -65,4 +71,43 @@ def batch(
                 a = flip_x(k, a)
             rows.append(a)
         out[k] = np.stack(rows).astype(np.float32)
+    return out
+
+
+def diffusion_cache(
+    arrays: dict[str, np.ndarray], root: str | os.PathLike, split: str, sketch_key: str, mask_key: str
+) -> np.ndarray:
+    """The Laplacian diffusion (:func:`~hairsketch.models.laplace.diffuse_strokes`) of each
+    sample's ``sketch_key`` over its ``mask_key``: (N, 2, S, S) float16.
+
+    Computed once and kept as ``ROOT/derived/diffusion-SPLIT-SKETCH-MASK-N.npy`` (a cache: the
+    same arrays give the same file; an unwritable dataset folder just recomputes). A cached
+    file is used only if it was made from the same samples (their styles and views)."""
+    from hairsketch.models.laplace import diffuse_strokes
+
+    n = len(arrays[sketch_key])
+    folder = Path(root) / "derived"
+    path = folder / f"diffusion-{split}-{sketch_key}-{mask_key}-{n}.npy"
+    stamp = np.asarray(arrays["style"], np.int64)
+    if path.is_file():
+        try:
+            with np.load(path.with_suffix(".npz")) as z:
+                same = np.array_equal(z["style"], stamp)
+            if same:
+                cached = np.load(path)
+                if cached.shape == (n, *arrays[sketch_key].shape[1:]):
+                    return cached
+        except (OSError, ValueError, KeyError):
+            pass
+    out = np.empty((n, *arrays[sketch_key].shape[1:]), np.float16)
+    with Progress(n, "samples", f"diffusing {split} strokes", every=1.0) as bar:
+        for i in range(n):
+            out[i] = diffuse_strokes(arrays[sketch_key][i].astype(np.float32), arrays[mask_key][i])
+            bar.update(1)
+    try:
+        folder.mkdir(exist_ok=True)
+        atomic_write(path, lambda f: np.save(f, out))
+        atomic_write(path.with_suffix(".npz"), lambda f: np.savez(f, style=stamp))
+    except (OSError, ValueError):  # an unwritable dataset folder
+        pass
     return out

@@ -31,6 +31,7 @@ __all__ = [
     "calibrate_occupancy",
     "evaluate_o2v",
     "evaluate_s2o",
+    "s2o_input",
     "format_models_table",
     "forward_times",
     "inference_time",
@@ -54,6 +55,15 @@ def _net(model) -> Callable[[np.ndarray], np.ndarray]:
     return run
 
 
+def s2o_input(model: torch.nn.Module, sketch: np.ndarray, mask: np.ndarray, diffusion=None) -> np.ndarray:
+    """The generator input (1, C, S, S) of one sample: sketch, mask and, for the residual
+    variant, the strokes' diffusion (``diffusion``, computed here when not given)."""
+    parts = [sketch, mask[None].astype(np.float32)]
+    if model.config.residual:
+        parts.append(diffuse_strokes(sketch, mask) if diffusion is None else diffusion)
+    return np.concatenate(parts)[None].astype(np.float32)
+
+
 def evaluate_s2o(
     data: str | os.PathLike,
     models: dict[str, torch.nn.Module],
@@ -61,40 +71,65 @@ def evaluate_s2o(
     quiet: bool = False,
     split: str = "test",
 ) -> dict[str, dict]:
-    """{method: {"mse", "mse_per_sample", "angle"}} for Laplacian diffusion and each model.
+    """{method: figures} for Laplacian diffusion, copying the strokes, and each model.
 
-    ``mse`` pools every mask pixel of the test set; ``mse_per_sample`` is the mean of
-    the per-sample MSEs (small masks weigh as much as large ones); ``angle`` is per pixel.
+    Every method gets the sample's sketch (its kind: traced, hand-drawn-like or partial)
+    and the mask it was drawn with (``sketch_mask``; a v1 sample's true mask) and is scored
+    on the pixels of both masks. Figures: ``mse`` pools every such pixel of the split;
+    ``mse_per_sample`` is the mean of per-sample MSEs (small masks weigh as much as large
+    ones); ``angle`` is per pixel; ``stroke_mse`` pools the stroke pixels only (where
+    copying the stroke is the baseline); ``by_kind`` is ``mse`` per sketch kind.
+    ``"_samples"`` counts samples, styles and samples per kind.
     """
-    test = load_split(data, split, ("sketch", "mask", "orientation"), limit)
+    test = load_split(data, split, ("sketch", "sketch_mask", "mask", "orientation"), limit)
     n = len(test["style"])
-    names = ["Laplacian diffusion", *models]
-    sq = {k: 0.0 for k in names}
-    ang = {k: 0.0 for k in names}
+    names = ["Laplacian diffusion", "copy the strokes", *models]
+    kinds = sorted(set(test["sketch_kind"].tolist()))
+    sums = {k: {"sq": 0.0, "ang": 0.0, "stroke": 0.0, **{f"sq_{c}": 0.0 for c in kinds}} for k in names}
     per = {k: [] for k in names}
-    pixels = 0
-    runs = {k: _net(m) for k, m in models.items()}
+    count = {"px": 0, "stroke": 0, **{f"px_{c}": 0 for c in kinds}}
     with Progress(n, "samples", "eval S2ONet", every=1.0, enabled=not quiet) as bar:
         for i in range(n):
             sketch = test["sketch"][i].astype(np.float32)
-            mask = test["mask"][i]
-            true = test["orientation"][i].astype(np.float32) * mask
-            x = np.concatenate([sketch, mask[None].astype(np.float32)])[None]
-            preds = {"Laplacian diffusion": diffuse_strokes(sketch, mask)}
-            preds.update({k: run(x)[0] for k, run in runs.items()})
-            m = int(mask.sum())
-            pixels += m
+            drawn, kind = test["sketch_mask"][i], test["sketch_kind"][i]
+            region = drawn & test["mask"][i]
+            if not region.any():
+                bar.update(1)
+                continue
+            true = test["orientation"][i].astype(np.float32) * region
+            on = region & (np.abs(sketch).sum(0) > 0)
+            diffusion = diffuse_strokes(sketch, drawn)
+            preds = {"Laplacian diffusion": diffusion, "copy the strokes": sketch * drawn}
+            with torch.inference_mode():
+                for k, m in models.items():
+                    x = s2o_input(m, sketch, drawn, diffusion)
+                    preds[k] = m(torch.from_numpy(x))[0].numpy()
+            px = int(region.sum())
+            count["px"] += px
+            count[f"px_{kind}"] += px
+            count["stroke"] += int(on.sum())
             for k, p in preds.items():
-                fig = map_metrics(p[None], true[None], mask[None])
-                sq[k] += fig["mse"] * m
-                ang[k] += fig["angle"] * m
-                per[k].append(fig["mse"])
+                err = ((p - true) ** 2).sum(0)
+                sums[k]["sq"] += float(err[region].sum())
+                sums[k][f"sq_{kind}"] += float(err[region].sum())
+                sums[k]["stroke"] += float(err[on].sum())
+                sums[k]["ang"] += float(map_metrics(p[None], true[None], region[None])["angle"]) * px
+                per[k].append(float(err[region].mean()))
             bar.update(1)
+    if not count["px"]:
+        raise ValueError(f"{data}: no {split} sample has a drawn mask over its hair")
     out = {
-        k: {"mse": sq[k] / pixels, "mse_per_sample": float(np.mean(per[k])), "angle": ang[k] / pixels}
-        for k in names
+        k: {
+            "mse": v["sq"] / count["px"],
+            "mse_per_sample": float(np.mean(per[k])),
+            "angle": v["ang"] / count["px"],
+            "stroke_mse": v["stroke"] / max(count["stroke"], 1),
+            "by_kind": {c: v[f"sq_{c}"] / count[f"px_{c}"] for c in kinds if count[f"px_{c}"]},
+        }
+        for k, v in sums.items()
     }
-    out["_samples"] = {"samples": n, "styles": len(set(test["style"].tolist()))}
+    kind_counts = {c: int((test["sketch_kind"] == c).sum()) for c in kinds}
+    out["_samples"] = {"samples": n, "styles": len(set(test["style"].tolist())), "kinds": kind_counts}
     return out
 
 
@@ -200,12 +235,16 @@ def format_models_table(s2o: dict | None, o2v: dict | None, times: dict[str, flo
     lines = []
     if s2o:
         meta = s2o["_samples"]
-        base = s2o["Laplacian diffusion"]["mse"]
-        base_ps = s2o["Laplacian diffusion"]["mse_per_sample"]
+        lap = s2o["Laplacian diffusion"]
+        kinds = list(meta.get("kinds") or lap["by_kind"])
         lines += [
-            f"S2ONet: {meta['samples']} test samples of {meta['styles']} held-out styles (traced sketches)",
-            f"{'method':<34}{'MSE':>9}{'MSE/Lap':>9}{'paper':>7}{'per-sample':>11}{'/Lap':>6}"
-            f"{'angle':>9}{'time':>10}",
+            f"S2ONet: {meta['samples']} test samples of {meta['styles']} held-out styles; sketches: "
+            + ", ".join(f"{c} {k}" for c, k in (meta.get("kinds") or {}).items()),
+            "MSE over the pixels of the drawn and the true mask; /Lap: against Laplacian diffusion; "
+            "stroke: MSE at the stroke pixels",
+            f"{'method':<34}{'MSE':>8}{'/Lap':>6}{'paper':>6}{'/Lap ps':>8}"
+            + "".join(f"{c[:7] + ' /Lap':>13}" for c in kinds)
+            + f"{'stroke':>8}{'angle':>8}{'time':>10}",
         ]
         paper_base = PAPER_TABLE3["Laplacian diffusion"]
         for k, v in s2o.items():
@@ -214,9 +253,11 @@ def format_models_table(s2o: dict | None, o2v: dict | None, times: dict[str, flo
             paper_key = next((p for p in PAPER_TABLE3 if p in k), None) if k != "S2ONet" else "S2ONet"
             paper = f"{PAPER_TABLE3[paper_key] / paper_base:.2f}" if paper_key else ""
             t = f"{times[k] * 1000:.1f} ms" if k in times else ""
+            by = "".join(f"{v['by_kind'].get(c, float('nan')) / lap['by_kind'][c]:>13.2f}" for c in kinds)
             lines.append(
-                f"{k:<34}{v['mse']:>9.4f}{v['mse'] / base:>9.2f}{paper:>7}{v['mse_per_sample']:>11.4f}"
-                f"{v['mse_per_sample'] / base_ps:>6.2f}{v['angle']:>8.2f}°{t:>10}"
+                f"{k:<34}{v['mse']:>8.4f}{v['mse'] / lap['mse']:>6.2f}{paper:>6}"
+                f"{v['mse_per_sample'] / lap['mse_per_sample']:>8.2f}{by}{v['stroke_mse']:>8.4f}"
+                f"{v['angle']:>7.2f}°{t:>10}"
             )
         lines.append("")
     if o2v:

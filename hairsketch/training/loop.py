@@ -33,7 +33,7 @@ import torch.distributed as dist
 from hairsketch.dataset.build import DatasetError
 from hairsketch.fileio import atomic_write
 from hairsketch.progress import Progress
-from hairsketch.training.data import batch, load_split
+from hairsketch.training.data import DERIVED_KEYS, batch, load_split
 from hairsketch.training.tasks import Task, make_task
 
 __all__ = [
@@ -94,6 +94,10 @@ class TrainConfig:
     device: str = "auto"
     weights: dict = field(default_factory=dict)
     """Loss-weight overrides passed to the task (alpha, beta, iota, ...)."""
+    init_from: str | None = None
+    """A weights file (``.pt``, :func:`export_weights`) of the same network, preset and
+    variant that the generator starts from (fine-tuning on another dataset); the critic
+    and the optimizers start fresh. Ignored when resuming or branching."""
 
     def __post_init__(self) -> None:
         if self.steps < 1 or self.batch_size < 1 or self.critic_steps < 1:
@@ -191,6 +195,17 @@ def _branch(config: TrainConfig, path: str | os.PathLike, gen, critic, opt_g, op
     return history, start
 
 
+def _init_generator(gen: torch.nn.Module, path: str) -> None:
+    """Load a weights file (float16 state dict) into ``gen``, strictly, as float32."""
+    from hairsketch.models.s2onet import WeightsError, load_weights
+
+    try:
+        load_weights(gen, path)
+    except WeightsError as e:
+        raise TrainError(f"--init: {e}") from None
+    gen.float()
+
+
 def _save_checkpoint(path: Path, state: dict) -> None:
     atomic_write(path, lambda f: torch.save(state, f))
 
@@ -282,12 +297,17 @@ def train_models(
         history, start = _restore(ck, gen, critic, opt_g, opt_c)
     elif branch_from is not None:
         history, start = _branch(config, branch_from, gen, critic, opt_g, opt_c)
+    elif config.init_from is not None:
+        _init_generator(gen, config.init_from)
+        history["init_from"] = config.init_from
     _broadcast(gen, world)
     _broadcast(critic, world)
 
-    train_set = load_split(data, "train", task.keys, config.train_limit, quiet=quiet or rank > 0)
+    stored = [k for k in task.keys if k not in DERIVED_KEYS]
+    train_set = load_split(data, "train", stored, config.train_limit, quiet=quiet or rank > 0)
+    train_set = task.prepare(train_set, data, "train")
     try:
-        val_set = load_split(data, "val", task.keys, config.val_samples, quiet=True)
+        val_set = task.prepare(load_split(data, "val", stored, config.val_samples, quiet=True), data, "val")
     except DatasetError:
         val_set = None  # a dataset too small for a validation split
     n = len(train_set["style"])
@@ -402,10 +422,16 @@ def _plain(config: TrainConfig) -> dict:
 
 
 def export_weights(
-    checkpoint: str | os.PathLike, path: str | os.PathLike, metrics: dict | None = None, best: bool = False
+    checkpoint: str | os.PathLike,
+    path: str | os.PathLike,
+    metrics: dict | None = None,
+    best: bool = False,
+    data: str | os.PathLike | None = None,
 ) -> dict:
     """Write the generator of ``checkpoint`` as float16 weights plus a ``.json``
-    sidecar (config, steps, wall time, ``metrics``); returns the sidecar.
+    sidecar (config, steps, wall time, ``metrics``); returns the sidecar. ``data``, the
+    dataset trained on: its version and the range of its views go in the sidecar
+    (``"data"``; :func:`hairsketch.models.inference.trained_views` reads them).
 
     With ``best``, the generator is the run's best on the validation split
     (``best.pt`` beside the checkpoint, chosen by the task's ``select`` figure).
@@ -431,5 +457,18 @@ def export_weights(
         "validation": ck["history"]["val"][-1] if ck["history"]["val"] else None,
         "metrics": metrics or {},
     }
+    if data is not None:
+        meta["data"] = _data_entry(data)
     atomic_write(path.with_suffix(".json"), lambda f: f.write(json.dumps(meta, indent=1).encode()))
     return meta
+
+
+def _data_entry(data: str | os.PathLike) -> dict:
+    """What a weights sidecar says of its training data: the dataset's version and the largest
+    |yaw|, |pitch|, |roll| of its sample views (a v1 build's first view is the front)."""
+    from hairsketch.dataset.build import load_manifest
+
+    m = load_manifest(Path(data))
+    sample = m.get("config", {}).get("sample", {})
+    views = {k: float(sample[k]) for k in ("yaw", "pitch", "roll") if k in sample}
+    return {"dataset_version": m.get("dataset_version", 1), "views": views}

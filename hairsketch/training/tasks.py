@@ -96,6 +96,10 @@ class Task:
     def models(self) -> tuple[nn.Module, nn.Module]:
         raise NotImplementedError
 
+    def prepare(self, arrays: dict[str, np.ndarray], root, split: str) -> dict[str, np.ndarray]:
+        """Arrays a task derives from a loaded split (none by default)."""
+        return arrays
+
     def tensors(self, b: dict[str, np.ndarray], device) -> dict[str, torch.Tensor]:
         raise NotImplementedError
 
@@ -122,28 +126,48 @@ class Task:
 @dataclass
 class S2OTask(Task):
     name = "s2o"
-    variants = ("full", "random")
+    variants = ("full", "random", "residual")
     alpha: float = 0.01
     beta: float = 5.0
 
     def config(self) -> S2OConfig:
-        return getattr(S2OConfig, self.preset)()
+        cfg = getattr(S2OConfig, self.preset)()
+        return cfg.with_residual() if self.variant == "residual" else cfg
 
     @property
     def keys(self):
-        return ("sketch_random" if self.variant == "random" else "sketch", "mask", "orientation")
+        sketch = "sketch_random" if self.variant == "random" else "sketch"
+        extra = ("diffusion",) if self.variant == "residual" else ()
+        return (sketch, "sketch_mask", "mask", "orientation", *extra)
+
+    def prepare(self, arrays: dict[str, np.ndarray], root, split: str) -> dict[str, np.ndarray]:
+        """The residual variant's input: the strokes' diffusion over the drawn mask, per sample
+        (computed once per dataset split and kept beside it, :func:`.data.diffusion_cache`)."""
+        if self.variant != "residual":
+            return arrays
+        from hairsketch.training.data import diffusion_cache
+
+        return {**arrays, "diffusion": diffusion_cache(arrays, root, split, self.keys[0], "sketch_mask")}
 
     def models(self):
         cfg = self.config()
         return S2OGenerator(cfg), S2OCritic(cfg)
 
     def tensors(self, b, device):
+        """The input mask is the one the sketch was drawn with (v2's ``sketch_mask``; a v1
+        sample's is its true mask); the loss and the figures count the pixels of both masks."""
         s = self.config().image_size
         sketch = torch.from_numpy(b[self.keys[0]])
-        mask = torch.from_numpy(b["mask"]).unsqueeze(1)
-        x = _fit(torch.cat([sketch, mask], 1), (s, s)).to(device)
-        real = _fit(torch.from_numpy(b["orientation"]), (s, s)).to(device) * x[:, 2:3]
-        return {"x": x, "real": real}
+        drawn = torch.from_numpy(b["sketch_mask"]).unsqueeze(1)
+        parts = [sketch, drawn, *((torch.from_numpy(b["diffusion"]),) if "diffusion" in b else ())]
+        x = _fit(torch.cat(parts, 1), (s, s)).to(device)
+        true = _fit(torch.from_numpy(b["mask"]).unsqueeze(1), (s, s)).to(device)
+        real = _fit(torch.from_numpy(b["orientation"]), (s, s)).to(device) * x[:, 2:3] * true
+        return {"x": x, "real": real, "weight": x[:, 2] * true[:, 0]}
+
+    def warmup_loss(self, gen, t, late):
+        fake = gen(t["x"])
+        return ((fake - t["real"]).square().sum(1) * t["weight"]).mean(), fake
 
     def critic_loss(self, gen, critic, t):
         with torch.no_grad():
@@ -163,7 +187,7 @@ class S2OTask(Task):
         return loss, fake
 
     def metrics(self, pred, t):
-        mask = t["x"][:, 2] > 0.5
+        mask = t["weight"] > 0.5
         return map_metrics(pred.detach().cpu().numpy(), t["real"].cpu().numpy(), mask.cpu().numpy())
 
 
