@@ -87,8 +87,17 @@ def test_diffusion_cache_is_computed_once_and_reused(train_data, tmp_path):
 
 
 def _cfg(**kw):
-    base = dict(preset="tiny", network="s2o", steps=12, batch_size=4, lr=1e-3, log_every=4, val_every=6,
-                checkpoint_every=6, warmup=1.0)
+    base = dict(
+        preset="tiny",
+        network="s2o",
+        steps=12,
+        batch_size=4,
+        lr=1e-3,
+        log_every=4,
+        val_every=6,
+        checkpoint_every=6,
+        warmup=1.0,
+    )
     return TrainConfig(**{**base, **kw})
 
 
@@ -98,13 +107,19 @@ def test_residual_training_lowers_the_loss_and_starts_at_the_diffusion(train_dat
     assert len(losses) == 3 and all(np.isfinite(losses)) and losses[-1] < losses[0]
     export_weights(tmp_path / "run" / "checkpoint.pt", tmp_path / "w.pt")
     # fine-tuning starts from exported weights; a mismatching file is a clear error
-    h2 = train(_cfg(variant="residual", steps=2, init_from=str(tmp_path / "w.pt")), train_data,
-               tmp_path / "ft", quiet=True)
+    h2 = train(
+        _cfg(variant="residual", steps=2, init_from=str(tmp_path / "w.pt")),
+        train_data,
+        tmp_path / "ft",
+        quiet=True,
+    )
     assert h2["init_from"].endswith("w.pt")
     start = read_checkpoint(tmp_path / "run" / "checkpoint.pt")["generator"]["head.weight"]
     assert start.abs().sum() > 0
     with pytest.raises(TrainError, match="--init: .*do not fit"):
-        train(_cfg(variant="full", init_from=str(tmp_path / "w.pt")), train_data, tmp_path / "bad", quiet=True)
+        train(
+            _cfg(variant="full", init_from=str(tmp_path / "w.pt")), train_data, tmp_path / "bad", quiet=True
+        )
 
 
 def test_view_outside_the_trained_views_is_named(tmp_path, monkeypatch):
@@ -142,5 +157,9 @@ def test_view_outside_the_trained_views_is_named(tmp_path, monkeypatch):
     drawn = Sketch((128, 128), View(120, 0, 0), ([(10, 10), (100, 10), (100, 100)],), ([(50, 20), (50, 80)],))
     assert any("outside the views" in n for n in sketch_warnings(drawn))
     assert not sketch_warnings(Sketch((128, 128), View(120, 0, 0)))
-    assert not any("outside the views" in n for n in sketch_warnings(Sketch(
-        (128, 128), View(10, 0, 0), ([(10, 10), (100, 10), (100, 100)],), ([(50, 20), (50, 80)],))))
+    assert not any(
+        "outside the views" in n
+        for n in sketch_warnings(
+            Sketch((128, 128), View(10, 0, 0), ([(10, 10), (100, 10), (100, 100)],), ([(50, 20), (50, 80)],))
+        )
+    )

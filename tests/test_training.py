@@ -231,7 +231,9 @@ def test_eval_tables_score_every_method(train_data):
     assert 0 < lap["mse"] < s2o["S2ONet"]["mse"] and lap["angle"] < 45
     # an untrained residual network is the diffusion; at stroke pixels the diffusion is the stroke
     assert abs(s2o["S2ONet residual"]["mse"] - lap["mse"]) < 1e-6
-    assert abs(s2o["copy the strokes"]["stroke_mse"] - lap["stroke_mse"]) < 1e-4  # float16 strokes, renormalized
+    assert (
+        abs(s2o["copy the strokes"]["stroke_mse"] - lap["stroke_mse"]) < 1e-4
+    )  # float16 strokes, renormalized
     assert s2o["copy the strokes"]["mse"] > lap["mse"]
     assert set(lap["by_kind"]) == set(s2o["_samples"]["kinds"])
     o2v = evaluate_o2v(train_data, {"O2VNet": O2VGenerator(O2VConfig.cpu()).eval()}, split="val", quiet=True)

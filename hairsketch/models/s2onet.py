@@ -98,7 +98,9 @@ class S2OConfig:
         if not self.critic_channels or self.n_residual < 0:
             raise ValueError("S2OConfig: bad critic_channels or n_residual")
         if self.residual and self.in_channels != 5:
-            raise ValueError("S2OConfig: the residual variant takes 5 input channels (sketch, mask, diffusion)")
+            raise ValueError(
+                "S2OConfig: the residual variant takes 5 input channels (sketch, mask, diffusion)"
+            )
         sizes = (*self.down_channels, *self.up_channels, *self.critic_channels)
         if min(sizes) < 1:
             raise ValueError("S2OConfig: channel counts must be positive")

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
-from hairsketch.fileio import atomic_write
-
 from hairsketch.dataset.build import DatasetError
 from hairsketch.dataset.reader import V1_FALLBACK, Dataset
+from hairsketch.fileio import atomic_write
 from hairsketch.progress import Progress
 
 __all__ = ["DERIVED_KEYS", "load_split", "batch", "flip_x", "diffusion_cache"]
