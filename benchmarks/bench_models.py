@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_models.py [--runs 9] [--threads 2]
 
-For S2ONet, O2VNet, V2VNet (and the ablations) at the ``cpu`` and
+For S2ONet (the paper's and the residual variant), O2VNet, V2VNet (and the ablations) at the ``cpu`` and
 ``paper`` presets, with random weights (time does not depend on them), it
 prints the median and minimum of ``--runs`` forward passes after one
 warm-up, as one markdown table. With the shipped weights present it also
@@ -16,6 +16,7 @@ import argparse
 import os
 import platform
 import statistics
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -42,7 +43,8 @@ def main() -> None:
     )
     nets = [
         ("S2ONet", "cpu", S2OGenerator(S2OConfig.cpu())),
-        ("S2ONet", "paper (shipped)", S2OGenerator(S2OConfig.paper())),
+        ("S2ONet", "paper", S2OGenerator(S2OConfig.paper())),
+        ("S2ONet residual", "cpu (shipped)", S2OGenerator(S2OConfig.cpu().with_residual())),
         ("O2VNet", "cpu (shipped)", O2VGenerator(O2VConfig.cpu())),
         ("O2VNet", "paper", O2VGenerator(O2VConfig.paper())),
         ("HairGAN-style 2D only", "cpu", O2VGenerator(replace(O2VConfig.cpu(), unet=False))),
@@ -55,7 +57,11 @@ def main() -> None:
         net.eval()
         t = forward_times(net, args.runs)
         c = net.config
-        shape = "2 x 128 x 128" if name == "S2ONet" else f"3 x {c.depth} x {c.volume_size} x {c.volume_size}"
+        shape = (
+            "2 x 128 x 128"
+            if name.startswith("S2ONet")
+            else f"3 x {c.depth} x {c.volume_size} x {c.volume_size}"
+        )
         params = sum(p.numel() for p in net.parameters())
         med = statistics.median(t)
         print(f"| {name} | {preset} | {shape} | {params / 1e6:.2f} M | {med:.4f} | {min(t):.4f} |")
@@ -68,6 +74,18 @@ def main() -> None:
         print("\n(no shipped weights or sample sketch: pipeline not timed)")
         return
     sketch = Sketch.load(SAMPLE)
+    from hairsketch.models.laplace import diffuse_strokes
+
+    sketch_map, mask = sketch.rasterize(128)
+    t = []
+    for _ in range(args.runs):
+        t0 = time.perf_counter()
+        diffuse_strokes(sketch_map, mask)
+        t.append(time.perf_counter() - t0)
+    print(
+        f"\nLaplacian diffusion of {SAMPLE.name}'s strokes (the residual S2ONet's input, part of its "
+        f"stage below): median {statistics.median(t):.4f} s, min {min(t):.4f} s"
+    )
     build_single_view(sketch)
     rows = [build_single_view(sketch).timings for _ in range(3)]
     print(f"\nsingle-view build of {SAMPLE.name}, 10,000 roots, median of 3 runs (s):\n")

@@ -599,7 +599,11 @@ def _configure_eval_models(p):
 
 
 _ABLATIONS = {
-    "s2o": [("S2ONet, random selection (ii)", "s2o_random"), ("S2ONet", "s2o")],
+    "s2o": [
+        ("S2ONet, random selection (ii)", "s2o_random"),
+        ("S2ONet", "s2o"),
+        ("S2ONet residual, v2", "s2o_v2"),
+    ],
     "o2v": [
         ("HairGAN-style 2D only", "o2v_2d"),
         ("O2VNet without proj. & Lap.", "o2v_no_proj"),

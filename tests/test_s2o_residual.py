@@ -105,7 +105,12 @@ def test_residual_training_lowers_the_loss_and_starts_at_the_diffusion(train_dat
     h = train(_cfg(variant="residual"), train_data, tmp_path / "run", quiet=True)
     losses = [r["loss_g"] for r in h["log"]]
     assert len(losses) == 3 and all(np.isfinite(losses)) and losses[-1] < losses[0]
-    export_weights(tmp_path / "run" / "checkpoint.pt", tmp_path / "w.pt")
+    meta = export_weights(tmp_path / "run" / "checkpoint.pt", tmp_path / "w.pt", data=train_data)
+    # the sidecar says which views the weights saw (the tiny dataset's: v2's defaults, all round)
+    assert meta["data"]["dataset_version"] == 2 and meta["data"]["views"]["yaw"] == 180.0
+    from hairsketch.models.inference import trained_views
+
+    assert trained_views(tmp_path / "w.pt")["yaw"] == 180.0
     # fine-tuning starts from exported weights; a mismatching file is a clear error
     h2 = train(
         _cfg(variant="residual", steps=2, init_from=str(tmp_path / "w.pt")),
