@@ -290,8 +290,12 @@ def update_from_maps(
     v2v: str = "v2v",
     growth: GrowthConfig | None = None,
     progress=None,
+    given: np.ndarray | None = None,
 ) -> Update:
     """:func:`update_view` from a rasterized sketch: map (2, S, S) and mask (S, S).
+
+    ``given`` (2, S, S): a dense root-to-tip map for the drawn region (a portrait's, the
+    image path) that V2VNet takes there instead of S2ONet's (which is then not run).
 
     Raises :class:`BuildError` when there is no hair yet, or neither hair
     nor a mask to edit in this view.
@@ -316,7 +320,12 @@ def update_from_maps(
     with stage("s2o", "S2ONet"):
         orientation = np.where(drawn, 0.0, kept_ori).astype(np.float32)
         if drawn.any():
-            drawn_ori = sketch_to_orientation(s2o_net, sketch_map, drawn)
+            if given is not None:
+                drawn_ori = np.asarray(given, np.float32)
+                if drawn_ori.shape != (2, size, size):
+                    raise BuildError(f"the given map is {drawn_ori.shape}; the networks take {size} px")
+            else:
+                drawn_ori = sketch_to_orientation(s2o_net, sketch_map, drawn)
             orientation = np.where(drawn, drawn_ori, orientation).astype(np.float32)
     with stage("v2v", "V2VNet"):
         depth = bust.depth_map(view, size, FULL)

@@ -74,6 +74,8 @@ def _on_key(app, key: int) -> None:
         app.guarded(dpg.stop_dearpygui)
     elif ctrl and key == dpg.mvKey_B:
         app.build()
+    elif app.aligning is not None and key in (dpg.mvKey_Return, dpg.mvKey_Escape) and not _typing(app):
+        app.accept_alignment() if key == dpg.mvKey_Return else app.end_alignment()
     elif not ctrl and dpg.is_item_hovered(app.strand_panel.image) and key in (dpg.mvKey_F, dpg.mvKey_R):
         app.strand_panel.key("f" if key == dpg.mvKey_F else "r")
     elif not ctrl and not _typing(app):
@@ -82,6 +84,11 @@ def _on_key(app, key: int) -> None:
             app.set_tool(tool)
         elif key in (dpg.mvKey_Open_Brace, dpg.mvKey_Close_Brace):
             app.grow_size(1 / 1.25 if key == dpg.mvKey_Open_Brace else 1.25)
+
+
+def _on_wheel(app, steps: float) -> None:
+    app.strand_panel.scroll(steps)
+    app.sketch_panel.scroll(steps)
 
 
 def _typing(app) -> bool:
@@ -204,6 +211,12 @@ def make_ui(app) -> None:
                 label="Orientation map", callback=lambda s, v: app.set_show_orientation(v)
             )
             _tip(app, app._orient_box, "Show the last build's 2D orientation map under the sketch")
+            app._photo_orient_box = dpg.add_checkbox(
+                label="Photo orientation",
+                default_value=True,
+                callback=lambda s, v: app.set_show_photo_orientation(v),
+            )
+            _tip(app, app._photo_orient_box, "Show an imported photo's root-to-tip map as short lines")
             dpg.add_spacer(width=10)
             app._build_button = dpg.add_button(label="Build", width=90, callback=lambda: app.build())
             _tip(
@@ -214,6 +227,18 @@ def make_ui(app) -> None:
             )
             dpg.bind_item_theme(app._build_button, _accent())
             _tip(app, dpg.add_button(label="Cancel", callback=lambda: app.cancel()), "Stop the running build")
+            with dpg.group(horizontal=True, show=False) as app._align_group:
+                dpg.add_spacer(width=10)
+                b = dpg.add_button(label="Accept alignment", callback=lambda: app.accept_alignment())
+                dpg.bind_item_theme(b, _accent())
+                _tip(app, b, "Place the photo here (Enter); then its hair mask and orientation are found")
+                b = dpg.add_button(label="Reset", callback=lambda: app.reset_alignment())
+                _tip(app, b, "Back to the alignment as detected")
+                _tip(
+                    app,
+                    dpg.add_button(label="Drop photo", callback=lambda: app.end_alignment()),
+                    "Do not import this photo (Esc)",
+                )
         with dpg.group(horizontal=True) as app._viewbar:
             dpg.add_text("Sketch view:")
             app._sliders = []
@@ -269,7 +294,7 @@ def make_ui(app) -> None:
         app._modal_buttons = dpg.add_group(horizontal=True)
     with dpg.handler_registry():
         dpg.add_key_press_handler(callback=lambda s, key: _on_key(app, key))
-        dpg.add_mouse_wheel_handler(callback=lambda s, steps: app.strand_panel.scroll(steps))
+        dpg.add_mouse_wheel_handler(callback=lambda s, steps: _on_wheel(app, steps))
     dpg.set_primary_window("main", True)
     dpg.setup_dearpygui()
     dpg.show_viewport()

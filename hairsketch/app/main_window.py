@@ -2,7 +2,8 @@
 
 Everything the user does becomes a session operation (``view``,
 ``sketch``, ``clear``, ``build``, ``edit``: Update in a new view, ``portrait``: File > Import
-portrait..., the photo then shown under the sketch at the File menu's opacity); undo, redo,
+portrait..., aligned by hand and accepted, :mod:`~hairsketch.app.portrait_actions`, the photo
+then shown under the sketch at the File menu's opacity); undo, redo,
 saving and the autosave journal are the session's. Builds run on a :class:`Worker`; the UI thread
 records the finished operation. Every error a user can cause is shown in a
 message box and the status bar, never raised.
@@ -32,6 +33,7 @@ from hairsketch.app.documents import DocumentActions
 from hairsketch.app.edit_actions import EditActions
 from hairsketch.app.edit_tools import EDIT_TOOLS
 from hairsketch.app.input_queue import LEFT, MIDDLE, RIGHT, InputQueue
+from hairsketch.app.portrait_actions import PortraitActions
 from hairsketch.app.recent import RecentFiles
 from hairsketch.app.redraw import FramePacer
 from hairsketch.app.sketch_checks import build_problem, sketch_warnings
@@ -137,7 +139,7 @@ def view_from_camera(camera: OrbitCamera) -> View:
     return View(yaw=round(-camera.yaw, 1), pitch=round(camera.pitch, 1), roll=0.0)
 
 
-class App(DocumentActions, EditActions):
+class App(DocumentActions, EditActions, PortraitActions):
     """The window and its session; build it after ``dpg.create_context()`` (``run_app`` does)."""
 
     def __init__(self, config: AppConfig = AppConfig(), path=None):
@@ -309,39 +311,6 @@ class App(DocumentActions, EditActions):
             params.update(s2o=str(self.config.s2o), v2v=str(self.config.v2v))
         self._start("edit", params, "updating from this view...")
 
-    # -- portrait import (the ``portrait`` operation; docs/PORTRAIT.md) ----------------------
-    def import_portrait(self, path) -> None:
-        """File > Import portrait...: align the photo to the bust in this view, its automatic mask
-        and map on the worker; the mask becomes this view's sketch mask (edit it, then Build)."""
-        try:
-            from hairsketch.tools.portrait.image import photo_bytes
-
-            image = photo_bytes(path)
-        except ValueError as e:
-            self.error(str(e))
-            return
-        self._start(
-            "portrait", {"image": image, "view": self.session.state.view.to_dict()}, "aligning the photo..."
-        )
-
-    def set_photo_opacity(self, value: float) -> None:
-        self.photo_opacity = float(np.clip(value, 0.0, 1.0))
-        self._refresh()
-
-    def _photo(self, st):
-        """The current view's photo in the sketch frame and its opacity, or None (cached)."""
-        p = st.portrait
-        if p is None:
-            return None
-        key = (id(p["image"]), p["alignment"].tobytes())
-        if getattr(self, "_photo_key", None) != key:
-            from hairsketch.tools.portrait.align import Alignment, warp
-            from hairsketch.tools.portrait.image import read_photo
-
-            self._photo_key = key
-            self._photo_rgb = warp(read_photo(p["image"]), Alignment(p["alignment"]), 512)[0]
-        return self._photo_rgb, getattr(self, "photo_opacity", 0.6)
-
     def _start(self, kind: str, params: dict, text: str) -> None:
         if self.worker.busy:
             return
@@ -478,10 +447,13 @@ class App(DocumentActions, EditActions):
         self._build_label(busy=False)
         if ev.type == "cancelled":
             self.status("build cancelled")
+        elif ev.type == "done" and ev.kind == "locate":
+            self._located(ev)
         elif ev.type == "error":
             e = ev.error
             text = str(e) if isinstance(e, ValueError) else f"internal error ({type(e).__name__}: {e})"
-            self.error(f"Build failed: {text}")
+            what = "Import" if ev.kind in ("locate", "portrait") else "Build"
+            self.error(f"{what} failed: {text}")
         elif self.session.state is not self._build_from:
             self.status("the sketch changed during the build; build again to use it")
         elif ev.op["kind"] == "portrait":
@@ -501,10 +473,14 @@ class App(DocumentActions, EditActions):
     def _refresh(self) -> None:
         """Make every view show the session's state (after any operation, undo, open ...)."""
         st = self.session.state
+        if self.aligning is not None and self.aligning.view != st.view:
+            self.end_alignment()  # the photo was being placed in another view
+            return
         orient = None
         if self.show_orientation and st.orientation is not None and st.field_view == st.view:
             orient = st.orientation
         self.sketch_panel.photo = self._photo(st)
+        self.sketch_panel.glyphs = self._photo_glyphs(st)
         self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection)
         self.sketch_panel.set_warnings(sketch_warnings(st.sketch, st.portrait is not None))
         self.strand_panel.set_strands(st.strands, st.selection)

@@ -10,8 +10,14 @@ Input goes to a :class:`~hairsketch.app.sketch_tools.SketchTools`, or, while
 an edit tool is active (:attr:`SketchPanel.editing`), to an
 :class:`~hairsketch.app.edit_tools.EditTools`, whose gestures are drawn here
 too, with the selected wisp's strands as orange lines (moving with a deform's
-preview); the window records what either returns. The panel never touches
-the session.
+preview); the window records what either returns. While an imported photo's
+alignment waits to be accepted (:attr:`SketchPanel.align`, an
+:class:`~hairsketch.app.portrait_tool.AlignTool`), the panel shows the photo
+warped by it with the face box, the landmarks and the bust's landmarks, and
+input goes to it (drag moves, Shift+drag turns, wheel scales, Ctrl+wheel
+turns). A portrait's root-to-tip map can be drawn over the sketch as short
+lines (:attr:`SketchPanel.glyphs`, :func:`draw_glyphs`). The panel never
+touches the session.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ from hairsketch.core.images import orientation_to_rgb
 from hairsketch.core.render import RenderConfig, render
 from hairsketch.core.sketch import Sketch, fill_polygons
 
-__all__ = ["SketchPanel", "compose_backdrop"]
+__all__ = ["GLYPH_STEP", "SketchPanel", "compose_backdrop", "draw_glyphs"]
 
 MASK_RGB = np.array([230, 40, 40], np.float32)
 STROKE_RGBA = (70, 150, 255, 255)
@@ -53,6 +59,10 @@ WISP_POINTS = 16  # most vertices per drawn strand
 BACKDROP_SIZE = 512  # sketch pixels per texture pixel: SKETCH_SIZE / BACKDROP_SIZE
 OVERLAY_GRID = 512
 QUICK_SIZE = 256  # the bust drawn at once while the full backdrop renders
+GLYPH_STEP = 4  # network pixels between orientation glyphs
+BOX_RGBA = (90, 255, 120, 255)
+LANDMARK_RGBA = (255, 230, 60, 255)
+TARGET_RGBA = (80, 220, 255, 255)
 
 
 _MASKS: dict = {}
@@ -102,6 +112,32 @@ def compose_backdrop(
     return out
 
 
+def draw_glyphs(rgb: np.ndarray, orientation: np.ndarray, step: int = GLYPH_STEP) -> np.ndarray:
+    """(S, S, 3) uint8: ``rgb`` with the root-to-tip map ``orientation`` (2, n, n), world x,
+    y-up, drawn as one short line per ``step`` x ``step`` cell (its mean direction, where the
+    cell has any), coloured as :func:`orientation_to_rgb`, a white dot at the tip end."""
+    from PIL import ImageDraw
+
+    o = np.asarray(orientation, np.float64)
+    n, s = o.shape[-1], rgb.shape[0]
+    m = n // step
+    cell = o[:, : m * step, : m * step].reshape(2, m, step, m, step).sum((2, 4))
+    norm = np.hypot(cell[0], cell[1])
+    colours = orientation_to_rgb(np.where(norm > 0, cell / np.maximum(norm, 1e-9), 0.0).astype(np.float32))
+    img = Image.fromarray(np.ascontiguousarray(rgb))
+    draw = ImageDraw.Draw(img)
+    k = s / n
+    half = 0.42 * step * k
+    for r, c in zip(*np.nonzero(norm > 1e-6), strict=True):
+        d = np.array([cell[0, r, c], -cell[1, r, c]]) / norm[r, c]  # image axes, y down
+        centre = (np.array([c, r]) + 0.5) * step * k
+        a, b = centre - d * half, centre + d * half
+        colour = tuple(int(v) for v in colours[r, c])
+        draw.line([tuple(a), tuple(b)], fill=colour, width=2)
+        draw.ellipse([b[0] - 1.5, b[1] - 1.5, b[0] + 1.5, b[1] + 1.5], fill=(255, 255, 255))
+    return np.asarray(img)
+
+
 class SketchPanel:
     """The drawlist, its texture and the tools; ``size`` is the panel side in screen pixels."""
 
@@ -131,6 +167,13 @@ class SketchPanel:
         self.layer = dpg.add_draw_layer(parent=self.drawlist)
         self.warn_layer = dpg.add_draw_layer(parent=self.drawlist)
         self.warnings: list[str] = []
+        self.align = None
+        """An :class:`~hairsketch.app.portrait_tool.AlignTool` while a photo's alignment waits to be
+        accepted (input goes to it), else None; :attr:`align_rgb` is its photo (H, W, 3) uint8."""
+        self.align_rgb: np.ndarray | None = None
+        self.align_opacity = 0.6
+        self.glyphs: np.ndarray | None = None
+        """(2, 128, 128) root-to-tip map drawn over the sketch as short lines (a portrait's), or None."""
 
     # -- content -------------------------------------------------------------------------
     def bust_picture(self, view: View, size: int = BACKDROP_SIZE, strands=None) -> np.ndarray | None:
@@ -239,14 +282,20 @@ class SketchPanel:
         if picture is None:  # being drawn on a thread: a quick bust meanwhile
             picture = self.bust_picture(view, QUICK_SIZE)
         photo = getattr(self, "photo", None)  # (rgb (S, S, 3) uint8 in the sketch frame, opacity)
+        if self.align is not None and self.align_rgb is not None:
+            from hairsketch.tools.portrait.align import warp
+
+            photo = (warp(self.align_rgb, self.align.alignment, BACKDROP_SIZE)[0], self.align_opacity)
         if photo is not None and photo[1] > 0:
             rgb, a = photo
             if rgb.shape != picture.shape:
                 rgb = np.asarray(Image.fromarray(rgb).resize(picture.shape[1::-1], Image.Resampling.BILINEAR))
             picture = np.round(picture * (1 - a) + rgb * a).astype(np.uint8)
-        if self.editing:  # the hair itself is what the edit tools work on: no mask, map or strokes over it
+        if self.editing or self.align is not None:  # the hair or the photo itself: nothing over it
             img = compose_backdrop(picture, None)
         else:
+            if self.glyphs is not None:
+                picture = draw_glyphs(picture, self.glyphs)
             img = compose_backdrop(picture, self.tools.shown, self.orientation)
         dpg.set_value(self.texture, img.reshape(-1))
         self.redraw()
@@ -272,6 +321,9 @@ class SketchPanel:
         """Redraw strokes, arrowheads and the gesture in progress (cheap: call while dragging)."""
         dpg.delete_item(self.layer, children_only=True)
         k = self.size / SKETCH_SIZE
+        if self.align is not None:
+            self._draw_align()
+            return
         if self.editing:
             self._draw_edit(k)
             return
@@ -292,6 +344,51 @@ class SketchPanel:
             dpg.draw_circle(
                 self._cursor, ERASER_RADIUS * k, color=(255, 255, 255, 200), thickness=1.5, parent=self.layer
             )
+
+    def _draw_align(self) -> None:
+        """The face box and landmarks moved with the photo, and the bust's landmarks (crosses)."""
+        self.align.panel_size = self.size
+        ov = self.align.overlay()
+        if ov["box"] is not None:
+            dpg.draw_polygon(
+                [*ov["box"].tolist(), ov["box"][0].tolist()], color=BOX_RGBA, thickness=2, parent=self.layer
+            )
+        for x, y in ov["target"]:
+            for a, b in (((x - 6, y), (x + 6, y)), ((x, y - 6), (x, y + 6))):
+                dpg.draw_line(a, b, color=TARGET_RGBA, thickness=2, parent=self.layer)
+        if ov["landmarks"] is not None:
+            for p in ov["landmarks"]:
+                dpg.draw_circle(p.tolist(), 3.5, color=LANDMARK_RGBA, fill=LANDMARK_RGBA, parent=self.layer)
+
+    def align_event(self, what: str, x: float, y: float, rotate: bool = False, redraw: bool = True) -> None:
+        """One ``press`` / ``drag`` / ``release`` (panel pixels) to the alignment; the photo is redrawn."""
+        a = self.align
+        if a is None:
+            return
+        a.panel_size = self.size
+        if what == "press":
+            a.press(x, y, rotate)
+        elif what == "drag":
+            a.drag(x, y)
+        else:
+            a.release(x, y)
+        if redraw:
+            self.refresh()
+
+    def align_wheel(self, steps: float, x: float, y: float, rotate: bool = False) -> None:
+        """Wheel ``steps`` at panel pixel ``(x, y)`` to the alignment (scale; ``rotate``: turn)."""
+        if self.align is not None:
+            self.align.panel_size = self.size
+            self.align.wheel(steps, x, y, rotate)
+            self.refresh()
+
+    def scroll(self, steps: float) -> None:
+        """The mouse wheel over the panel: scales (Ctrl: turns) the photo being aligned."""
+        if self.align is None or not dpg.is_item_hovered(self.drawlist):
+            return
+        x0, y0 = dpg.get_item_rect_min(self.drawlist)
+        mx, my = dpg.get_mouse_pos(local=False)
+        self.align_wheel(steps, mx - x0, my - y0, _modifier_mode() == "subtract")
 
     def set_editing(self, on: bool) -> None:
         """Route input to the edit tools (True) or the sketch tools; the sketch is hidden while editing."""
@@ -416,6 +513,13 @@ class SketchPanel:
 
         out = []
         events = self._tracker.feed(samples, origin, inside)
+        if self.align is not None:
+            for what, x, y, _ in events:
+                rotate = what == "press" and _modifier_mode() == "add"  # Shift+drag turns
+                self.align_event(what, x, y, rotate, redraw=False)
+            if events:
+                self.refresh()
+            return out
         if self.editing:
             try:
                 for what, x, y, _ in events:

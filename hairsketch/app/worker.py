@@ -6,7 +6,9 @@ every frame and gets :class:`WorkerEvent` s back: ``"stage"`` (a stage
 began), ``"done"`` (with the finished operation, which the UI records with
 ``session.record(op)``: the worker never touches the session), ``"error"``
 (the exception; user mistakes are ValueErrors with clear messages) and
-``"cancelled"``.
+``"cancelled"``. ``Worker.call(kind, fn)`` runs any ``fn(progress)`` the
+same way (work that is not an operation, e.g. finding the face in a photo
+before its alignment is accepted); its ``"done"`` event has ``result``.
 
 Cancellation is cooperative: :meth:`Worker.cancel` sets a flag that the
 progress callback checks between stages, raising :class:`Cancelled`; a
@@ -48,7 +50,8 @@ class WorkerEvent:
     """What happened on the worker: ``type`` is stage, done, error or cancelled.
 
     stage : the stage name (``type == "stage"``)
-    op : the finished operation (``"done"``)
+    op : the finished operation (``"done"`` of :meth:`Worker.start`)
+    result : what the function returned (``"done"`` of :meth:`Worker.call`)
     error : the exception (``"error"``)
     timings : seconds per finished stage so far, in order
     elapsed : seconds since the start
@@ -61,6 +64,7 @@ class WorkerEvent:
     error: BaseException | None = None
     timings: dict = field(default_factory=dict)
     elapsed: float = 0.0
+    result: object = None
 
 
 def format_timings(timings: dict) -> str:
@@ -139,10 +143,20 @@ class Worker:
         if self.busy:
             raise RuntimeError(f"a {self.kind} is still running; wait for it or cancel it")
         op = make_op(kind, params)
+        self._launch(kind, lambda progress: KINDS[kind].compute(state, op["params"], progress), op)
+
+    def call(self, kind: str, fn) -> None:
+        """Run ``fn(progress) -> result`` in the background (not an operation; ``kind`` names it
+        in the events); raises RuntimeError while busy."""
+        if self.busy:
+            raise RuntimeError(f"a {self.kind} is still running; wait for it or cancel it")
+        self._launch(kind, fn, None)
+
+    def _launch(self, kind: str, fn, op: dict | None) -> None:
         self._cancel = threading.Event()
         self.kind, self.stage, self.started = kind, "starting", time.perf_counter()
         self._thread = threading.Thread(
-            target=self._run, args=(op, state, self._cancel), name=f"hairsketch-{kind}", daemon=True
+            target=self._run, args=(kind, fn, op, self._cancel), name=f"hairsketch-{kind}", daemon=True
         )
         self._thread.start()
 
@@ -192,8 +206,7 @@ class Worker:
             self._thread.join(timeout)
         return not self.busy
 
-    def _run(self, op: dict, state, cancel: threading.Event) -> None:
-        kind = op["kind"]
+    def _run(self, kind: str, fn, op: dict | None, cancel: threading.Event) -> None:
         t0 = time.perf_counter()
         timings: dict[str, float] = {}
         current = {"name": "prepare", "t": t0}  # before the first stage: loading weights, rasterizing
@@ -211,14 +224,17 @@ class Worker:
             self._prefetch.join()
         try:
             pin_torch_threads(self.threads)
-            outputs = KINDS[kind].compute(state, op["params"], progress)
+            outputs = fn(progress)
             now = time.perf_counter()
             if current["name"] is not None:
                 timings[current["name"]] = now - current["t"]
             if cancel.is_set():
                 raise Cancelled(kind)
-            op["outputs"] = outputs
-            self._events.put(WorkerEvent("done", kind, op=op, timings=timings, elapsed=now - t0))
+            if op is not None:
+                op["outputs"] = outputs
+            self._events.put(
+                WorkerEvent("done", kind, op=op, timings=timings, elapsed=now - t0, result=outputs)
+            )
         except Cancelled:
             self._events.put(
                 WorkerEvent("cancelled", kind, timings=timings, elapsed=time.perf_counter() - t0)

@@ -16,7 +16,9 @@ single-view pipeline on the current sketch), ``edit`` (the multi-view
 step: V2VNet updates the current hair from the current view's sketch;
 its outputs add ``rotated``, R(Y)), ``portrait`` (a photo placed in a
 view: its mask becomes the view's sketch mask, and a ``build`` there with no
-strokes takes the photo's orientation map straight to O2VNet). The editing
+strokes takes the photo's orientation map, on the mask as edited, straight to
+O2VNet; an ``edit`` in a view with a photo feeds V2VNet the photo's map, the
+strokes' tangents on their own pixels, instead of S2ONet's). The editing
 tools ``cut``, ``trim``, ``select``, ``deform``, ``lengthen`` and ``color``
 are in ``tool_ops.py``.
 """
@@ -155,12 +157,12 @@ def _build_compute(state: State, params: dict, progress=None) -> dict:
     )
     if state.portrait is not None and not sketch.strokes:  # the image path: the photo's map, no S2ONet
         from hairsketch.pipeline import build_from_orientation
-
-        mask = sketch.rasterize()[1]
-        from hairsketch.tools.portrait.build import recolor
+        from hairsketch.tools.portrait.build import orientation_on_mask, recolor
 
         p = state.portrait
-        res = build_from_orientation(p["orientation"], mask, sketch.view, o2v=params.get("o2v", "o2v"), **kw)
+        mask = sketch.rasterize()[1]  # the mask as the user edited it
+        ori = orientation_on_mask(p, mask, sketch.view)
+        res = build_from_orientation(ori, mask, sketch.view, o2v=params.get("o2v", "o2v"), **kw)
         res.strands = recolor(res.strands, p.get("hair_color"))
     else:
         res = build_single_view(sketch, s2o=params.get("s2o", "s2o"), o2v=params.get("o2v", "o2v"), **kw)
@@ -206,14 +208,16 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
         raise OperationError("edit: there is no sketch in this view; sketch the change first")
     _check_growth_params("edit", params)
     growth = GrowthConfig(n_roots=int(params.get("roots", 10000)), seed=int(params.get("seed", 0)))
-    res = update_view(
-        state.strands,
-        sketch,
-        s2o=params.get("s2o", "s2o"),
-        v2v=params.get("v2v", "v2v"),
-        growth=growth,
-        progress=progress,
-    )
+    nets = dict(s2o=params.get("s2o", "s2o"), v2v=params.get("v2v", "v2v"), growth=growth, progress=progress)
+    if state.portrait is not None:  # a photo in this view: its map (with the strokes on theirs), no S2ONet
+        from hairsketch.pipeline import update_from_maps
+        from hairsketch.tools.portrait.build import map_with_strokes, orientation_on_mask
+
+        sketch_map, mask = sketch.rasterize()
+        ori = map_with_strokes(orientation_on_mask(state.portrait, mask, sketch.view), sketch_map, mask)
+        res = update_from_maps(state.strands, sketch_map, mask, sketch.view, given=ori, **nets)
+    else:
+        res = update_view(state.strands, sketch, **nets)
     return {
         "orientation": res.orientation.astype(np.float32),
         "rotated": res.rotated.astype(np.float32),

@@ -47,8 +47,10 @@ __all__ = [
     "LANDMARK_MODEL",
     "adjust",
     "align_photo",
+    "bust_face_box",
     "bust_landmarks_px",
     "detect_face",
+    "fit_photo",
     "fit_similarity",
     "warp",
 ]
@@ -202,6 +204,28 @@ def _resize(rgb: np.ndarray, k: float) -> np.ndarray:
 def bust_landmarks_px(view: View = View(), size: int = IMAGE_SIZE) -> np.ndarray:
     """(5, 2) float64: :data:`BUST_LANDMARKS` projected in ``view``, pixels of a ``size`` frame."""
     return FULL.world_to_pixel(view.apply(BUST_LANDMARKS), size)
+
+
+def bust_face_box(view: View = View(), size: int = IMAGE_SIZE) -> np.ndarray:
+    """(4,) ``l, t, r, b``: where a face aligned to the bust lies in ``view``, ``size`` px frame.
+
+    :data:`BUST_FACE_BOX` (the detector's box on the bust's front render) kept at its offset
+    from the landmarks' centre, which is projected in ``view``. Used to seed the mask when
+    no face is found (a photo placed by hand, a side photo).
+    """
+    k = size / REFINE_SIZE
+    box = np.asarray(BUST_FACE_BOX, np.float64) * k
+    offset = (box[:2] + box[2:]) / 2 - bust_landmarks_px(View(), size).mean(0)
+    half = (box[2:] - box[:2]) / 2
+    c = bust_landmarks_px(view, size).mean(0) + offset
+    return np.concatenate([c - half, c + half])
+
+
+def fit_photo(shape: tuple) -> Alignment:
+    """A first placement of a photo with no face found: centred, its longer side across the frame."""
+    h, w = (int(v) for v in shape[:2])
+    s = IMAGE_SIZE / max(h, w, 1)
+    return Alignment(np.array([[s, 0.0, (IMAGE_SIZE - s * w) / 2], [0.0, s, (IMAGE_SIZE - s * h) / 2]]))
 
 
 def fit_similarity(src: np.ndarray, dst: np.ndarray) -> np.ndarray:

@@ -24,7 +24,15 @@ import numpy as np
 
 from hairsketch.core.frame import IMAGE_SIZE, View
 from hairsketch.tools.portrait import PortraitError
-from hairsketch.tools.portrait.align import Alignment, Face, align_photo, detect_face, warp
+from hairsketch.tools.portrait.align import (
+    Alignment,
+    Face,
+    align_photo,
+    bust_face_box,
+    detect_face,
+    fit_photo,
+    warp,
+)
 from hairsketch.tools.portrait.image import read_photo
 from hairsketch.tools.portrait.mask import hair_mask
 from hairsketch.tools.portrait.orientation import (
@@ -37,7 +45,11 @@ from hairsketch.tools.portrait.orientation import (
 
 __all__ = [
     "WORK_SIZE",
+    "Located",
     "PortraitMaps",
+    "locate",
+    "map_with_strokes",
+    "orientation_on_mask",
     "portrait_maps",
     "build_from_portrait",
     "hair_color",
@@ -80,6 +92,37 @@ def _box_in_frame(box: np.ndarray, alignment: Alignment, size: int) -> np.ndarra
     return np.array([p[:, 0].min(), p[:, 1].min(), p[:, 0].max(), p[:, 1].max()])
 
 
+@dataclass(frozen=True)
+class Located:
+    """A photo's first placement, before the user accepts it: the face (or None) and the alignment."""
+
+    photo: np.ndarray
+    face: Face | None
+    alignment: Alignment
+    note: str = ""
+
+
+def locate(source, view: View = View()) -> Located:
+    """Read ``source``, find the face and fit the alignment in ``view``; with no face, a first
+    placement (:func:`~.align.fit_photo`) for the user to correct by hand, and a note saying so.
+    Raises PortraitError for an unusable photo."""
+    photo = read_photo(source)
+    try:
+        face = detect_face(photo)
+    except PortraitError:
+        return Located(photo, None, fit_photo(photo.shape), "no face found: place the photo by hand")
+    return Located(photo, face, align_photo(face, view, photo), _face_note(face, photo))
+
+
+def _face_note(face: Face, photo: np.ndarray) -> str:
+    note = face.note
+    h, w = photo.shape[:2]
+    l, t, r, b = face.box
+    if l < 0 or t < 0 or r > w or b > h:
+        note = (note + "; " if note else "") + "the face touches the photo's edge: check the alignment"
+    return note
+
+
 def portrait_maps(
     source,
     view: View = View(),
@@ -89,8 +132,11 @@ def portrait_maps(
 ) -> PortraitMaps:
     """Everything a build from ``source`` (a path, encoded bytes or an RGB array) needs (module doc).
 
-    ``alignment``: use this one instead of the detected face's; ``mask`` (128, 128) bool:
-    use this hair mask instead of the automatic one. Raises PortraitError for an unusable photo.
+    ``alignment``: use this one instead of the detected face's (e.g. corrected by hand; the
+    automatic mask is then seeded from the face found in the photo, or, with none, from where
+    the bust's face lies in the view, :func:`~.align.bust_face_box`); ``mask`` (128, 128)
+    bool: use this hair mask instead of the automatic one. Raises PortraitError for an
+    unusable photo.
     """
     import time
 
@@ -104,11 +150,12 @@ def portrait_maps(
     if alignment is None:
         face = detect_face(photo)
         alignment = align_photo(face, view, photo)
-        note = face.note
-        h, w = photo.shape[:2]
-        l, t, r, b = face.box
-        if l < 0 or t < 0 or r > w or b > h:
-            note = (note + "; " if note else "") + "the face touches the photo's edge: check the alignment"
+        note = _face_note(face, photo)
+    elif mask is None:  # a given alignment: the face (if any) only seeds the mask
+        try:
+            face = detect_face(photo)
+        except PortraitError:
+            note = "no face found: the mask is seeded from the bust's face; check it"
     frame, cover = warp(photo, alignment, WORK_SIZE)
     times["align"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -117,8 +164,9 @@ def portrait_maps(
     t0 = time.perf_counter()
     if mask is None:
         if face is None:
-            raise PortraitError("without a detected face there is no automatic mask: draw the hair mask")
-        box = _box_in_frame(face.box, alignment, WORK_SIZE)
+            box = bust_face_box(view, WORK_SIZE)
+        else:
+            box = _box_in_frame(face.box, alignment, WORK_SIZE)
         frame_mask = hair_mask(frame, cover, box, conf, view)
         k = WORK_SIZE // IMAGE_SIZE
         small = frame_mask.reshape(IMAGE_SIZE, k, IMAGE_SIZE, k).mean((1, 3)) >= 0.5
@@ -144,6 +192,29 @@ def map_from_angles(
     small, strength = downsample_orientation(angle, confidence, frame_mask, IMAGE_SIZE)
     dirs = propagate_sign(small, strength, mask, crown_point(view, IMAGE_SIZE))
     return undirected_to_world(dirs)
+
+
+def orientation_on_mask(portrait: dict, mask: np.ndarray, view: View) -> np.ndarray:
+    """(2, 128, 128) float32: a recorded portrait's root-to-tip map on the hair ``mask`` (128, 128)
+    bool the user edited (Mask + / Mask -). The recorded map when the mask is the portrait's own;
+    else the photo's Gabor orientation again, signed and averaged on the edited mask.
+
+    portrait : a session State's portrait entry (``image``, ``alignment``, ``mask``, ``orientation``)
+    """
+    mask = np.asarray(mask, bool)
+    if np.array_equal(mask, np.asarray(portrait["mask"], bool)):
+        return np.asarray(portrait["orientation"], np.float32)
+    if not mask.any():
+        return np.zeros((2, *mask.shape), np.float32)
+    maps = portrait_maps(portrait["image"], view, Alignment(np.asarray(portrait["alignment"])), mask=mask)
+    return maps.orientation
+
+
+def map_with_strokes(orientation: np.ndarray, sketch_map: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """(2, S, S) float32: the photo's map with the strokes' tangents where strokes cross the mask
+    (the user's strokes win over the photo on their own pixels)."""
+    drawn = (np.abs(sketch_map).sum(0) > 0) & np.asarray(mask, bool)
+    return np.where(drawn, sketch_map, orientation).astype(np.float32)
 
 
 def build_from_portrait(
