@@ -247,3 +247,84 @@ def test_build_portrait_cli(tmp_path):
     bad = tmp_path / "bad.jpg"
     bad.write_bytes(b"nope")
     assert main(["build", "--portrait", str(bad), "-o", str(out)]) == 2
+
+
+@pytest.fixture(scope="module")
+def side_photo():
+    """A side 'photo' of a held-out style: its render in View(90) at 512 px, so the alignment
+    (photo px -> 128 px frame) is exactly a quarter; and the style's true maps there."""
+    from hairsketch.core.bust import Bust
+    from hairsketch.core.raster import hair_maps
+    from hairsketch.core.render import RenderConfig, render
+    from hairsketch.strands.eval_growth import HELD_OUT_SEED
+    from hairsketch.strands.styles import generate_style
+
+    bust, side = Bust.default(), View(90.0)
+    strands, _ = generate_style("shoulder_straight", HELD_OUT_SEED, 3000, 100, bust)
+    cfg = RenderConfig(size=512, supersample=1, bust_color=(0.6, 0.42, 0.32), background=(0.25, 0.3, 0.35))
+    truth = hair_maps(strands.rotated(side), size=128, occluder_z=bust.front_z(side, 128))
+    return _png(render(strands, bust, side, cfg)), np.asarray(truth.mask), np.asarray(truth.orientation)
+
+
+def test_side_photo_update_uses_its_map_undoes_and_replays(side_photo, tmp_path, capsys):
+    """A photo placed in a second view: Update there feeds V2VNet the photo's map (the strokes'
+    tangents on their pixels, the mask as edited), not S2ONet's; undo is exact; replay --check."""
+    from hairsketch.cli import main
+    from hairsketch.core.sketch import Sketch
+    from hairsketch.session.session import Session
+    from hairsketch.tools.portrait.build import map_with_strokes, orientation_on_mask
+
+    image, true_mask, true_ori = side_photo
+    side = View(90.0)
+    s = Session()
+    s.do("portrait", {"image": _png(skimage_data.astronaut()), "view": View().to_dict()})
+    s.do("build", {"roots": 200})
+    front = s.state
+    s.do("view", side.to_dict())
+    quarter = [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0]]
+    s.do("portrait", {"image": image, "view": side.to_dict(), "alignment": quarter})
+    st = s.state
+    assert st.view == side and st.portrait is not None and dict(st.portraits)[View()] is not None
+    np.testing.assert_array_equal(st.portrait["alignment"], quarter)
+    mask = st.sketch.rasterize()[1]
+    iou = (mask & true_mask).sum() / (mask | true_mask).sum()
+    assert iou > 0.75, iou  # seeded from the bust's face in the view (no face found in profile)
+    both = mask & true_mask & (np.abs(st.portrait["orientation"]).sum(0) > 0)
+    agree = ((st.portrait["orientation"] * true_ori).sum(0)[both] > 0).mean()
+    assert agree > 0.85, agree  # root to tip on the side view
+
+    s.do("edit", {"roots": 200})
+    out = s.operations[-1]["outputs"]
+    np.testing.assert_array_equal(out["orientation"][:, mask], st.portrait["orientation"][:, mask])
+    assert s.state.edited and len(s.state.strands) > 50
+    after_photo = s.state
+
+    # a stroke and a smaller mask: the stroke's tangents on its pixels, the photo's map again on the rest
+    sk = st.sketch.scaled_to(128)
+    keep = [p for p in sk.mask if p[:, 1].max() <= 60]  # drop the cells below row 60
+    stroke = np.array([[50.0, 20.0], [51.0, 35.0], [52.0, 55.0]])
+    s.do("sketch", {"sketch": Sketch((128, 128), side, tuple(keep), (stroke,)).to_dict()})
+    s.do("edit", {"roots": 200})
+    sketch_map, small = s.state.sketch.rasterize()
+    assert 0 < small.sum() < mask.sum()
+    photo = orientation_on_mask(st.portrait, small, side)
+    assert not np.array_equal(photo[:, small], st.portrait["orientation"][:, small])  # recomputed
+    expect = map_with_strokes(photo, sketch_map, small)
+    got = s.operations[-1]["outputs"]["orientation"]
+    np.testing.assert_array_equal(got[:, small], expect[:, small])
+    drawn = (np.abs(sketch_map).sum(0) > 0) & small
+    assert drawn.sum() > 10 and np.array_equal(got[:, drawn], sketch_map[:, drawn])
+
+    for _ in range(2):
+        s.undo()
+    assert s.state.strands is after_photo.strands
+    for _ in range(3):
+        s.undo()
+    assert s.state.portrait is not None and s.state.view == View()  # the front photo's state again
+    np.testing.assert_array_equal(s.state.strands.points, front.strands.points)
+    for _ in range(5):
+        s.redo()
+    path = tmp_path / "side.hairsession"
+    s.save(path)
+    assert main(["replay", str(path), "--check"]) == 0
+    assert "regression" not in capsys.readouterr().err
