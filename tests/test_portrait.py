@@ -276,15 +276,18 @@ def test_side_photo_update_uses_its_map_undoes_and_replays(side_photo, tmp_path,
 
     image, true_mask, true_ori = side_photo
     side = View(90.0)
+    from pathlib import Path
+
+    front_sketch = Sketch.load(Path(__file__).parent.parent / "samples" / "sketches" / "front_bob.json")
     s = Session()
-    s.do("portrait", {"image": _png(skimage_data.astronaut()), "view": View().to_dict()})
+    s.do("sketch", {"sketch": front_sketch.to_dict()})
     s.do("build", {"roots": 200})
     front = s.state
     s.do("view", side.to_dict())
     quarter = [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0]]
     s.do("portrait", {"image": image, "view": side.to_dict(), "alignment": quarter})
     st = s.state
-    assert st.view == side and st.portrait is not None and dict(st.portraits)[View()] is not None
+    assert st.view == side and st.portrait is not None and [v for v, _ in st.portraits] == [side]
     np.testing.assert_array_equal(st.portrait["alignment"], quarter)
     mask = st.sketch.rasterize()[1]
     iou = (mask & true_mask).sum() / (mask | true_mask).sum()
@@ -320,7 +323,7 @@ def test_side_photo_update_uses_its_map_undoes_and_replays(side_photo, tmp_path,
     assert s.state.strands is after_photo.strands
     for _ in range(3):
         s.undo()
-    assert s.state.portrait is not None and s.state.view == View()  # the front photo's state again
+    assert s.state.portrait is None and s.state.view == View()  # the front build's state again
     np.testing.assert_array_equal(s.state.strands.points, front.strands.points)
     for _ in range(5):
         s.redo()
