@@ -1038,8 +1038,28 @@ def test_worker_pins_torch_threads(monkeypatch, fake_build):
         torch.set_num_threads(old)
 
 
-def test_import_portrait_shows_the_photo_and_builds_from_it(app, tmp_path):
+def _near(points, closed, shape, reach=2.5):
+    """(h, w) bool: the pixels within ``reach`` of the polyline ``points`` (m, 2)."""
+    from scipy.ndimage import distance_transform_edt
+
+    from hairsketch.core.sketch import draw_strokes
+
+    p = np.asarray(points, np.float64)
+    line = np.vstack([p, p[:1]]) if closed else p
+    on = np.abs(draw_strokes([line], shape)).sum(0) > 0
+    return distance_transform_edt(~on) <= reach
+
+
+def test_import_portrait_align_by_hand_accept_edit_mask_build(app, tmp_path):
+    """File > Import portrait: the face box and landmarks drawn over the photo until Accept, moved,
+    scaled and turned by hand; then the mask (edited with Mask -) and the photo's orientation
+    glyphs, and Build on the edited mask."""
     from dataclasses import replace
+
+    import dearpygui.dearpygui as dpg
+
+    from hairsketch.app import layout
+    from hairsketch.app.portrait_tool import WHEEL_DEGREES, WHEEL_SCALE
 
     pytest.importorskip("dlib")
     skimage_data = pytest.importorskip("skimage.data")
@@ -1050,18 +1070,82 @@ def test_import_portrait_shows_the_photo_and_builds_from_it(app, tmp_path):
     app.import_portrait(str(tmp_path / "missing.jpg"))
     assert "cannot read the photo" in app.errors[-1]
     app.close_message()
-    before = app.screenshot()
+    before = _sketch_region(app, app.screenshot())
     app.import_portrait(str(photo))
     _until_built(app, timeout=120)
+    tool = app.aligning
+    assert tool is not None and len(app.session) == 0  # nothing recorded before Accept
+    assert dpg.is_item_shown(app._align_group) and "Enter accepts" in app.messages[-1][1]
+    shown = _sketch_region(app, app.screenshot())
+    assert np.abs(shown - before).mean() > 1.0  # the photo
+    n = app.sketch_panel.size
+    ov = tool.overlay()
+    green = (shown[..., 1] > 200) & (shown[..., 0] < 150) & (shown[..., 2] < 180)
+    box = _near(ov["box"], True, (n, n))
+    assert green[box].sum() > 0.5 * box.sum() / 5 and green[~box].sum() < 0.2 * green.sum()  # the box
+    yellow = (shown[..., 0] > 220) & (shown[..., 1] > 200) & (shown[..., 2] < 110)
+    for x, y in ov["landmarks"]:
+        assert yellow[int(y) - 2 : int(y) + 3, int(x) - 2 : int(x) + 3].any()  # each landmark
+
+    app.sketch_event("press", 250, 250)
+    app.sketch_event("drag", 262, 254)
+    app.sketch_event("release", 280, 260)  # drag moves the photo, box and landmarks with it
+    np.testing.assert_allclose(tool.overlay()["landmarks"] - ov["landmarks"], [[30, 10]] * 5, atol=1e-9)
+    app.frame()
+    moved = _sketch_region(app, app.screenshot())
+    g2 = (moved[..., 1] > 200) & (moved[..., 0] < 150) & (moved[..., 2] < 180)
+    shift = np.argwhere(g2).mean(0) - np.argwhere(green).mean(0)
+    np.testing.assert_allclose(shift, [10, 30], atol=2.0)  # (rows, columns) on screen
+    s0, a0 = tool.alignment.scale, tool.alignment.angle
+    app.sketch_panel.align_wheel(2, 256, 256)
+    assert tool.alignment.scale == pytest.approx(s0 * WHEEL_SCALE**2)
+    app.sketch_panel.align_wheel(1, 256, 256, rotate=True)
+    assert tool.alignment.angle == pytest.approx(a0 + WHEEL_DEGREES)
+    app.reset_alignment()
+    assert not tool.changed
+    app.sketch_event("press", 100, 100)
+    app.sketch_event("release", 104, 100)  # a small correction, then Enter
+    corrected = tool.alignment.matrix.copy()
+    layout._on_key(app, dpg.mvKey_Return)
+    assert app.aligning is None and not dpg.is_item_shown(app._align_group)
+    _until_built(app, timeout=120)
     st = app.session.state
+    assert not app.errors[1:], app.errors
     assert st.portrait is not None and st.sketch is not None and st.sketch.mask
+    np.testing.assert_allclose(st.portrait["alignment"], corrected, atol=1e-12)
+    np.testing.assert_allclose(app.session.operations[-1]["params"]["alignment"], corrected, atol=1e-12)
     assert "photo aligned" in app.messages[-1][1]
-    shown = app.screenshot()
-    assert np.abs(shown.astype(int) - before.astype(int)).mean() > 1.0  # the photo under the sketch
+
+    # the automatic mask is the sketch's, with the photo's root-to-tip map drawn as glyphs
     app.set_photo_opacity(0.0)
+    assert app.sketch_panel.glyphs is not None
+    with_glyphs = _sketch_region(app, app.screenshot())
+    app.set_show_photo_orientation(False)
+    without = _sketch_region(app, app.screenshot())
+    white = lambda img: (img.min(axis=2) > 245).sum()  # noqa: E731  the glyphs' tip dots
+    assert white(with_glyphs) > white(without) + 100
+    app.set_show_photo_orientation(True)
+
+    mask0 = st.sketch.rasterize()[1]
+    app.set_tool("mask_sub")
+    rows = np.nonzero(mask0.any(1))[0]
+    cut_y = (rows.min() + rows.max()) / 2 * n / 128  # the lower half of the mask
+    _lasso(app, [(0, cut_y), (n - 1, cut_y), (n - 1, n - 1), (0, n - 1)])
+    mask1 = app.session.state.sketch.rasterize()[1]
+    assert 0 < mask1.sum() < mask0.sum() and not (mask1 & ~mask0).any()
     app.config = replace(app.config, roots=300)
     app.build()
     _until_built(app, timeout=120)
     assert not app.errors[1:], app.errors
-    assert app.session.state.strands is not None and len(app.session.state.strands) > 50
-    assert app.session.operations[-1]["kind"] == "build"
+    op = app.session.operations[-1]
+    assert op["kind"] == "build" and len(app.session.state.strands) > 50
+    ori = np.abs(op["outputs"]["orientation"]).sum(0) > 0
+    assert ori.any() and not (ori & ~mask1).any()  # the photo's map on the edited mask
+
+    # Esc drops a photo being placed; nothing is recorded
+    count = len(app.session)
+    app.import_portrait(str(photo))
+    _until_built(app, timeout=120)
+    assert app.aligning is not None
+    layout._on_key(app, dpg.mvKey_Escape)
+    assert app.aligning is None and len(app.session) == count

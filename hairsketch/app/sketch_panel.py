@@ -454,7 +454,11 @@ class SketchPanel:
     def event(self, what: str, x: float, y: float, mode: str | None = None) -> Sketch | EditOp | None:
         """Feed one ``press`` / ``drag`` / ``release`` in panel pixels; returns a sketch or, with an
         edit tool, an :class:`EditOp` to record. ``mode``: the selection mode of a press (add,
-        subtract; Shift / Ctrl). An edit tool's ToolError passes through, the gesture dropped."""
+        subtract; Shift / Ctrl), or ``"rotate"`` for a press that turns the photo being aligned.
+        An edit tool's ToolError passes through, the gesture dropped."""
+        if self.align is not None:
+            self.align_event(what, x, y, mode in ("rotate", "add"))
+            return None
         if self.editing:
             self._cursor = (x, y)
             return self._edit_event(what, x, y, mode)
