@@ -85,9 +85,10 @@ def _mask_layers(sketch: Sketch) -> tuple[np.ndarray, np.ndarray]:
 
 
 def compose_backdrop(
-    bust_rgb: np.ndarray, sketch: Sketch | None, orientation: np.ndarray | None = None
+    bust_rgb: np.ndarray, sketch: Sketch | None, orientation: np.ndarray | None = None, light: bool = False
 ) -> np.ndarray:
-    """(S, S, 4) float32 RGBA in [0, 1]: the bust picture, the orientation map, the red mask.
+    """(S, S, 4) float32 RGBA in [0, 1]: the bust picture, the orientation map, the red mask
+    (a lighter tint with ``light``, e.g. under glyphs).
 
     bust_rgb : (S, S, 3) uint8 (S a multiple of OVERLAY_GRID and of the orientation's side)
     orientation : (2, h, w) float or None, drawn where it is non-zero
@@ -104,7 +105,7 @@ def compose_backdrop(
         m, edge = _mask_layers(sketch)
         k = s // OVERLAY_GRID
         m, edge = (a.repeat(k, 0).repeat(k, 1)[..., None] for a in (m, edge))
-        tint = 0.32 if orientation is None else 0.12
+        tint = 0.32 if orientation is None and not light else 0.12
         rgb = np.where(m, (1 - tint) * rgb + tint * MASK_RGB, rgb)
         rgb = np.where(edge, MASK_RGB, rgb)
     out = np.ones((s, s, 4), np.float32)
@@ -133,8 +134,9 @@ def draw_glyphs(rgb: np.ndarray, orientation: np.ndarray, step: int = GLYPH_STEP
         centre = (np.array([c, r]) + 0.5) * step * k
         a, b = centre - d * half, centre + d * half
         colour = tuple(int(v) for v in colours[r, c])
+        draw.line([tuple(a), tuple(b)], fill=(0, 0, 0), width=4)
         draw.line([tuple(a), tuple(b)], fill=colour, width=2)
-        draw.ellipse([b[0] - 1.5, b[1] - 1.5, b[0] + 1.5, b[1] + 1.5], fill=(255, 255, 255))
+        draw.ellipse([b[0] - 1.8, b[1] - 1.8, b[0] + 1.8, b[1] + 1.8], fill=(255, 255, 255))
     return np.asarray(img)
 
 
@@ -294,9 +296,10 @@ class SketchPanel:
         if self.editing or self.align is not None:  # the hair or the photo itself: nothing over it
             img = compose_backdrop(picture, None)
         else:
-            if self.glyphs is not None:
-                picture = draw_glyphs(picture, self.glyphs)
-            img = compose_backdrop(picture, self.tools.shown, self.orientation)
+            img = compose_backdrop(picture, self.tools.shown, self.orientation, self.glyphs is not None)
+            if self.glyphs is not None:  # over the mask's tint, so they read
+                rgb = np.round(img[..., :3] * 255).astype(np.uint8)
+                img[..., :3] = draw_glyphs(rgb, self.glyphs) / np.float32(255.0)
         dpg.set_value(self.texture, img.reshape(-1))
         self.redraw()
 
@@ -351,14 +354,14 @@ class SketchPanel:
         ov = self.align.overlay()
         if ov["box"] is not None:
             dpg.draw_polygon(
-                [*ov["box"].tolist(), ov["box"][0].tolist()], color=BOX_RGBA, thickness=2, parent=self.layer
+                [*ov["box"].tolist(), ov["box"][0].tolist()], color=BOX_RGBA, thickness=3, parent=self.layer
             )
-        for x, y in ov["target"]:
-            for a, b in (((x - 6, y), (x + 6, y)), ((x, y - 6), (x, y + 6))):
-                dpg.draw_line(a, b, color=TARGET_RGBA, thickness=2, parent=self.layer)
         if ov["landmarks"] is not None:
             for p in ov["landmarks"]:
-                dpg.draw_circle(p.tolist(), 3.5, color=LANDMARK_RGBA, fill=LANDMARK_RGBA, parent=self.layer)
+                dpg.draw_circle(p.tolist(), 4.5, color=(0, 0, 0, 255), fill=LANDMARK_RGBA, parent=self.layer)
+        for x, y in ov["target"]:  # over the landmarks: where each should land
+            for a, b in (((x - 7, y), (x + 7, y)), ((x, y - 7), (x, y + 7))):
+                dpg.draw_line(a, b, color=TARGET_RGBA, thickness=1.5, parent=self.layer)
 
     def align_event(self, what: str, x: float, y: float, rotate: bool = False, redraw: bool = True) -> None:
         """One ``press`` / ``drag`` / ``release`` (panel pixels) to the alignment; the photo is redrawn."""
