@@ -1106,11 +1106,14 @@ def test_import_portrait_align_by_hand_accept_edit_mask_build(app, tmp_path):
     app.sketch_event("press", 100, 100)
     app.sketch_event("release", 104, 100)  # a small correction, then Enter
     corrected = tool.alignment.matrix.copy()
+    app.build()  # not before Accept
+    assert "Accept the photo's alignment first" in app.errors[-1] and app.aligning is not None
+    app.close_message()
     layout._on_key(app, dpg.mvKey_Return)
     assert app.aligning is None and not dpg.is_item_shown(app._align_group)
     _until_built(app, timeout=120)
     st = app.session.state
-    assert not app.errors[1:], app.errors
+    assert not app.errors[2:], app.errors
     assert st.portrait is not None and st.sketch is not None and st.sketch.mask
     np.testing.assert_allclose(st.portrait["alignment"], corrected, atol=1e-12)
     np.testing.assert_allclose(app.session.operations[-1]["params"]["alignment"], corrected, atol=1e-12)
@@ -1136,7 +1139,7 @@ def test_import_portrait_align_by_hand_accept_edit_mask_build(app, tmp_path):
     app.config = replace(app.config, roots=300)
     app.build()
     _until_built(app, timeout=120)
-    assert not app.errors[1:], app.errors
+    assert not app.errors[2:], app.errors
     op = app.session.operations[-1]
     assert op["kind"] == "build" and len(app.session.state.strands) > 50
     ori = np.abs(op["outputs"]["orientation"]).sum(0) > 0

@@ -1,4 +1,4 @@
-"""The hand alignment of an imported photo (app/portrait_tool.py) and the orientation glyphs: pure, no window."""
+"""The hand alignment of an imported photo (app/portrait_tool.py) and the orientation glyphs, no window."""
 
 from __future__ import annotations
 

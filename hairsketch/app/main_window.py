@@ -279,6 +279,9 @@ class App(DocumentActions, EditActions, PortraitActions):
         if self.worker.busy:
             self.status("a build is already running (Cancel stops it)")
             return
+        if self.aligning is not None:
+            self.error("Accept the photo's alignment first (Enter), or drop the photo (Esc)")
+            return
         if _updates(st):
             self.update_hair()
             return

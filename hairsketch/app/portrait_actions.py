@@ -145,5 +145,8 @@ class PortraitActions:
         p = st.portrait
         if p is None or not self.show_photo_orientation or st.sketch is None:
             return None
-        mask = st.sketch.rasterize()[1]
-        return np.where(mask, np.asarray(p["orientation"]), 0.0)
+        key = (st.sketch, id(p["orientation"]))  # states are immutable: the same sketch, the same glyphs
+        if getattr(self, "_glyph_key", None) != key:
+            mask = st.sketch.rasterize()[1]
+            self._glyph_key, self._glyph_map = key, np.where(mask, np.asarray(p["orientation"]), 0.0)
+        return self._glyph_map

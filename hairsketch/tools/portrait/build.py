@@ -40,6 +40,7 @@ from hairsketch.tools.portrait.orientation import (
     downsample_orientation,
     gabor_orientation,
     propagate_sign,
+    sign_from_strokes,
     undirected_to_world,
 )
 
@@ -211,10 +212,12 @@ def orientation_on_mask(portrait: dict, mask: np.ndarray, view: View) -> np.ndar
 
 
 def map_with_strokes(orientation: np.ndarray, sketch_map: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """(2, S, S) float32: the photo's map with the strokes' tangents where strokes cross the mask
-    (the user's strokes win over the photo on their own pixels)."""
+    """(2, S, S) float32: the photo's map signed by the strokes near them
+    (:func:`~.orientation.sign_from_strokes`), and the strokes' own tangents where they cross
+    the mask (the user's strokes win over the photo on their own pixels)."""
     drawn = (np.abs(sketch_map).sum(0) > 0) & np.asarray(mask, bool)
-    return np.where(drawn, sketch_map, orientation).astype(np.float32)
+    signed = sign_from_strokes(orientation, sketch_map, mask)
+    return np.where(drawn, sketch_map, signed).astype(np.float32)
 
 
 def build_from_portrait(

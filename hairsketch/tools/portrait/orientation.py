@@ -29,6 +29,10 @@ confidence-weighted mean direction of its already-signed neighbours within
 :data:`SIGN_RADIUS` pixels; when there is none, or the mean is nearly
 perpendicular, it takes the sign whose direction ``d`` (image axes, v down)
 points away from ``c`` and down: ``d . ((p - c) / |p - c| + (0, 0.5)) > 0``.
+Hair pulled up (buns, ponytails tied high, mohawks) breaks the rule; there the
+user's strokes decide (:func:`sign_from_strokes`): every mask pixel within
+:data:`STROKE_SIGN_RADIUS` of a stroke takes the sign of the nearest stroke
+pixel's tangent.
 """
 
 from __future__ import annotations
@@ -46,6 +50,8 @@ __all__ = [
     "gabor_orientation",
     "downsample_orientation",
     "propagate_sign",
+    "sign_from_strokes",
+    "STROKE_SIGN_RADIUS",
     "crown_point",
     "undirected_to_world",
 ]
@@ -225,6 +231,30 @@ def propagate_sign(angle: np.ndarray, weight: np.ndarray, mask: np.ndarray, crow
         out[0, y, x], out[1, y, x] = sign * du, sign * dv
         done[y, x] = True
     return out.astype(np.float32)
+
+
+#: Mask pixels (128 px map) within this distance of a stroke take their sign from it.
+STROKE_SIGN_RADIUS = 16.0
+
+
+def sign_from_strokes(
+    orientation: np.ndarray, sketch_map: np.ndarray, mask: np.ndarray, radius: float = STROKE_SIGN_RADIUS
+) -> np.ndarray:
+    """(2, S, S) float32: the root-to-tip map ``orientation`` (world x, y-up) with the sign of
+    each ``mask`` pixel within ``radius`` px of a stroke pixel of ``sketch_map`` (2, S, S, the
+    strokes' unit tangents, zero elsewhere) made to agree with the nearest stroke pixel's
+    tangent: the strokes decide the sign where the crown rule only guesses."""
+    from scipy.ndimage import distance_transform_edt
+
+    o = np.asarray(orientation, np.float32)
+    sm = np.asarray(sketch_map, np.float32)
+    on = np.abs(sm).sum(0) > 0
+    if not on.any():
+        return o.copy()
+    dist, (iy, ix) = distance_transform_edt(~on, return_indices=True)
+    nearest = sm[:, iy, ix]
+    flip = (dist <= radius) & np.asarray(mask, bool) & ((o * nearest).sum(0) < 0)
+    return np.where(flip, -o, o).astype(np.float32)
 
 
 def undirected_to_world(directions: np.ndarray) -> np.ndarray:
