@@ -331,3 +331,27 @@ def test_side_photo_update_uses_its_map_undoes_and_replays(side_photo, tmp_path,
     s.save(path)
     assert main(["replay", str(path), "--check"]) == 0
     assert "regression" not in capsys.readouterr().err
+
+
+def test_strokes_sign_the_photo_map_near_them():
+    """Hair pulled up: the crown rule's sign is wrong; a stroke fixes it within its reach only."""
+    from hairsketch.core.sketch import draw_strokes
+    from hairsketch.tools.portrait.build import map_with_strokes
+    from hairsketch.tools.portrait.orientation import STROKE_SIGN_RADIUS, sign_from_strokes
+
+    ori = np.zeros((2, 128, 128), np.float32)
+    ori[1] = -1.0  # the rule said: down
+    mask = np.zeros((128, 128), bool)
+    mask[28:100, 10:120] = True
+    stroke = np.array([[30.5, 90.0], [30.5, 30.0]])  # the user: up
+    sm = draw_strokes([stroke], (128, 128))
+    out = sign_from_strokes(ori, sm, mask)
+    d = np.abs(np.arange(128) + 0.5 - 30.5)  # distance of each column from the stroke
+    near = d <= STROKE_SIGN_RADIUS - 1
+    far = d > STROKE_SIGN_RADIUS + 1
+    assert (out[1, 50][near] == 1.0).all() and (out[1, 50][far & (np.arange(128) >= 10)] == -1.0).all()
+    assert out[1, 24, 30] == -1.0 and out[1, 24, 30:].sum() == -98  # off the mask, near: untouched
+    np.testing.assert_array_equal(sign_from_strokes(ori, np.zeros_like(sm), mask), ori)  # no strokes
+    both = map_with_strokes(ori, sm, mask)
+    on = np.abs(sm).sum(0) > 0
+    np.testing.assert_array_equal(both[:, on], sm[:, on])
