@@ -91,7 +91,7 @@ def main() -> None:
     both = both.resize((both.width * 3 // 4, both.height * 3 // 4), Image.Resampling.LANCZOS)
     both.save(args.out, optimize=True)
     if os.path.getsize(args.out) > 290e3:  # a palette keeps it small; octree keeps the overlay's colours
-        small = both.quantize(256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.FLOYDSTEINBERG)
+        small = both.quantize(256, method=Image.Quantize.FASTOCTREE)  # no dither: a dithered one is 310 kB
         small.save(args.out, optimize=True)
     print(f"wrote {args.out} ({os.path.getsize(args.out) / 1e3:.0f} kB)")
 
