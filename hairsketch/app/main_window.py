@@ -77,6 +77,7 @@ _DPG_BUTTONS = (
     (dpg.mvMouseButton_Middle, MIDDLE),
 )
 STAGES = {"R(Y)": 0.1, "S2ONet": 0.2, "O2VNet": 0.45, "V2VNet": 0.45, "growth": 0.7}
+STAGES.update({"face": 0.2, "align": 0.1, "orientation": 0.3, "mask": 0.6, "sign": 0.85})  # a portrait's
 
 
 def _env_path(var: str, default: str) -> Path:

@@ -161,7 +161,7 @@ def _build_compute(state: State, params: dict, progress=None) -> dict:
 
         p = state.portrait
         mask = sketch.rasterize()[1]  # the mask as the user edited it
-        ori = orientation_on_mask(p, mask, sketch.view)
+        ori = orientation_on_mask(p, mask, sketch.view, progress)
         res = build_from_orientation(ori, mask, sketch.view, o2v=params.get("o2v", "o2v"), **kw)
         res.strands = recolor(res.strands, p.get("hair_color"))
     else:
@@ -214,7 +214,8 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
         from hairsketch.tools.portrait.build import map_with_strokes, orientation_on_mask
 
         sketch_map, mask = sketch.rasterize()
-        ori = map_with_strokes(orientation_on_mask(state.portrait, mask, sketch.view), sketch_map, mask)
+        photo = orientation_on_mask(state.portrait, mask, sketch.view, progress)
+        ori = map_with_strokes(photo, sketch_map, mask)
         res = update_from_maps(state.strands, sketch_map, mask, sketch.view, given=ori, **nets)
     else:
         res = update_view(state.strands, sketch, **nets)
@@ -237,7 +238,8 @@ def _portrait_compute(state: State, params: dict, progress=None) -> dict:
         raise OperationError("portrait: params need the photo's 'image' bytes")
     view = _view_params(params.get("view", {}))
     given = params.get("alignment")
-    maps = portrait_maps(params["image"], view, None if given is None else Alignment(np.asarray(given)))
+    given = None if given is None else Alignment(np.asarray(given))
+    maps = portrait_maps(params["image"], view, given, progress=progress)
     face = maps.face
     return {
         "alignment": np.asarray(maps.alignment.matrix, np.float64),

@@ -130,13 +130,15 @@ def portrait_maps(
     alignment: Alignment | None = None,
     mask: np.ndarray | None = None,
     passes: int = 1,
+    progress=None,
 ) -> PortraitMaps:
     """Everything a build from ``source`` (a path, encoded bytes or an RGB array) needs (module doc).
 
     ``alignment``: use this one instead of the detected face's (e.g. corrected by hand; the
     automatic mask is then seeded from the face found in the photo, or, with none, from where
     the bust's face lies in the view, :func:`~.align.bust_face_box`); ``mask`` (128, 128)
-    bool: use this hair mask instead of the automatic one. Raises PortraitError for an
+    bool: use this hair mask instead of the automatic one. ``progress(stage)`` is called as
+    each stage (align, orientation, mask, sign) begins. Raises PortraitError for an
     unusable photo.
     """
     import time
@@ -145,6 +147,8 @@ def portrait_maps(
     t0 = time.perf_counter()
     photo = read_photo(source)
     times["read"] = time.perf_counter() - t0
+    step = progress or (lambda stage: None)
+    step("align")
     t0 = time.perf_counter()
     face = None
     note = ""
@@ -159,9 +163,11 @@ def portrait_maps(
             note = "no face found: the mask is seeded from the bust's face; check it"
     frame, cover = warp(photo, alignment, WORK_SIZE)
     times["align"] = time.perf_counter() - t0
+    step("orientation")
     t0 = time.perf_counter()
     angle, conf = gabor_orientation(frame, passes)
     times["orientation"] = time.perf_counter() - t0
+    step("mask")
     t0 = time.perf_counter()
     if mask is None:
         if face is None:
@@ -177,6 +183,7 @@ def portrait_maps(
             raise PortraitError(f"a portrait mask must be {IMAGE_SIZE} x {IMAGE_SIZE}, got {small.shape}")
         frame_mask = np.kron(small, np.ones((WORK_SIZE // IMAGE_SIZE,) * 2, bool))
     times["mask"] = time.perf_counter() - t0
+    step("sign")
     t0 = time.perf_counter()
     orientation = map_from_angles(angle, conf, frame_mask, small, view)
     times["sign"] = time.perf_counter() - t0
@@ -195,7 +202,7 @@ def map_from_angles(
     return undirected_to_world(dirs)
 
 
-def orientation_on_mask(portrait: dict, mask: np.ndarray, view: View) -> np.ndarray:
+def orientation_on_mask(portrait: dict, mask: np.ndarray, view: View, progress=None) -> np.ndarray:
     """(2, 128, 128) float32: a recorded portrait's root-to-tip map on the hair ``mask`` (128, 128)
     bool the user edited (Mask + / Mask -). The recorded map when the mask is the portrait's own;
     else the photo's Gabor orientation again, signed and averaged on the edited mask.
@@ -207,8 +214,8 @@ def orientation_on_mask(portrait: dict, mask: np.ndarray, view: View) -> np.ndar
         return np.asarray(portrait["orientation"], np.float32)
     if not mask.any():
         return np.zeros((2, *mask.shape), np.float32)
-    maps = portrait_maps(portrait["image"], view, Alignment(np.asarray(portrait["alignment"])), mask=mask)
-    return maps.orientation
+    a = Alignment(np.asarray(portrait["alignment"]))
+    return portrait_maps(portrait["image"], view, a, mask=mask, progress=progress).orientation
 
 
 def map_with_strokes(orientation: np.ndarray, sketch_map: np.ndarray, mask: np.ndarray) -> np.ndarray:
