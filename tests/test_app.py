@@ -1152,3 +1152,50 @@ def test_import_portrait_align_by_hand_accept_edit_mask_build(app, tmp_path):
     assert app.aligning is not None
     layout._on_key(app, dpg.mvKey_Escape)
     assert app.aligning is None and len(app.session) == count
+
+
+def test_side_photo_placed_by_hand_drives_the_update(app, tmp_path):
+    """A side photo: no face is found, so it is placed centred to align by hand; accepted in the
+    side view, it drives the Update there (the photo's map is V2VNet's input, not S2ONet's)."""
+    from dataclasses import replace
+
+    from hairsketch.core.bust import Bust
+    from hairsketch.core.images import save_png
+    from hairsketch.core.render import RenderConfig, render
+    from hairsketch.strands.eval_growth import HELD_OUT_SEED
+    from hairsketch.strands.styles import generate_style
+
+    pytest.importorskip("dlib")
+    bust, side = Bust.default(), View(90.0)
+    strands, _ = generate_style("shoulder_straight", HELD_OUT_SEED, 2000, 100, bust)
+    photo = tmp_path / "side.png"
+    cfg = RenderConfig(size=512, supersample=1, bust_color=(0.6, 0.42, 0.32), background=(0.25, 0.3, 0.35))
+    save_png(photo, render(strands, bust, side, cfg))
+    app.config = replace(app.config, roots=300)
+    _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (255, 180), (262, 270)])
+    app.build()
+    _until_built(app, timeout=120)
+    assert app.session.state.strands is not None, app.errors
+    app.set_view(side)
+    app.import_portrait(str(photo))
+    _until_built(app, timeout=120)
+    tool = app.aligning
+    assert tool is not None and tool.box is None and "no face found" in app.messages[-1][1]
+    np.testing.assert_allclose(tool.alignment.matrix, [[0.25, 0, 0], [0, 0.25, 0]])  # centred, exact here
+    app.accept_alignment()
+    _until_built(app, timeout=120)
+    st = app.session.state
+    assert not app.errors, app.errors
+    assert st.view == side and st.portrait is not None and st.sketch.mask
+    import dearpygui.dearpygui as dpg
+
+    assert dpg.get_item_configuration(app._build_button)["label"] == "Update"
+    app.build()
+    _until_built(app, timeout=120)
+    assert not app.errors, app.errors
+    op = app.session.operations[-1]
+    mask = st.sketch.rasterize()[1]
+    assert op["kind"] == "edit" and app.session.state.edited
+    np.testing.assert_array_equal(op["outputs"]["orientation"][:, mask], st.portrait["orientation"][:, mask])
