@@ -477,8 +477,9 @@ class App(DocumentActions, EditActions, PortraitActions):
     def _refresh(self) -> None:
         """Make every view show the session's state (after any operation, undo, open ...)."""
         st = self.session.state
-        if self.aligning is not None and self.aligning.view != st.view:
-            self.end_alignment()  # the photo was being placed in another view
+        a = self.aligning
+        if a is not None and (a.view != st.view or self.session is not self._align_in):
+            self.end_alignment()  # the photo was being placed in another view, or another session
             return
         orient = None
         if self.show_orientation and st.orientation is not None and st.field_view == st.view:

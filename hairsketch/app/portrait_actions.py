@@ -83,7 +83,7 @@ class PortraitActions:
             self.sketch_panel.size,
             found.note,
         )
-        self._align_image = image
+        self._align_image, self._align_in = image, self.session
         self.sketch_panel.align, self.sketch_panel.align_rgb = self.aligning, found.photo
         dpg.show_item(self._align_group)
         note = f"{found.note}; " if found.note else "face found; "
