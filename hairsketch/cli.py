@@ -608,6 +608,7 @@ _ABLATIONS = {
         ("HairGAN-style 2D only", "o2v_2d"),
         ("O2VNet without proj. & Lap.", "o2v_no_proj"),
         ("O2VNet", "o2v_full"),
+        ("O2VNet without proj. & Lap., v2", "o2v_v2"),
     ],
 }
 

@@ -155,7 +155,7 @@ def test_view_outside_the_trained_views_is_named(tmp_path, monkeypatch):
     assert "pitch 40°" in view_note(View(180, 40, 0), [b])
     assert view_note(View(90, 0, 0), [str(tmp_path / "missing.pt")]) is None
     # the app's panel says it once the user has drawn something (the default names, v1 sidecars)
-    for name in ("s2o", inference.DEFAULTS["o2v"]):
+    for name in (inference.DEFAULTS["s2o"], inference.DEFAULTS["o2v"]):
         shutil.copy(tmp_path / "a.pt", tmp_path / f"{name}.pt")
         shutil.copy(tmp_path / "a.json", tmp_path / f"{name}.json")
     monkeypatch.setattr(inference, "WEIGHTS_DIR", tmp_path)

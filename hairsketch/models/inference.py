@@ -3,9 +3,12 @@
 Weights live in ``hairsketch/models/weights`` as ``NAME.pt`` (float16 state
 dict, loaded with ``torch.load(weights_only=True)``) with a ``NAME.json``
 sidecar written by :func:`hairsketch.training.loop.export_weights` that
-names the network, preset and variant. The shipped names are
-``s2o.pt`` and ``o2v.pt``; the ablations are ``s2o_random.pt``,
-``o2v_no_proj.pt`` and ``o2v_2d.pt``.
+names the network, preset and variant (and, since dataset v2, the views it
+was trained on). The pipeline's networks are :data:`DEFAULTS`: since issue
+18 the residual S2ONet ``s2o_v2`` and the O2VNet ``o2v_v2``, both trained on
+dataset v2. The networks trained on dataset v1 stay for the comparison tables:
+``s2o`` (the paper's S2ONet), ``s2o_random``, ``o2v_no_proj``, ``o2v_full``
+and ``o2v_2d`` (docs/MODELS.md).
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ WEIGHTS_DIR = Path(__file__).with_name("weights")
 
 #: What the pipeline runs when asked for "s2o" or "o2v": the trained variant with
 #: the best validation figure (see docs/MODELS.md for the table and the choice).
-DEFAULTS = {"s2o": "s2o", "o2v": "o2v_no_proj", "v2v": "v2v"}
+DEFAULTS = {"s2o": "s2o_v2", "o2v": "o2v_v2", "v2v": "v2v"}
 
 
 def _path(name_or_path: str | os.PathLike) -> Path:

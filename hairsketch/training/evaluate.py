@@ -250,7 +250,8 @@ def format_models_table(s2o: dict | None, o2v: dict | None, times: dict[str, flo
         for k, v in s2o.items():
             if k.startswith("_"):
                 continue
-            paper_key = next((p for p in PAPER_TABLE3 if p in k), None) if k != "S2ONet" else "S2ONet"
+            # the paper's rows: its own names, and its ablation (ii) by what it is
+            paper_key = k if k in PAPER_TABLE3 else ("random selection" if "random selection" in k else None)
             paper = f"{PAPER_TABLE3[paper_key] / paper_base:.2f}" if paper_key else ""
             t = f"{times[k] * 1000:.1f} ms" if k in times else ""
             by = "".join(f"{v['by_kind'].get(c, float('nan')) / lap['by_kind'][c]:>13.2f}" for c in kinds)
