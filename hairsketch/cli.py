@@ -666,6 +666,17 @@ def _configure_eval_pipeline(p):
     p.add_argument(
         "--no-contour", action="store_true", help="also score the networks' field alone, without the contour"
     )
+    p.add_argument(
+        "--all-views",
+        action="store_true",
+        help="every sample of the split built from its own sketch and view, scored from the front, side "
+        "and back: bare scalp, see-through, hem steps, curvature, strokes, angle and IoU, per sketch kind "
+        "and yaw bucket",
+    )
+    p.add_argument("--limit", type=int, help="--all-views: the first N samples of the split (default all)")
+    p.add_argument("--json", metavar="PATH", help="--all-views: also write every sample's figures to PATH")
+    p.add_argument("--s2o", default="s2o", help="--all-views: S2ONet weights, a name or a path (default s2o)")
+    p.add_argument("--o2v", default="o2v", help="--all-views: O2VNet weights, a name or a path (default o2v)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -675,6 +686,8 @@ def _configure_eval_pipeline(p):
 def _eval_pipeline(args):
     from hairsketch.eval_pipeline import evaluate_pipeline, format_pipeline_table
 
+    if args.all_views:
+        return _eval_pipeline_all_views(args)
     if args.styles < 1:
         raise ValueError("--styles must be positive")
     ev = evaluate_pipeline(args.data, args.styles, quiet=args.quiet, split=args.split)
@@ -682,6 +695,28 @@ def _eval_pipeline(args):
     if args.no_contour:
         ev = evaluate_pipeline(args.data, args.styles, quiet=args.quiet, contour=None, split=args.split)
         print("\n" + format_pipeline_table(ev))
+
+
+def _eval_pipeline_all_views(args):
+    import json
+    import math
+
+    from hairsketch.eval.pipeline_views import evaluate_all_views, format_all_views_table, group_means
+    from hairsketch.fileio import atomic_write, check_output
+
+    if args.limit is not None and args.limit < 1:
+        raise ValueError(f"--limit must be positive, got {args.limit}")
+    if args.json:
+        check_output(args.json)
+    ev = evaluate_all_views(args.data, args.limit, args.split, args.s2o, args.o2v, args.quiet)
+    print(format_all_views_table(ev))
+    if args.json:
+        doc = {**ev, "groups": group_means(ev["rows"]), "s2o": args.s2o, "o2v": args.o2v}
+        clean = lambda d: {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in d.items()}  # noqa: E731
+        doc["rows"] = [clean(r) for r in doc["rows"]]
+        doc["groups"] = {k: clean(g) for k, g in doc["groups"].items()}
+        atomic_write(args.json, (json.dumps(doc, indent=1) + "\n").encode())
+        print(f"wrote {args.json}")
 
 
 def _configure_eval_portrait(p):

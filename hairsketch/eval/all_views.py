@@ -1,0 +1,282 @@
+"""What a user sees of a build from every side: the all-views metrics (issue 18).
+
+Pure functions over hair masks and maps (the z-buffered rasterizer's
+:class:`~hairsketch.core.raster.HairMaps`, 128 px unless said), strands and
+the bust. :func:`score_build` puts them together for one build against its
+true hair; ``hairsketch eval pipeline --all-views`` runs it over a dataset.
+
+* **bare scalp** (:func:`bare_scalp`): of the scalp pixels (the bust's
+  surface that the hairline rule calls scalp, as seen in the view) that the
+  *true* hair covers, the fraction the built hair leaves bare. A bald style
+  is not penalised: where the truth shows scalp, nothing is counted.
+* **see-through** (:func:`see_through`): the fraction of the built hair's
+  silhouette that is a gap (:func:`gap_pixels`): background enclosed by the
+  hair and the bust (a hole), or a thin run, at most ``max_gap`` px across,
+  of non-hair between two hair pixels (a slit, whatever shows through it),
+  or of background between hair and the bust (the slit between side hair and
+  the neck). Only gaps where the true hair has hair count, so the holes a
+  style really has (the ear in a side view, a parting) do not.
+* **hem steps** (:func:`hem_steps`): the lowest hair edge per image column
+  (:func:`hem_profile_strands`, no occluder, 256 px), less its local quadratic fit
+  over ``window`` voxels: the mean absolute residual in voxels, each
+  column's clipped at one voxel (so a silhouette's own jumps count no more
+  than a step). A sloping hem cut at voxel boundaries is a staircase, 0.1
+  to 0.25 by its slope; a smooth hem is near 0, one with random tip lengths
+  up to a voxel about 0.04. Read it against the truth's: curls and clumps
+  roughen a true hem too.
+* **curvature ratio** (:func:`curvature_ratio`): mean turning angle per unit
+  length of the grown strands over the true strands', both resampled at one
+  cell of the full box (as ``eval growth``).
+* **stroke agreement** (:func:`stroke_angle`): the mean angle between the
+  sketch's strokes and a built map (S2ONet's, the field's front layer, the
+  grown strands' render) over the stroke pixels, degrees; 90 where the map
+  is empty, 180 for a stroke the build reversed.
+* **angle, IoU** in each view: :func:`~hairsketch.eval_pipeline.compare_maps`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+from scipy.signal import savgol_filter
+
+from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, box_for_grid
+from hairsketch.core.raster import hair_maps
+from hairsketch.eval_pipeline import compare_maps
+from hairsketch.strands.eval_growth import resample_spacing
+from hairsketch.strands.strands import Strands
+from hairsketch.training.metrics import angle_deg
+
+__all__ = [
+    "HEM_SIZE",
+    "MAX_GAP",
+    "VIEWS",
+    "ViewImages",
+    "bare_scalp",
+    "curvature_ratio",
+    "gap_pixels",
+    "hem_profile",
+    "hem_profile_strands",
+    "hem_steps",
+    "mean_curvature",
+    "render_views",
+    "scalp_pixels",
+    "score_build",
+    "see_through",
+    "stroke_angle",
+]
+
+#: The views every build is judged in, world frame.
+VIEWS = {"front": View(), "side": View(90.0, 0.0, 0.0), "back": View(180.0, 0.0, 0.0)}
+#: The widest slit, px at 128 (three voxels of the half box).
+MAX_GAP = 6
+#: Image side of the hem profiles (four pixels to a voxel of the half box).
+HEM_SIZE = 256
+
+
+def scalp_pixels(bust, view: View, size: int = IMAGE_SIZE, box: Box = FULL) -> tuple[np.ndarray, np.ndarray]:
+    """The bust as seen in ``view``: (bust (S, S) bool, scalp (S, S) bool, the visible bust
+    surface that :meth:`~hairsketch.core.bust.Bust.is_scalp` calls scalp)."""
+    z = bust.front_z(view, size, box)
+    hit = np.isfinite(z)
+    scalp = np.zeros(z.shape, bool)
+    if hit.any():
+        xy = box.pixel_centers(size)[hit]
+        scalp[hit] = bust.is_scalp(view.unapply(np.column_stack([xy, z[hit]]), box))
+    return hit, scalp
+
+
+def bare_scalp(hair: np.ndarray, true_hair: np.ndarray, scalp: np.ndarray) -> float:
+    """hair, true_hair, scalp : (S, S) bool -> the fraction of the scalp pixels the true hair
+    covers that ``hair`` leaves bare; NaN where the true hair covers no scalp pixel."""
+    want = np.asarray(scalp, bool) & np.asarray(true_hair, bool)
+    n = int(want.sum())
+    return float((want & ~np.asarray(hair, bool)).sum() / n) if n else float("nan")
+
+
+def _short_runs(open_: np.ndarray, max_len: int, need: np.ndarray | None = None) -> np.ndarray:
+    """(S, S) bool: the pixels of ``open_`` in row runs of at most ``max_len`` whose two
+    neighbours both lie inside the image (so are not open), one of them in ``need`` if given."""
+    h, w = open_.shape
+    pad = np.zeros((h, w + 2), np.int8)
+    pad[:, 1:-1] = open_
+    d = np.diff(pad, axis=1)
+    rs, cs = np.nonzero(d == 1)  # run starts (row-major, so paired with the ends below)
+    _, ce = np.nonzero(d == -1)  # one past each run's end
+    keep = (ce - cs <= max_len) & (cs > 0) & (ce < w)
+    if need is not None:
+        left, right = need[rs, np.maximum(cs - 1, 0)], need[rs, np.minimum(ce, w - 1)]
+        keep &= left | right
+    mark = np.zeros((h, w + 1), np.int32)
+    np.add.at(mark, (rs[keep], cs[keep]), 1)
+    np.add.at(mark, (rs[keep], ce[keep]), -1)
+    return np.cumsum(mark, axis=1)[:, :w] > 0
+
+
+def gap_pixels(hair: np.ndarray, bust: np.ndarray, max_gap: int = MAX_GAP) -> np.ndarray:
+    """hair, bust : (S, S) bool (what the view shows of each) -> (S, S) bool gaps in the hair:
+
+    * holes: background enclosed by hair and bust, in regions that touch the hair;
+    * slits: row or column runs of at most ``max_gap`` px of non-hair between two hair
+      pixels, or of background between hair and hair or bust.
+    """
+    hair, bust = np.asarray(hair, bool), np.asarray(bust, bool)
+    solid = hair | bust
+    holes = ndimage.binary_fill_holes(solid) & ~solid
+    if holes.any():
+        lab, _ = ndimage.label(holes)
+        touched = np.unique(lab[ndimage.binary_dilation(hair) & holes])
+        holes = np.isin(lab, touched[touched > 0])
+    gaps = holes
+    for t in (False, True):  # rows, then columns
+        h, s = (hair.T, solid.T) if t else (hair, solid)
+        g = _short_runs(~h, max_gap) | _short_runs(~s, max_gap, need=h)
+        gaps = gaps | (g.T if t else g)
+    return gaps
+
+
+def see_through(
+    hair: np.ndarray, bust: np.ndarray, where: np.ndarray | None = None, max_gap: int = MAX_GAP
+) -> float:
+    """hair, bust, where : (S, S) bool -> the fraction of the hair's silhouette (hair and its
+    gaps) that is a gap (:func:`gap_pixels`), counting only gaps in ``where`` (the true hair)."""
+    gaps = gap_pixels(hair, bust, max_gap)
+    if where is not None:
+        gaps &= np.asarray(where, bool)
+    n = int((np.asarray(hair, bool) | gaps).sum())
+    return float(gaps.sum() / n) if n else 0.0
+
+
+def hem_profile(mask: np.ndarray) -> np.ndarray:
+    """mask : (S, S) bool, row 0 at the top -> (S,) float64 the lowest hair row of each
+    column, NaN where the column has no hair."""
+    m = np.asarray(mask, bool)
+    low = m.shape[0] - 1 - np.argmax(m[::-1], axis=0)
+    return np.where(m.any(0), low, np.nan).astype(np.float64)
+
+
+def hem_profile_strands(strands: Strands, size: int = HEM_SIZE, box: Box = FULL) -> np.ndarray:
+    """strands : already rotated into the view -> (size,) float64 the lowest point of the hair
+    in each image column, in (sub-)pixels down from the top, NaN where no strand passes;
+    segments are sampled every half pixel (the same profile as :func:`hem_profile` of the
+    strands' mask, without its pixel rounding)."""
+    prof = np.full(size, -np.inf)
+    if strands.n_points < 2 or not strands.segment_mask.any():
+        return np.full(size, np.nan)
+    a, b = (box.world_to_pixel(p.astype(np.float64), size) for p in strands.segments)
+    ends = np.concatenate([a, b[-1:]])
+    col = np.clip(np.floor(ends[:, 0]), -1, size).astype(np.int64) + 1
+    low = np.full(size + 2, -np.inf)
+    np.maximum.at(low, col, ends[:, 1])  # the vertices' profile: a lower bound
+    # a segment spanning at most 8 columns can lower the profile only where it ends below
+    # the vertices' profile somewhere within 8 columns of its start
+    reach = ndimage.minimum_filter1d(low, 17, mode="nearest")
+    ca = np.clip(np.floor(a[:, 0]), -1, size).astype(np.int64) + 1
+    span = np.abs(b[:, 0] - a[:, 0])
+    keep = (span > 8) | (np.maximum(a[:, 1], b[:, 1]) > reach[ca])
+    a, b = a[keep], b[keep]
+    n = np.ceil(np.abs(b - a).max(1) * 2.0).astype(np.int64) + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    t = (np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(np.maximum(n - 1, 1), n)
+    uv = a[seg] + (b - a)[seg] * t[:, None]
+    c = np.floor(uv[:, 0]).astype(np.int64)
+    ok = (c >= 0) & (c < size) & (uv[:, 1] >= 0) & (uv[:, 1] < size)
+    np.maximum.at(prof, c[ok], uv[ok, 1])
+    inside = (col >= 1) & (col <= size) & (ends[:, 1] >= 0) & (ends[:, 1] < size)
+    np.maximum.at(prof, col[inside] - 1, ends[inside, 1])
+    return np.where(np.isfinite(prof), prof, np.nan)
+
+
+def hem_steps(profile: np.ndarray, px_per_voxel: float, window: float = 3.0) -> float:
+    """profile : (S,) float (:func:`hem_profile`, pixels) -> the mean absolute residual of the
+    profile less its local quadratic fit over ``window`` voxels, in voxels, each column's
+    clipped at one voxel; runs of columns shorter than the window are left out (NaN if all)."""
+    p = np.asarray(profile, np.float64)
+    win = 2 * int(round(window * px_per_voxel / 2)) + 1
+    ok = np.isfinite(p)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    res = []
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if b - a >= win:
+            run = p[a:b]
+            res.append(np.abs(run - savgol_filter(run, win, 2, mode="interp")))
+    if not res:
+        return float("nan")
+    return float(np.minimum(np.concatenate(res) / px_per_voxel, 1.0).mean())
+
+
+def mean_curvature(strands: Strands, spacing: float = FULL.cell, max_strands: int = 2000, seed: int = 0):
+    """Mean turning angle per unit length over the interior vertices of (at most
+    ``max_strands`` random) strands resampled every ``spacing``; 0 when there are none."""
+    if len(strands) > max_strands:
+        pick = np.sort(np.random.default_rng(seed).choice(len(strands), max_strands, replace=False))
+        strands = strands.subset(pick)
+    s = resample_spacing(strands, spacing)
+    if s.n_points == 0:
+        return 0.0
+    interior = np.ones(s.n_points, bool)
+    interior[s.offsets[:-1]] = False
+    interior[s.offsets[1:] - 1] = False
+    return float(s.curvature[interior].mean()) if interior.any() else 0.0
+
+
+def curvature_ratio(grown: Strands, true: Strands, spacing: float = FULL.cell) -> float:
+    """:func:`mean_curvature` of ``grown`` over that of ``true``; NaN when the truth is straight."""
+    t = mean_curvature(true, spacing)
+    return mean_curvature(grown, spacing) / t if t > 0 else float("nan")
+
+
+def stroke_angle(sketch_map: np.ndarray, built_map: np.ndarray) -> float:
+    """sketch_map, built_map : (2, S, S) -> the mean angle (degrees) between them over the
+    stroke pixels (nonzero in ``sketch_map``); NaN without strokes."""
+    strokes = np.any(np.asarray(sketch_map) != 0, axis=0)
+    return float(angle_deg(sketch_map, built_map, 0)[strokes].mean()) if strokes.any() else float("nan")
+
+
+class ViewImages:
+    """What one view shows of some strands: ``maps`` (HairMaps, 128 px, the bust occluding)
+    and ``hem`` (:func:`hem_profile_strands` at :data:`HEM_SIZE`, no occluder)."""
+
+    def __init__(self, strands: Strands, bust, view: View):
+        rotated = strands.rotated(view)
+        self.maps = hair_maps(rotated, IMAGE_SIZE, FULL, bust.front_z(view, IMAGE_SIZE))
+        self.hem = hem_profile_strands(rotated, HEM_SIZE, FULL)
+
+
+def render_views(strands: Strands, bust, views: dict[str, View] = VIEWS) -> dict[str, ViewImages]:
+    return {name: ViewImages(strands, bust, v) for name, v in views.items()}
+
+
+def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | None = None) -> dict:
+    """All the figures of one build (a :class:`~hairsketch.pipeline.SingleView`) against its
+    true strands: ``"VIEW|METRIC"`` for VIEW in :data:`VIEWS` and ``input`` (the sketch's view)
+    and METRIC in angle, iou, bare_scalp, see_through, hem_steps, hem_steps_true; and
+    ``curvature_ratio``, ``input|iou_drawn`` (against the sketch's mask) and ``stroke|map``,
+    ``stroke|field``, ``stroke|strands``. ``true_views``: :func:`render_views` of ``true``."""
+    from hairsketch.pipeline import current_maps
+
+    true_views = true_views if true_views is not None else render_views(true, bust)
+    px = FULL.shape[0] * FULL.cell / HEM_SIZE
+    ppv = box_for_grid(built.field.shape[1:]).cell / px
+    row: dict[str, float] = {}
+    got = render_views(built.strands, bust)
+    for name, view in VIEWS.items():
+        g, t = got[name], true_views[name]
+        body, scalp = scalp_pixels(bust, view)
+        row.update({f"{name}|{k}": v for k, v in compare_maps(g.maps, t.maps).items()})
+        row[f"{name}|bare_scalp"] = bare_scalp(g.maps.mask, t.maps.mask, scalp)
+        row[f"{name}|see_through"] = see_through(g.maps.mask, body, where=t.maps.mask)
+        row[f"{name}|hem_steps"] = hem_steps(g.hem, ppv)
+        row[f"{name}|hem_steps_true"] = hem_steps(t.hem, ppv)
+    occ = bust.front_z(built.view, IMAGE_SIZE)
+    mine = hair_maps(built.strands.rotated(built.view), IMAGE_SIZE, FULL, occ)
+    theirs = hair_maps(true.rotated(built.view), IMAGE_SIZE, FULL, occ)
+    row.update({f"input|{k}": v for k, v in compare_maps(mine, theirs).items()})
+    drawn = np.asarray(built.mask, bool)
+    union = (mine.mask | drawn).sum()
+    row["input|iou_drawn"] = float((mine.mask & drawn).sum() / union) if union else 1.0
+    row["stroke|map"] = stroke_angle(built.sketch_map, built.orientation)
+    row["stroke|field"] = stroke_angle(built.sketch_map, current_maps(built.field, IMAGE_SIZE)[0])
+    row["stroke|strands"] = stroke_angle(built.sketch_map, mine.orientation)
+    row["curvature_ratio"] = curvature_ratio(built.strands, true)
+    return row

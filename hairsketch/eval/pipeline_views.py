@@ -1,0 +1,166 @@
+"""``hairsketch eval pipeline --all-views``: every sample of a split built from its own sketch
+and view, scored from the front, the side and the back (:mod:`hairsketch.eval.all_views`).
+
+Each sample (every view of every style of the split, in order) goes through
+:func:`~hairsketch.pipeline.build_from_maps` with its stored ``sketch`` and
+``sketch_mask`` (a traced sketch over the true mask, or a hand-drawn-like one
+with its lasso: the record's ``sketch_kind``) in its own view. The true
+strands are regenerated from the style's seed once per style. The table
+gives the mean of each figure over all samples, per sketch kind and per yaw
+bucket of the sketch's view (:func:`~hairsketch.dataset.samples.yaw_bucket`).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from hairsketch.core.bust import Bust
+from hairsketch.core.frame import View
+from hairsketch.dataset.reader import Dataset
+from hairsketch.dataset.samples import yaw_bucket
+from hairsketch.eval.all_views import VIEWS, render_views, score_build
+from hairsketch.pipeline import build_from_maps
+from hairsketch.progress import Progress
+from hairsketch.strands.styles import generate_style
+
+__all__ = ["KINDS", "BUCKETS", "evaluate_all_views", "group_means", "format_all_views_table"]
+
+KINDS = ("traced", "hand", "partial")
+BUCKETS = ("front", "side", "back")
+
+
+def evaluate_all_views(
+    data: str | os.PathLike,
+    limit: int | None = None,
+    split: str = "test",
+    s2o: str = "s2o",
+    o2v: str = "o2v",
+    quiet: bool = False,
+) -> dict:
+    """Score the first ``limit`` samples (all when None) of ``split`` (module doc): ``{"rows":
+    [per-sample dicts of :func:`score_build` figures plus "index", "family", "kind", "bucket",
+    "yaw", "t_build", "t_truth", "t_score"], "samples": n, "split", "data"}``."""
+    ds = Dataset(data, split)
+    idx = list(range(len(ds)))[: limit if limit is not None else None]
+    if not idx:
+        raise ValueError(f"{data}: no {split} samples")
+    bust = Bust.default()
+    cfg = ds.manifest["config"]
+    truth: dict = {}
+    rows: list[dict] = []
+    with Progress(len(idx), "samples", "eval all views", every=1.0, enabled=not quiet) as bar:
+        for i in idx:
+            s = ds[i]
+            rec = s["record"]
+            view = View(**{k: float(rec["view"][k]) for k in ("yaw", "pitch", "roll")})
+            t0 = time.perf_counter()
+            built = build_from_maps(s["sketch"], s["sketch_mask"], view, bust, s2o, o2v)
+            t1 = time.perf_counter()
+            if truth.get("style") != rec["style"]:
+                strands, _ = generate_style(rec["family"], rec["seed"], cfg["n_strands"], cfg["n_vertices"], bust)
+                truth = {"style": rec["style"], "strands": strands, "views": render_views(strands, bust)}
+                t_truth = time.perf_counter() - t1
+            else:
+                t_truth = float("nan")
+            t2 = time.perf_counter()
+            row = score_build(built, truth["strands"], bust, truth["views"])
+            row.update(
+                index=i,
+                family=rec["family"],
+                kind=rec.get("sketch_kind", "traced"),
+                bucket=yaw_bucket(view.yaw),
+                yaw=view.yaw,
+                t_build=t1 - t0,
+                t_truth=t_truth,
+                t_score=time.perf_counter() - t2,
+            )
+            rows.append(row)
+            bar.update(1, note=f"{rec['family']} {row['kind']} {row['bucket']}: IoU {row['input|iou']:.2f}")
+    return {"rows": rows, "samples": len(rows), "split": split, "data": str(data)}
+
+
+def group_means(rows: list[dict]) -> dict[str, dict]:
+    """``{"all": means, "kind=K": ..., "bucket=B": ...}``: the NaN-skipping mean of every float
+    figure over each group of rows (groups with no rows are left out), plus ``"n"``."""
+    keys = [k for k, v in rows[0].items() if isinstance(v, float) and k != "yaw"]
+    groups = {"all": rows}
+    groups.update({f"kind={k}": [r for r in rows if r["kind"] == k] for k in KINDS})
+    groups.update({f"bucket={b}": [r for r in rows if r["bucket"] == b] for b in BUCKETS})
+    out = {}
+    for name, rs in groups.items():
+        if not rs:
+            continue
+        m = {"n": len(rs)}
+        for k in keys:
+            v = np.array([r[k] for r in rs], np.float64)
+            m[k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+        out[name] = m
+    return out
+
+
+def _f(v: float, fmt: str) -> str:
+    return "–" if not np.isfinite(v) else fmt.format(v)
+
+
+#: The table's columns: (header, key, format); VIEW stands for each of front, side, back.
+_DEFECTS = [
+    ("bare scalp VIEW", "VIEW|bare_scalp", "{:.3f}"),
+    ("see-through VIEW", "VIEW|see_through", "{:.3f}"),
+    ("hem steps back (true)", None, None),
+    ("curvature ratio", "curvature_ratio", "{:.2f}"),
+]
+_AGREEMENT = [
+    ("input IoU (drawn)", None, None),
+    ("input angle", "input|angle", "{:.1f}°"),
+    ("strokes: map / field / strands", None, None),
+    ("VIEW angle / IoU", None, None),
+]
+
+
+def _cells(m: dict, table) -> list[str]:
+    out = []
+    for head, key, fmt in table:
+        if head == "hem steps back (true)":
+            out.append(f"{_f(m['back|hem_steps'], '{:.3f}')} ({_f(m['back|hem_steps_true'], '{:.3f}')})")
+        elif head == "input IoU (drawn)":
+            out.append(f"{_f(m['input|iou'], '{:.3f}')} ({_f(m['input|iou_drawn'], '{:.3f}')})")
+        elif head.startswith("strokes"):
+            out.append(" / ".join(_f(m[f"stroke|{k}"], "{:.1f}°") for k in ("map", "field", "strands")))
+        elif head == "VIEW angle / IoU":
+            out += [f"{_f(m[f'{v}|angle'], '{:.1f}°')} / {_f(m[f'{v}|iou'], '{:.3f}')}" for v in VIEWS]
+        elif "VIEW" in key:
+            out += [_f(m[key.replace("VIEW", v)], fmt) for v in VIEWS]
+        else:
+            out.append(_f(m[key], fmt))
+    return out
+
+
+def _headers(table) -> list[str]:
+    out = []
+    for head, _, _ in table:
+        out += [head.replace("VIEW", v) for v in VIEWS] if "VIEW" in head else [head]
+    return out
+
+
+def format_all_views_table(ev: dict) -> str:
+    """Two markdown tables (defects; agreement) with one row per group of :func:`group_means`."""
+    groups = group_means(ev["rows"])
+    lines = [
+        f"all-views evaluation: {ev['samples']} samples of the {ev['split']} split of {ev['data']}, "
+        "each built from its own sketch in its own view; front, side and back are yaw 0, 90, 180",
+    ]
+    for title, table in (("defects", _DEFECTS), ("agreement", _AGREEMENT)):
+        heads = ["samples", "n", *_headers(table)]
+        lines += ["", f"{title}:", "", "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+        for name, m in groups.items():
+            lines.append("| " + " | ".join([name, str(m["n"]), *_cells(m, table)]) + " |")
+    t = groups["all"]
+    lines += [
+        "",
+        f"per sample (s): build {t['t_build']:.2f}, truth {t['t_truth']:.2f} (once per style), "
+        f"scoring {t['t_score']:.2f}",
+    ]
+    return "\n".join(lines)
