@@ -697,9 +697,15 @@ def _eval_pipeline(args):
         print("\n" + format_pipeline_table(ev))
 
 
+def _finite_or_none(d: dict) -> dict:
+    """``d`` with its NaN and infinite floats as None (JSON has no NaN)."""
+    import math
+
+    return {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in d.items()}
+
+
 def _eval_pipeline_all_views(args):
     import json
-    import math
 
     from hairsketch.eval.pipeline_views import evaluate_all_views, format_all_views_table, group_means
     from hairsketch.fileio import atomic_write, check_output
@@ -712,9 +718,8 @@ def _eval_pipeline_all_views(args):
     print(format_all_views_table(ev))
     if args.json:
         doc = {**ev, "groups": group_means(ev["rows"]), "s2o": args.s2o, "o2v": args.o2v}
-        clean = lambda d: {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in d.items()}  # noqa: E731
-        doc["rows"] = [clean(r) for r in doc["rows"]]
-        doc["groups"] = {k: clean(g) for k, g in doc["groups"].items()}
+        doc["rows"] = [_finite_or_none(r) for r in doc["rows"]]
+        doc["groups"] = {k: _finite_or_none(g) for k, g in doc["groups"].items()}
         atomic_write(args.json, (json.dumps(doc, indent=1) + "\n").encode())
         print(f"wrote {args.json}")
 

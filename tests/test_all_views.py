@@ -7,7 +7,7 @@ import pytest
 
 from hairsketch.cli import main
 from hairsketch.core.bust import Bust
-from hairsketch.core.frame import FULL, HALF, IMAGE_SIZE, View
+from hairsketch.core.frame import FULL, HALF, IMAGE_SIZE
 from hairsketch.core.raster import hair_maps, strand_mask
 from hairsketch.eval.all_views import (
     VIEWS,
@@ -187,8 +187,22 @@ def test_stroke_angle_reads_reversed_and_missing_strokes():
 
 def test_eval_pipeline_all_views_command(train_data, tmp_path, capsys):
     out = tmp_path / "ev.json"
-    main(["eval", "pipeline", "--all-views", "--data", str(train_data), "--split", "val", "--limit", "2",
-          "--json", str(out), "--quiet"])
+    main(
+        [
+            "eval",
+            "pipeline",
+            "--all-views",
+            "--data",
+            str(train_data),
+            "--split",
+            "val",
+            "--limit",
+            "2",
+            "--json",
+            str(out),
+            "--quiet",
+        ]
+    )
     text = capsys.readouterr().out
     assert "bare scalp back" in text and "see-through side" in text and "| all | 2 |" in text
     ev = json.loads(out.read_text())

@@ -60,7 +60,8 @@ def evaluate_all_views(
             built = build_from_maps(s["sketch"], s["sketch_mask"], view, bust, s2o, o2v)
             t1 = time.perf_counter()
             if truth.get("style") != rec["style"]:
-                strands, _ = generate_style(rec["family"], rec["seed"], cfg["n_strands"], cfg["n_vertices"], bust)
+                n, v = cfg["n_strands"], cfg["n_vertices"]
+                strands, _ = generate_style(rec["family"], rec["seed"], n, v, bust)
                 truth = {"style": rec["style"], "strands": strands, "views": render_views(strands, bust)}
                 t_truth = time.perf_counter() - t1
             else:
