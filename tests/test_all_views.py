@@ -21,6 +21,7 @@ from hairsketch.eval.all_views import (
     scalp_pixels,
     see_through,
     stroke_angle,
+    tip_lock,
 )
 from hairsketch.strands.strands import Strands
 
@@ -154,6 +155,11 @@ def test_a_stair_step_hem_is_seen_at_the_voxel_scale():
     assert figures["stair"] > 0.15
     assert figures["rough"] < 0.08
     assert np.isnan(hem_steps(np.full(256, np.nan), ppv))
+    # the stair's tips all end on the voxel rows; the smooth and rough ones anywhere
+    assert tip_lock(_hanging(stair, x), cell=cell) > 0.99
+    assert tip_lock(_hanging(smooth, x), cell=cell) < 0.1
+    assert tip_lock(_hanging(rough, x), cell=cell) < 0.1
+    assert np.isnan(tip_lock(Strands.empty()))
 
 
 def _helix(n=50, turns=4.0, radius=0.01, length=0.3, vertices=200):
@@ -209,7 +215,8 @@ def test_eval_pipeline_all_views_command(train_data, tmp_path, capsys):
     assert len(ev["rows"]) == 2 and set(ev["groups"]) >= {"all", "bucket=front"}
     row = ev["rows"][0]
     assert row["kind"] in ("traced", "hand", "partial") and 0.0 <= row["back|iou"] <= 1.0
-    for k in ("front|bare_scalp", "side|see_through", "back|hem_steps", "curvature_ratio", "stroke|strands"):
+    keys = ("front|bare_scalp", "side|see_through", "back|hem_steps", "curvature_ratio", "tip_lock")
+    for k in (*keys, "stroke|strands", "input|iou_drawn"):
         assert k in row
 
 

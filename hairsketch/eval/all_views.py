@@ -24,6 +24,11 @@ true hair; ``hairsketch eval pipeline --all-views`` runs it over a dataset.
   to 0.25 by its slope; a smooth hem is near 0, one with random tip lengths
   up to a voxel about 0.04. Read it against the truth's: curls and clumps
   roughen a true hem too.
+* **tip lock** (:func:`tip_lock`): how strongly the strand tips' heights, in
+  the build's own view frame (its field's grid), sit on the voxel rows:
+  ``|mean exp(2 pi i y / cell)|``, 1 when every tip ends on a voxel boundary
+  (the cause of stair-stepped hems), about ``1 / sqrt(tips)`` for tips at
+  any height (true hair: about 0.01).
 * **curvature ratio** (:func:`curvature_ratio`): mean turning angle per unit
   length of the grown strands over the true strands', both resampled at one
   cell of the full box (as ``eval growth``).
@@ -64,6 +69,7 @@ __all__ = [
     "score_build",
     "see_through",
     "stroke_angle",
+    "tip_lock",
 ]
 
 #: The views every build is judged in, world frame.
@@ -205,6 +211,15 @@ def hem_steps(profile: np.ndarray, px_per_voxel: float, window: float = 3.0) -> 
     return float(np.minimum(np.concatenate(res) / px_per_voxel, 1.0).mean())
 
 
+def tip_lock(strands: Strands, view: View = View(), cell: float = FULL.cell * 2, box: Box = FULL) -> float:
+    """strands : world frame -> the concentration (0..1) of the tips' heights in ``view``'s
+    frame on the rows ``box.origin[1] + k * cell`` (module doc); NaN without strands."""
+    if len(strands) == 0:
+        return float("nan")
+    y = view.apply(strands.tips.astype(np.float64), box)[:, 1]
+    return float(np.abs(np.exp(2j * np.pi * (y - box.origin[1]) / cell).mean()))
+
+
 def mean_curvature(strands: Strands, spacing: float = FULL.cell, max_strands: int = 2000, seed: int = 0):
     """Mean turning angle per unit length over the interior vertices of (at most
     ``max_strands`` random) strands resampled every ``spacing``; 0 when there are none."""
@@ -251,8 +266,9 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     """All the figures of one build (a :class:`~hairsketch.pipeline.SingleView`) against its
     true strands: ``"VIEW|METRIC"`` for VIEW in :data:`VIEWS` and ``input`` (the sketch's view)
     and METRIC in angle, iou, bare_scalp, see_through, hem_steps, hem_steps_true; and
-    ``curvature_ratio``, ``input|iou_drawn`` (against the sketch's mask) and ``stroke|map``,
-    ``stroke|field``, ``stroke|strands``. ``true_views``: :func:`render_views` of ``true``."""
+    ``curvature_ratio``, ``tip_lock``, ``tip_lock_true``, ``input|iou_drawn`` (against the
+    sketch's mask) and ``stroke|map``, ``stroke|field``, ``stroke|strands``.
+    ``true_views``: :func:`render_views` of ``true`` (computed when None)."""
     from hairsketch.pipeline import current_maps
 
     true_views = true_views if true_views is not None else render_views(true, bust)
@@ -278,5 +294,8 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     row["stroke|map"] = stroke_angle(built.sketch_map, built.orientation)
     row["stroke|field"] = stroke_angle(built.sketch_map, current_maps(built.field, IMAGE_SIZE)[0])
     row["stroke|strands"] = stroke_angle(built.sketch_map, mine.orientation)
+    cell = box_for_grid(built.field.shape[1:]).cell
+    row["tip_lock"] = tip_lock(built.strands, built.view, cell)
+    row["tip_lock_true"] = tip_lock(true, built.view, cell)
     row["curvature_ratio"] = curvature_ratio(built.strands, true)
     return row

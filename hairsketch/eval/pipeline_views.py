@@ -111,6 +111,7 @@ _DEFECTS = [
     ("bare scalp VIEW", "VIEW|bare_scalp", "{:.3f}"),
     ("see-through VIEW", "VIEW|see_through", "{:.3f}"),
     ("hem steps back (true)", None, None),
+    ("tip lock (true)", None, None),
     ("curvature ratio", "curvature_ratio", "{:.2f}"),
 ]
 _AGREEMENT = [
@@ -126,6 +127,8 @@ def _cells(m: dict, table) -> list[str]:
     for head, key, fmt in table:
         if head == "hem steps back (true)":
             out.append(f"{_f(m['back|hem_steps'], '{:.3f}')} ({_f(m['back|hem_steps_true'], '{:.3f}')})")
+        elif head == "tip lock (true)":
+            out.append(f"{_f(m['tip_lock'], '{:.3f}')} ({_f(m['tip_lock_true'], '{:.3f}')})")
         elif head == "input IoU (drawn)":
             out.append(f"{_f(m['input|iou'], '{:.3f}')} ({_f(m['input|iou_drawn'], '{:.3f}')})")
         elif head.startswith("strokes"):
