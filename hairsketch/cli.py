@@ -688,6 +688,8 @@ def _eval_pipeline(args):
 
     if args.all_views:
         return _eval_pipeline_all_views(args)
+    if args.limit is not None or args.json:
+        raise ValueError("--limit and --json go with --all-views (without it, --styles sets the count)")
     if args.styles < 1:
         raise ValueError("--styles must be positive")
     ev = evaluate_pipeline(args.data, args.styles, quiet=args.quiet, split=args.split)

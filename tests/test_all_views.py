@@ -224,3 +224,6 @@ def test_eval_pipeline_all_views_refuses_a_bad_limit(train_data, capsys):
     assert main(["eval", "pipeline", "--all-views", "--data", str(train_data), "--limit", "0"]) != 0
     err = capsys.readouterr().err
     assert "--limit" in err and "Traceback" not in err
+    assert main(["eval", "pipeline", "--data", str(train_data), "--json", "ev.json"]) != 0
+    err = capsys.readouterr().err
+    assert "--all-views" in err and "Traceback" not in err
