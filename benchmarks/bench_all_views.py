@@ -51,7 +51,7 @@ def main() -> None:
     for i in range(args.samples):
         s = ds[i]
         rec = s["record"]
-        view = View(**{k: float(rec["view"][k]) for k in ("yaw", "pitch", "roll")})
+        view = View.from_dict(rec["view"])
         built = build_from_maps(s["sketch"], s["sketch_mask"], view, bust)
         true, _ = generate_style(rec["family"], rec["seed"], cfg["n_strands"], cfg["n_vertices"], bust)
         tv = render_views(true, bust)

@@ -55,7 +55,7 @@ def evaluate_all_views(
         for i in idx:
             s = ds[i]
             rec = s["record"]
-            view = View(**{k: float(rec["view"][k]) for k in ("yaw", "pitch", "roll")})
+            view = View.from_dict(rec["view"])
             t0 = time.perf_counter()
             built = build_from_maps(s["sketch"], s["sketch_mask"], view, bust, s2o, o2v)
             t1 = time.perf_counter()
