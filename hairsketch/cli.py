@@ -640,6 +640,31 @@ def _eval_models(args):
     print(format_models_table(s2o, o2v, times))
 
 
+def _configure_eval_curl(p):
+    p.add_argument("--data", required=True, help="dataset folder with a test split")
+    p.add_argument("--styles", type=int, help="use only the first N test styles (one view each)")
+    p.add_argument("--weights", default=None, help="folder of weights files (default: the shipped ones)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+@eval_target(
+    "curl",
+    "O2VNet's full objective against the ablation without projection and Laplacian terms: the curl of "
+    "grown strands against the truth, per family",
+    _configure_eval_curl,
+)
+def _eval_curl(args):
+    from hairsketch.eval.curl import evaluate_curl, format_curl_table
+
+    variants = {
+        "full objective": _weights_path(args.weights, "o2v_full"),
+        "without proj. & Lap.": _weights_path(args.weights, "o2v_no_proj"),
+    }
+    ev = evaluate_curl(args.data, variants, args.styles, quiet=args.quiet)
+    print(f"O2VNet curl: {len(ev['rows'])} test styles of {args.data}, true maps in (the image path)\n")
+    print(format_curl_table(ev))
+
+
 def _configure_eval_v2v(p):
     p.add_argument("--data", required=True, help="pairs folder made by `data build-v2v`, with a test split")
     p.add_argument("--limit", type=int, help="use only the first N test pairs")

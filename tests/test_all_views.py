@@ -227,3 +227,14 @@ def test_eval_pipeline_all_views_refuses_a_bad_limit(train_data, capsys):
     assert main(["eval", "pipeline", "--data", str(train_data), "--json", "ev.json"]) != 0
     err = capsys.readouterr().err
     assert "--all-views" in err and "Traceback" not in err
+
+
+def test_curl_evaluation_scores_each_variant_against_the_truth(train_data):
+    from hairsketch.eval.curl import evaluate_curl, format_curl_table
+
+    ev = evaluate_curl(train_data, {"a": "o2v_no_proj", "b": "o2v_no_proj"}, split="val", quiet=True)
+    (row,) = ev["rows"]
+    assert row["true"] > 0 and row["a"] > 0
+    assert row["a"] == row["b"]  # same weights, same strands: the figure is deterministic
+    table = format_curl_table(ev)
+    assert "| **all** | 1 |" in table and "a 0 of 1, b 0 of 1" in table  # a tie is nobody's match
