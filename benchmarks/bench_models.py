@@ -70,7 +70,7 @@ def main() -> None:
     from hairsketch.models.inference import WEIGHTS_DIR
     from hairsketch.pipeline import build_single_view
 
-    if not (WEIGHTS_DIR / "s2o.pt").is_file() or not SAMPLE.is_file():
+    if not (WEIGHTS_DIR / "s2o_v2.pt").is_file() or not SAMPLE.is_file():
         print("\n(no shipped weights or sample sketch: pipeline not timed)")
         return
     sketch = Sketch.load(SAMPLE)

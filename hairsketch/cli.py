@@ -601,7 +601,7 @@ def _configure_eval_models(p):
 _ABLATIONS = {
     "s2o": [
         ("S2ONet, random selection (ii)", "s2o_random"),
-        ("S2ONet", "s2o"),
+        ("S2ONet", "s2o_v1"),
         ("S2ONet residual, v2", "s2o_v2"),
     ],
     "o2v": [

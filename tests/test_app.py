@@ -457,7 +457,7 @@ def test_sketch_from_viewer_angle_faces_the_camera():
     assert np.allclose(view.apply_dirs(eye_dir), [0, 0, 1], atol=0.01)
 
 
-@pytest.mark.skipif(not (WEIGHTS / "s2o.pt").exists(), reason="shipped weights not trained yet")
+@pytest.mark.skipif(not (WEIGHTS / "s2o_v2.pt").exists(), reason="shipped weights not trained yet")
 def test_real_build(app):
     from dataclasses import replace
 

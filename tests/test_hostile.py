@@ -291,8 +291,8 @@ def test_a_weights_sidecar_naming_no_preset(tmp_path, preset):
     from hairsketch.models.inference import WEIGHTS_DIR, load_generator
     from hairsketch.models.s2onet import WeightsError
 
-    shutil.copy(WEIGHTS_DIR / "s2o.pt", tmp_path / "w.pt")
-    info = json.loads((WEIGHTS_DIR / "s2o.json").read_text())
+    shutil.copy(WEIGHTS_DIR / "s2o_v2.pt", tmp_path / "w.pt")
+    info = json.loads((WEIGHTS_DIR / "s2o_v2.json").read_text())
     info["train_config"]["preset"] = preset
     (tmp_path / "w.json").write_text(json.dumps(info))
     with pytest.raises(WeightsError, match="names no preset") as err:

@@ -168,3 +168,22 @@ def test_view_outside_the_trained_views_is_named(tmp_path, monkeypatch):
             Sketch((128, 128), View(10, 0, 0), ([(10, 10), (100, 10), (100, 100)],), ([(50, 20), (50, 80)],))
         )
     )
+
+
+def test_build_says_when_the_view_is_outside_the_networks_training(tmp_path, capsys):
+    from hairsketch.cli import main
+    from hairsketch.core.frame import View
+    from hairsketch.core.sketch import Sketch
+
+    sketch = Sketch(
+        (128, 128), View(150, 0, 0), ([(30, 20), (100, 20), (110, 90), (20, 90)],), ([(60, 25), (62, 85)],)
+    )
+    sketch.save(tmp_path / "back.json")
+    # the v1 networks saw the front +-30 degrees only
+    args = ["build", str(tmp_path / "back.json"), "-o", str(tmp_path / "a.obj"), "--roots", "300"]
+    assert main([*args, "--s2o", "s2o_v1", "--o2v", "o2v_no_proj"]) in (0, None)
+    err = capsys.readouterr().err
+    assert "note: this view (yaw 150°) lies outside" in err
+    # the shipped v2 networks were trained all round
+    assert main(args) in (0, None)
+    assert "lies outside" not in capsys.readouterr().err

@@ -7,7 +7,7 @@ names the network, preset and variant (and, since dataset v2, the views it
 was trained on). The pipeline's networks are :data:`DEFAULTS`: since issue
 18 the residual S2ONet ``s2o_v2`` and the O2VNet ``o2v_v2``, both trained on
 dataset v2. The networks trained on dataset v1 stay for the comparison tables:
-``s2o`` (the paper's S2ONet), ``s2o_random``, ``o2v_no_proj``, ``o2v_full``
+``s2o_v1`` (the paper's S2ONet; ``s2o.pt`` until then), ``s2o_random``, ``o2v_no_proj``, ``o2v_full``
 and ``o2v_2d`` (docs/MODELS.md).
 """
 
