@@ -91,9 +91,32 @@ def test_straight_flow_gives_straight_strands():
         np.testing.assert_allclose(
             strand[:, [0, 2]], starts[i, [0, 2]][None].repeat(len(strand), 0), atol=1e-5
         )
-        np.testing.assert_allclose(np.diff(strand[:, 1]), -0.75 * HALF.cell, rtol=1e-4)
-        # it ends in the last cell row, within one step of the bottom of the box
-        assert strand[-1, 1] - HALF.lo[1] < 0.75 * HALF.cell + 1e-6
+        steps = -np.diff(strand[:, 1])
+        np.testing.assert_allclose(steps[:-1], 0.75 * HALF.cell, rtol=1e-4)
+        assert 0 < steps[-1] <= 0.75 * HALF.cell * (1 + 1e-4)
+        # it ends where the field fades at the bottom of the box
+        assert abs(strand[-1, 1] - HALF.lo[1]) < 0.4 * HALF.cell
+
+
+def test_hems_end_between_voxels_not_on_their_steps():
+    """A downward flow over a hem that steps one cell every 4 columns: the strands' ends lie on
+    a ramp (the trilinear |v| = 0.5 level), not on the voxel staircase."""
+    c = HALF.cell_centers()
+    field = flow_field(HALF, lambda c: np.broadcast_to([0.0, -1.0, 0.0], c.shape))
+    col = np.floor((c[..., 0] - HALF.lo[0]) / HALF.cell)
+    hem = 1.5 + HALF.cell * np.floor((col - 20) / 4)  # y of the hem, one cell lower every 4 columns
+    field[:, c[..., 1] < hem] = 0.0
+    x = HALF.lo[0] + HALF.cell * np.linspace(21.0, 38.0, 120)
+    starts = np.stack([x, np.full_like(x, 1.8), np.full_like(x, 0.0)], 1)
+
+    def biggest_jump(level):  # cells, between strands 1/7 cell apart
+        s = grow_from_points(field, starts, config=GrowthConfig(second_pass=None, end_level=level))
+        assert len(s) == len(starts)
+        return np.abs(np.diff(s.tips[:, 1])).max() / HALF.cell
+
+    stepped, smooth = biggest_jump(None), biggest_jump(0.5)
+    assert stepped >= 1.0  # a voxel's step (and the step lattice's 0.75 on top)
+    assert smooth < 0.65 * stepped
 
 
 def helix_field(c, axis, pitch):

@@ -20,7 +20,10 @@ direction ``prev``:
 4. ``q = p + step * cell * direction``. A ``q`` closer than ``bust_offset`` to
    the bust is pushed out along the signed-distance gradient.
 5. ``q`` outside the box, or whose nearest cell is invalid (``|v|^2 < 0.5``),
-   ends the strand without ``q``.
+   ends the strand without ``q``, but with a shorter last step (beyond §4.3,
+   ``end_level``): to where ``|v|``, linear between the trilinear field at
+   ``p`` and at ``q``, falls to 0.5. Hems are then cut between the voxels, on
+   the trilinear occupancy's level, not on the voxels' staircase.
 6. Beyond §4.3: ``q`` in a cell the strand passed 12 or more cells of arc
    earlier ends it (:class:`_LoopGuard`). The field is stationary, so such a
    strand is on a closed streamline and would circle it up to ``max_length``
@@ -131,6 +134,10 @@ class GrowthConfig:
     """Largest distance (cells) grown along the root normal to reach a valid cell."""
     bust_offset: float = 0.2
     """Vertices keep at least this distance (cells) from the bust."""
+    end_level: float | None = 0.5
+    """Sub-voxel ends: a strand that steps into an invalid cell ends with one more vertex where
+    the trilinear ``|v|`` falls to this level on its last step (None: it ends at its last vertex
+    in a valid cell, a voxel-stepped hem)."""
     second_pass: SecondPassConfig | None = dc_field(default_factory=SecondPassConfig)
     """The second pass; None to skip it."""
 
@@ -149,6 +156,8 @@ class GrowthConfig:
             raise GrowthError(f"n_roots must be a positive integer, got {self.n_roots!r}")
         if self.mean_angle is not None and not 0 < self.mean_angle <= 180:
             raise GrowthError(f"mean_angle must be in (0, 180] or None, got {self.mean_angle!r}")
+        if self.end_level is not None and not 0.0 < self.end_level < 1.0:
+            raise GrowthError(f"end_level must be in (0, 1) or None, got {self.end_level!r}")
         if not self.bust_offset >= 0 or not self.min_length >= 0:
             raise GrowthError("bust_offset and min_length must not be negative")
 
@@ -312,6 +321,7 @@ def trace(
             cols = np.flatnonzero(lifting)
             step[:, cols], d[:, cols] = normal[:, cols], 0.0
         q = p + np.float32(h) * step
+        v_p = vals[:3]
         vals, cells = vol.sample(q, clip=False)
         moved = np.flatnonzero((vals[3] < offset) & act)
         if moved.size and not bust_stops:
@@ -319,21 +329,49 @@ def trace(
             vals[:, moved], cells[moved] = vol.sample(q[:, moved], clip=False)
             step[:, moved] = _unit(q[:, moved] - p[:, moved])
         valid = vol.valid_padded[cells]
+        lifted[lifting] += h
+        ending = act & ~stop & ~valid & ~lifting  # left the hair: a sub-voxel last vertex
         if moved.size and bust_stops:
             valid[moved] = False
-        lifted[lifting] += h
         act = act & ~stop & (valid | (lifting & (lifted + h <= max_lift)))
         looped = loops.revisits(cells, k)
         if looped is not None:
             act &= ~looped
         reached[ids[act & valid]] = True
         rec_ids.append(ids)
+        shown = act
+        if config.end_level is not None and ending.any():
+            q_end, ok = _end_vertex(vol, p, q, v_p, vals, ending, config.end_level)
+            if ok.size:
+                shown = act.copy()
+                shown[ok] = True
+                q, cells = q.copy(), cells.copy()
+                q[:, ok] = q_end
+                cells[ok] = vol.padded_cells(q_end)
         rec_pts.append(_packed(q, cells))
-        rec_alive.append(act)
+        rec_alive.append(shown)
         fresh &= lifting
         lifting &= ~valid
         p, prev, d_last = q, step, d
     return _assemble(n, (rec_ids, rec_pts, rec_alive), reached if min_vertices > 1 else None, min_vertices)
+
+
+def _end_vertex(vol, p, q, v_p, v_q, ending, level):
+    """The sub-voxel last vertices of strands that step from ``p`` to ``q`` (3, A) into an invalid
+    cell (``ending`` (A,) bool): where ``|v|``, linear between the trilinear field at p and q
+    (``v_p`` (3, A), ``v_q`` (4, A)), falls to ``level``.
+
+    returns : the vertices (3, E) float32 and their columns (E,) among A; strands whose crossing
+      lies within 0.05 of a step of ``p`` get none
+    """
+    cols = np.flatnonzero(ending)
+    a = np.sqrt(np.einsum("ij,ij->j", v_p[:, cols], v_p[:, cols]))
+    b = np.sqrt(np.einsum("ij,ij->j", v_q[:3, cols], v_q[:3, cols]))
+    t = np.clip((a - level) / np.maximum(a - b, 1e-6), 0.0, 1.0)
+    t = np.where(a > b, t, 0.0)
+    keep = t > 0.05
+    cols, t = cols[keep], t[keep].astype(np.float32)
+    return p[:, cols] + t * (q[:, cols] - p[:, cols]), cols
 
 
 def _packed(points: np.ndarray, cells: np.ndarray) -> np.ndarray:

@@ -140,6 +140,7 @@ def _grow_one(sample, collider, root, normal, config: GrowthConfig, cell: float,
         if lifting:
             step, d = normal, [0.0, 0.0, 0.0]
         q = [p[i] + h * step[i] for i in range(3)]
+        v_p = vals[:3]
         vals, valid = sample(q)
         if vals[3] < collider.offset + slack:
             q = collider.push(np.array(q, dtype=np.float64).reshape(3, 1)).ravel().tolist()
@@ -148,6 +149,11 @@ def _grow_one(sample, collider, root, normal, config: GrowthConfig, cell: float,
         if lifting:
             lifted += h
         if not (valid or (lifting and lifted + h <= max_lift)):
+            if not lifting and config.end_level is not None:  # the sub-voxel last vertex
+                a, b = math.sqrt(_dot(v_p, v_p)), math.sqrt(_dot(vals[:3], vals[:3]))
+                t = min(max((a - config.end_level) / max(a - b, 1e-6), 0.0), 1.0) if a > b else 0.0
+                if t > 0.05:
+                    pts.append([p[i] + t * (q[i] - p[i]) for i in range(3)])
             break
         pts.append(q)
         reached |= valid
