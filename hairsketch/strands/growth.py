@@ -36,7 +36,12 @@ inside the head): while in invalid cells a strand steps along the root
 normal, at most ``root_lift`` cells. Its first field step has no turn rule
 (the normal is not a hair direction). A strand that never reaches a valid
 cell, or that has fewer than ``min_length / step`` steps, is dropped, so
-roots under no hair grow nothing.
+roots under no hair grow nothing. Beyond §4.3, roots *under* hair whose own
+cells are empty (a network's field is often thin right on the scalp: the
+nape, the temples) do grow: before tracing, the empty cells within
+``root_lift`` of a root and ``scalp_reach`` cells of hair take that hair's
+direction, along the scalp and up into the hair
+(:func:`~hairsketch.strands.growth_volume.scalp_fill`).
 
 The field and the bust's signed distance are sampled together, one gather
 of 8 corners per point (4 floats: the field and the distance at the field's
@@ -55,7 +60,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hairsketch.strands.growth_volume import ROOT_OFFSET, Collider, GrowthError, Volume
+from hairsketch.strands.growth_volume import ROOT_OFFSET, Collider, GrowthError, Volume, scalp_fill
 from hairsketch.strands.strands import Strands
 
 __all__ = [
@@ -134,6 +139,10 @@ class GrowthConfig:
     """Largest distance (cells) grown along the root normal to reach a valid cell."""
     bust_offset: float = 0.2
     """Vertices keep at least this distance (cells) from the bust."""
+    scalp_reach: float | None = 3.0
+    """Roots under hair grow: empty cells on the scalp within this many cells of hair take its
+    direction, tangent to the bust (:func:`~hairsketch.strands.growth_volume.scalp_fill`);
+    None: roots in empty cells grow nothing."""
     end_level: float | None = 0.5
     """Sub-voxel ends: a strand that steps into an invalid cell ends with one more vertex where
     the trilinear ``|v|`` falls to this level on its last step (None: it ends at its last vertex
@@ -156,6 +165,8 @@ class GrowthConfig:
             raise GrowthError(f"n_roots must be a positive integer, got {self.n_roots!r}")
         if self.mean_angle is not None and not 0 < self.mean_angle <= 180:
             raise GrowthError(f"mean_angle must be in (0, 180] or None, got {self.mean_angle!r}")
+        if self.scalp_reach is not None and not self.scalp_reach >= 0:
+            raise GrowthError(f"scalp_reach must be >= 0 cells or None, got {self.scalp_reach!r}")
         if self.end_level is not None and not 0.0 < self.end_level < 1.0:
             raise GrowthError(f"end_level must be in (0, 1) or None, got {self.end_level!r}")
         if not self.bust_offset >= 0 or not self.min_length >= 0:
@@ -459,10 +470,12 @@ def grow_strands(field, bust=None, config: GrowthConfig | None = None) -> Strand
         from hairsketch.core.bust import Bust
 
         bust = Bust.default()
+    roots, normals = scalp_start(bust, config)
+    if config.scalp_reach is not None:
+        field = scalp_fill(field, bust, roots, config.scalp_reach, config.root_lift)
     vol = Volume(field, bust)
     if not vol.valid.any():
         return Strands.empty()
-    roots, normals = scalp_start(bust, config)
     collider = Collider(bust, config.bust_offset * vol.box.cell)
     min_vertices = max(int(np.ceil(config.min_length / config.step)) + 1, 2)
     grown = trace(vol, roots, normals, config, lift=True, collider=collider, min_vertices=min_vertices)

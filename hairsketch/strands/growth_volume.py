@@ -2,7 +2,8 @@
 
 ``Volume`` holds the orientation field with the bust's signed distance as a
 fourth channel, so one trilinear gather per point serves both; ``Collider``
-keeps grown vertices outside the bust. Used by ``growth.py``.
+keeps grown vertices outside the bust; ``scalp_fill`` gives the empty cells
+on the scalp under the hair a direction. Used by ``growth.py``.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 from hairsketch.core.field import OrientationField
 from hairsketch.core.frame import FULL, Box, box_for_grid
 
-__all__ = ["ROOT_OFFSET", "Collider", "GrowthError", "Volume"]
+__all__ = ["ROOT_OFFSET", "Collider", "GrowthError", "Volume", "scalp_fill"]
 
 #: Roots are pushed out to at least this signed distance (world units).
 ROOT_OFFSET = 1e-5
@@ -147,6 +148,72 @@ def _padded_distance(bust, box: Box) -> np.ndarray:
     else:
         sdf = bust.sdf(box.cell_centers()).astype(np.float32)
     return np.pad(sdf, 2, mode="edge")
+
+
+def scalp_fill(field, bust, roots: np.ndarray, reach: float, layer: float) -> np.ndarray:
+    """The field with the empty scalp under the hair filled (beyond §4.3).
+
+    A root whose cells are invalid for ``layer`` cells along its normal grows nothing, and a
+    network's field is often thin or empty right on the scalp (the nape, the temples) under
+    hair that is there a cell or two farther out. Here every invalid cell within ``layer``
+    cells of a root, and within ``reach`` cells of a valid cell, takes that nearest valid
+    cell's direction without its part into the bust (the normal where little is left), plus
+    the unit vector toward that cell, unit: along the scalp and up into the hair. Cells
+    farther than ``reach`` from any hair stay empty (a bald scalp stays bald).
+
+    field : OrientationField or (3, D, H, W); roots : (R, 3) world, on the scalp
+    returns : (3, D, H, W) float32, a copy (the field's own data when nothing is filled)
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    data, box = _checked_field(field)
+    valid = np.einsum("cdhw,cdhw->dhw", data, data) >= 0.5
+    if not valid.any() or len(roots) == 0:
+        return data
+    m, c = _grid_map(box)
+    dims = np.array(box.grid_shape)
+    g = np.rint(m @ np.asarray(roots, np.float64).T + c[:, None]).astype(np.int64)
+    g = g[:, np.all((g >= 0) & (g < dims[:, None]), axis=0)]
+    pad = int(np.ceil(max(layer, reach))) + 1  # work in the roots' bounding box only
+    lo = np.maximum(g.min(1) - pad, 0)
+    hi = np.minimum(g.max(1) + pad + 1, dims)
+    win = tuple(slice(a, b) for a, b in zip(lo, hi, strict=True))
+    at_root = np.zeros(hi - lo, bool)
+    at_root[tuple(g - lo[:, None])] = True
+    v = valid[win]
+    near = (distance_transform_edt(~at_root) <= layer) & ~v
+    if not near.any() or not v.any():
+        return data
+    dist, nearest = distance_transform_edt(~v, return_indices=True)
+    cells = np.flatnonzero(near & (dist <= reach))
+    if cells.size == 0:
+        return data
+    loc = np.stack(np.unravel_index(cells, v.shape))  # (3, K) in the window
+    src = nearest[(slice(None), *loc)] + lo[:, None]  # (3, K) the nearest valid cells
+    d = data[(slice(None), *src)].astype(np.float64)
+    d /= np.maximum(np.linalg.norm(d, axis=0), 1e-12)
+    n = _sdf_gradient(bust, box, loc + lo[:, None], m)
+    t = d - np.minimum(np.einsum("ik,ik->k", d, n), 0.0) * n  # no part into the bust
+    tn = np.linalg.norm(t, axis=0)
+    t = np.where(tn > 0.3, t / np.maximum(tn, 1e-12), n)  # straight into it: out along the normal
+    here = loc + lo[:, None]
+    up = (box.grid_to_world(src.T) - box.grid_to_world(here.T)).T  # toward the hair
+    d = t + up / np.maximum(np.linalg.norm(up, axis=0), 1e-12)
+    d /= np.maximum(np.linalg.norm(d, axis=0), 1e-12)
+    out = data.copy()
+    out[(slice(None), *(loc + lo[:, None]))] = d.astype(np.float32)
+    return out
+
+
+def _sdf_gradient(bust, box: Box, cells: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """(3, K) unit world gradient of the bust's distance at cells (3, K) int64 (central differences)."""
+    sdf = _padded_distance(bust, box)  # padded by 2: neighbours of real cells are in it
+    i = cells + 2
+    grad = np.stack(
+        [sdf[tuple(i + e[:, None])] - sdf[tuple(i - e[:, None])] for e in np.eye(3, dtype=np.int64)]
+    )
+    w = m.T @ grad
+    return w / np.maximum(np.linalg.norm(w, axis=0), 1e-12)
 
 
 # -- the bust ------------------------------------------------------------------
