@@ -43,12 +43,35 @@ def test_carve_empties_only_cells_that_would_show_outside_the_contour():
 def test_fill_lowers_the_threshold_in_front_within_the_contour():
     raw, mask, ori, bust_z = _scene(length=0.5)  # |v|^2 = 0.25, below the threshold 0.5
     front = _front(bust_z, beside=HALF.center[2])  # beside the bust: the front half of the box
-    occ = (contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=0.4, steer=False)) ** 2).sum(0) > 0.5
+    cfg = ContourConfig(fill=0.4, steer=False, fill_depth=None)
+    occ = (contour_field(raw, 0.5, mask, ori, bust_z, cfg) ** 2).sum(0) > 0.5
     left = np.zeros((D, H, W), bool)
     left[:, :, : W // 2] = True
     assert (occ == (left & front)).all()
     none = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=1.0, steer=False))
     assert not none.any()
+
+
+def test_fill_stops_at_the_bust_profile_no_visor():
+    """A face whose nose stands 2 cells out of it at one row: the fill reaches ``fill_depth``
+    cells in front of the bust's front-most point of each row, never to the box's front."""
+    raw, mask, ori, bust_z = _scene(length=0.5)
+    nose_row = H // 4
+    bust_z[nose_row, 10] = FULL.center[2] + 2 * HALF.cell
+    z = HALF.grid_to_world(np.stack([np.arange(D), np.zeros(D), np.zeros(D)], -1))[:, 2]
+    cfg = ContourConfig(fill=0.4, steer=False, fill_depth=3.0)
+    occ = (contour_field(raw, 0.5, mask, ori, bust_z, cfg) ** 2).sum(0) > 0.5
+    for row, top in (
+        (0, FULL.center[2]),
+        (nose_row, FULL.center[2] + 2 * HALF.cell),
+        (H - 1, FULL.center[2]),
+    ):
+        col = occ[:, row, 0]  # a column inside the mask
+        assert col.any() and z[col].max() <= top + 3 * HALF.cell + 1e-9  # within the profile
+        assert z[col].max() > top + 2 * HALF.cell  # ...and out to it
+        assert not occ[z > top + 3 * HALF.cell + 1e-9, row].any()
+    wide = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=0.4, steer=False, fill_depth=None))
+    assert ((wide**2).sum(0) > 0.5)[-1, 0, 0]  # without the profile: to the box's front
 
 
 def test_steer_gives_visible_cells_the_maps_direction_and_keeps_z():
@@ -102,5 +125,7 @@ def test_truncated_keeps_the_first_vertices_and_drops_short_strands():
 def test_bad_contour_settings_are_clear_errors():
     with pytest.raises(ValueError, match="fill"):
         ContourConfig(fill=0.0)
+    with pytest.raises(ValueError, match="fill_depth"):
+        ContourConfig(fill_depth=-1.0)
     with pytest.raises(ValueError, match="margin"):
         ContourConfig(margin=-1)

@@ -17,7 +17,11 @@ field column ``(h, w)`` covering ``k x k`` image pixels, ``k = S / W``):
   contour says there is hair in these columns). *Facing*: in front of the
   bust, or, in a column with no bust, in front of the box's middle plane
   (the hair beside the head has a front layer and a back layer; the back
-  one is the back view's, not this view's).
+  one is the back view's, not this view's). The fill respects the bust's
+  profile (beyond the earlier fill, issue 18): a cell more than ``fill_depth``
+  cells in front of the bust's front-most surface in its row (the profile a
+  side view shows: the nose, the chin, the forehead) is not filled, so the
+  front hair does not stand out like a visor in the side views.
 * **steer**: the occupied facing cells of those columns take the map's
   ``(x, y)`` direction (the k x k mean of its pixels, unit), keeping their
   own ``z``: ``(m_x s, m_y s, z)``, ``s = sqrt(1 - z^2)``.
@@ -55,10 +59,15 @@ class ContourConfig:
     """Cut strands where they would show outside the contour."""
     margin: int = 0
     """Pixels the mask is dilated by before carving and trimming."""
+    fill_depth: float | None = 2.0
+    """The fill reaches at most this many cells in front of the bust's profile in each row (None: up
+    to the box's front)."""
 
     def __post_init__(self):
         if not 0.0 < self.fill <= 1.0:
             raise ValueError(f"contour fill must be in (0, 1], got {self.fill!r}")
+        if self.fill_depth is not None and not self.fill_depth >= 0:
+            raise ValueError(f"contour fill_depth must be >= 0 cells or None, got {self.fill_depth!r}")
         if self.margin < 0:
             raise ValueError(f"contour margin must be >= 0 pixels, got {self.margin!r}")
 
@@ -78,11 +87,26 @@ def _near(mask: np.ndarray, margin: int) -> np.ndarray:
     return binary_dilation(mask, iterations=margin) if margin else mask
 
 
+def _cell_z(box: Box) -> np.ndarray:
+    """(D,) world z of the cell centres along the depth axis."""
+    d = np.arange(box.grid_shape[0], dtype=np.float64)
+    return box.grid_to_world(np.stack([d, 0 * d, 0 * d], -1))[:, 2]
+
+
 def _in_front(box: Box, bust_z: np.ndarray) -> np.ndarray:
     """(D, H, W) bool: a cell's centre is nearer the camera than the bust in its column."""
-    d = np.arange(box.grid_shape[0], dtype=np.float64)
-    z = box.grid_to_world(np.stack([d, 0 * d, 0 * d], -1))[:, 2]
-    return z[:, None, None] > bust_z[None]
+    return _cell_z(box)[:, None, None] > bust_z[None]
+
+
+def _within_profile(box: Box, bust_z: np.ndarray, depth: float) -> np.ndarray:
+    """(D, H, 1) bool: a cell is at most ``depth`` cells in front of the bust's front-most z in
+    its row (rows without bust take the nearest row's); all True without a bust."""
+    prof = np.max(np.where(np.isfinite(bust_z), bust_z, -np.inf), axis=1)  # (H,)
+    rows = np.flatnonzero(np.isfinite(prof))
+    if rows.size == 0:
+        return np.ones((box.grid_shape[0], bust_z.shape[0], 1), bool)
+    prof = np.interp(np.arange(len(prof)), rows, prof[rows])  # held at the ends
+    return (_cell_z(box)[:, None] <= prof[None] + depth * box.cell)[..., None]
 
 
 def contour_field(
@@ -112,7 +136,10 @@ def contour_field(
     # fill and steer: beside the bust, the front half of the box stands for "in front of it"
     facing = _in_front(box, np.where(np.isfinite(bust_z), bust_z, box.center[2]))
     length2 = (raw**2).sum(0)
-    cut = np.where(inside[None] & facing, threshold * config.fill, threshold)
+    fill = inside[None] & facing
+    if config.fill_depth is not None:
+        fill &= _within_profile(box, bust_z, config.fill_depth)
+    cut = np.where(fill, threshold * config.fill, threshold)
     occupied = (length2 >= cut) & ~(front & ~near.any((-2, -1))[None])
     out = np.where(occupied, raw / np.sqrt(np.maximum(length2, 1e-12)), 0.0).astype(np.float32)
     if config.steer:
