@@ -192,7 +192,7 @@ def build_from_orientation(
                 raw, o2v_net.occupancy, mask, orientation, bust.front_z(view, raw.shape[-1], box), contour
             )
     with stage("growth", "growth"):
-        trim = None if contour is None or not contour.trim else (mask, contour.margin)
+        trim = None if contour is None or not contour.trim else (mask, contour.margin, contour.trim_back)
         strands = _grow(fld, bust, view, growth, trim)
     t = stage.times
     return SingleView(view, np.zeros_like(orientation), mask, orientation, depth, fld, strands, t)
@@ -227,12 +227,13 @@ def _networks(s2o: str, other: str, mask: np.ndarray):
 
 
 def _grow(fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None, trim=None) -> Strands:
-    """Strands grown from a field in ``view``, in the world frame; ``trim`` = (mask, margin)
-    cuts them to the contour in the view first (:func:`trim_to_contour`)."""
+    """Strands grown from a field in ``view``, in the world frame; ``trim`` = (mask, margin,
+    back) cuts them to the contour in the view first (:func:`trim_to_contour`)."""
     strands = grow_strands(fld, _bust_in(bust, view), growth or GrowthConfig())
     if trim is not None:
-        mask, margin = trim
-        strands = trim_to_contour(strands, mask, bust.front_z(view, mask.shape[0], FULL), FULL, margin)
+        mask, margin, back = trim
+        z = bust.front_z(view, mask.shape[0], FULL)
+        strands = trim_to_contour(strands, mask, z, FULL, margin, back)
     if not view.is_identity:
         strands = strands.with_points(view.unapply(strands.points, FULL))
     return strands

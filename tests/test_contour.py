@@ -113,6 +113,29 @@ def test_trim_cuts_strands_where_they_would_show_outside_the_mask():
     assert trim_to_contour(s, np.ones((128, 128), bool), bust_z, FULL).equals(s)
 
 
+def test_trim_beside_the_bust_keeps_the_back_layer_no_slit():
+    """A gap in the outline between side hair and a neck: a strand hanging through it
+    behind the box's middle plane (the back hair) is kept, one in front of it is cut."""
+    mask = np.ones((128, 128), bool)
+    mask[60:, 40:46] = False  # the outline's gap beside the neck
+    bust_z = np.full((128, 128), -np.inf)
+    bust_z[:, 46:80] = 0.0  # the neck, its surface at z = 0
+
+    def hanging(u, z):
+        xy = FULL.pixel_to_world_xy(np.array([[u + 0.5, v + 0.5] for v in range(20, 120, 4)]), 128)
+        return np.column_stack([xy, np.full(len(xy), z)])
+
+    back_z, front_z = FULL.center[2] - 0.05, FULL.center[2] + 0.05
+    s = Strands.from_list([hanging(42, back_z), hanging(42, front_z), hanging(30, back_z)])
+    out = trim_to_contour(s, mask, bust_z, FULL, back=False)
+    assert len(out) == 3
+    np.testing.assert_array_equal(out.counts, [s.counts[0], out.counts[1], s.counts[2]])
+    assert out.counts[1] < s.counts[1]  # the front layer shows through the gap: cut at it
+    assert out.strand(1)[:, 1].min() > FULL.pixel_to_world_xy(np.array([0.0, 60.0]), 128)[1]
+    old = trim_to_contour(s, mask, bust_z, FULL)  # the earlier trim cuts the back hair too: a slit
+    assert old.counts[0] < s.counts[0]
+
+
 def test_truncated_keeps_the_first_vertices_and_drops_short_strands():
     s = Strands.from_list([np.zeros((4, 3)) + i for i in range(3)])
     t = s.truncated([3, 1, 10])

@@ -27,8 +27,12 @@ field column ``(h, w)`` covering ``k x k`` image pixels, ``k = S / W``):
   own ``z``: ``(m_x s, m_y s, z)``, ``s = sqrt(1 - z^2)``.
 * **trim** (strands, :func:`trim_to_contour`): a strand is cut before its
   first vertex, or after the first vertex of its first segment whose
-  midpoint, is in front of the bust (or has none behind it) and projects
-  outside the dilated mask.
+  midpoint, is in front of the bust and projects outside the dilated mask.
+  Beside the bust (a pixel with no bust behind it) only the front layer is
+  cut, in front of the box's middle plane, as for the fill: the drawn
+  outline's gaps between the side hair and the neck say nothing of the back
+  layer, and cutting it there opened see-through slits in the back and side
+  views (issue 18; ``trim_back=True`` is the earlier trim).
 
 ``build_from_maps(contour=None)`` builds from the network alone; the eval
 reports both (``hairsketch eval pipeline``).
@@ -59,6 +63,8 @@ class ContourConfig:
     """Cut strands where they would show outside the contour."""
     margin: int = 0
     """Pixels the mask is dilated by before carving and trimming."""
+    trim_back: bool = False
+    """Trim also the back layer beside the bust (behind the box's middle plane)."""
     fill_depth: float | None = 2.0
     """The fill reaches at most this many cells in front of the bust's profile in each row (None: up
     to the box's front)."""
@@ -155,20 +161,24 @@ def contour_field(
 
 
 def trim_to_contour(
-    strands: Strands, mask: np.ndarray, bust_z: np.ndarray, box: Box, margin: int = 0
+    strands: Strands, mask: np.ndarray, bust_z: np.ndarray, box: Box, margin: int = 0, back: bool = True
 ) -> Strands:
     """Strands (view space) cut before their first vertex, or after the first vertex of
     their first segment whose midpoint, shows outside the mask.
 
     mask : (S, S) bool; bust_z : (S, S) world z of the bust per pixel, -inf where none
     (``Bust.front_z(view, S, box)``). A vertex shows when it is in front of the bust
-    there; one outside the image shows too. Strands left with one vertex are dropped.
+    there; one outside the image shows too. ``back`` False: beside the bust only a vertex
+    in front of the box's middle plane shows (the module doc). Strands left with one
+    vertex are dropped.
     """
     if len(strands) == 0:
         return strands
     s = mask.shape[0]
     near = _near(mask, margin)
     bust_z = np.asarray(bust_z, np.float64)
+    if not back:
+        bust_z = np.where(np.isfinite(bust_z), bust_z, box.center[2])
 
     def shows_outside(points: np.ndarray) -> np.ndarray:
         uv = np.floor(box.world_to_pixel(points, s)).astype(np.int64)
