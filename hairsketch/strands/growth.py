@@ -356,8 +356,7 @@ def trace(
             if ok.size:
                 shown = act.copy()
                 shown[ok] = True
-                q, cells = q.copy(), cells.copy()
-                q[:, ok] = q_end
+                q[:, ok] = q_end  # in place: these strands take no further step
                 cells[ok] = vol.padded_cells(q_end)
         rec_pts.append(_packed(q, cells))
         rec_alive.append(shown)
