@@ -141,8 +141,9 @@ class GrowthConfig:
     """Vertices keep at least this distance (cells) from the bust."""
     scalp_reach: float | None = 3.0
     """Roots under hair grow: empty cells on the scalp within this many cells of hair take its
-    direction, tangent to the bust (:func:`~hairsketch.strands.growth_volume.scalp_fill`);
-    None: roots in empty cells grow nothing."""
+    direction, along the scalp and up into the hair
+    (:func:`~hairsketch.strands.growth_volume.scalp_fill`); None: roots in empty cells grow
+    nothing."""
     end_level: float | None = 0.5
     """Sub-voxel ends: a strand that steps into an invalid cell ends with one more vertex where
     the trilinear ``|v|`` falls to this level on its last step (None: it ends at its last vertex
