@@ -66,11 +66,14 @@ def evaluate_curl(
 
 
 def format_curl_table(ev: dict) -> str:
-    """Per family and overall: the true curvature (rad per cell) and each variant's ratio."""
+    """Per family and overall: the true curvature (radians per unit of length, the canonical
+    frame's) and each variant's ratio of means; then the median of the per-style ratios."""
     labels = ev["labels"]
     rows = ev["rows"]
     families = sorted({r["family"] for r in rows})
-    head = "| family | n | true curvature | " + " | ".join(f"{lb} / true" for lb in labels) + " |"
+    head = (
+        "| family | n | true curvature (rad / unit) | " + " | ".join(f"{lb} / true" for lb in labels) + " |"
+    )
     lines = [head, "|" + "---|" * (3 + len(labels))]
 
     def line(name: str, sel: list[dict]) -> str:
@@ -81,6 +84,10 @@ def format_curl_table(ev: dict) -> str:
     for fam in families:
         lines.append(line(fam, [r for r in rows if r["family"] == fam]))
     lines.append(line("**all**", rows))
+    med = [float(np.median([r[lb] / r["true"] for r in rows if r["true"] > 0])) for lb in labels]
+    lines.append(
+        f"| median of the styles' ratios | {len(rows)} | | " + " | ".join(f"{x:.2f}" for x in med) + " |"
+    )
     nearer = {
         lb: sum(
             abs(r[lb] / r["true"] - 1) < min(abs(r[o] / r["true"] - 1) for o in labels if o != lb)
