@@ -718,6 +718,7 @@ def test_edit_tools_cut_select_deform_in_the_window(app, display):
 def _own_ops(app):
     from hairsketch.session.journal import recover_journal
 
+    app.session.flush_journal()  # the app's journal writes behind, on a thread
     return recover_journal(app.slot.journal)["operations"]
 
 

@@ -129,3 +129,93 @@ def test_save_load_round_trip_and_journal_recovery(tmp_path):
     assert r.cursor == 2 and len(r) == 3 and r.state.strands.equals(s.state.strands)
     with pytest.raises(ValueError, match="exists"):
         Session(journal=tmp_path / "auto.journal")
+
+
+# -- a journal that writes behind (the app's) ---------------------------------------------------------
+
+
+def _steps(s):
+    s.do("view", View(10.0).to_dict())
+    s.record(_fake_build(1))
+    s.do("view", View(30.0).to_dict())
+    s.undo()
+    s.record(_fake_build(2))  # drops the redo branch
+    s.undo()
+    s.redo()
+
+
+def test_a_journal_written_behind_holds_the_same_bytes_as_one_written_at_once(tmp_path):
+    at_once = Session({"t": 1}, journal=tmp_path / "a.journal")
+    behind = Session({"t": 1}, journal=tmp_path / "b.journal")
+    behind._journal.write_behind()
+    _steps(at_once)
+    _steps(behind)
+    behind.flush_journal()
+    assert behind._journal.pending == 0
+    assert (tmp_path / "b.journal").read_bytes() == (tmp_path / "a.journal").read_bytes()
+    r = Session.recover(tmp_path / "b.journal")
+    assert r.cursor == behind.cursor and len(r) == len(behind) == 3
+    assert r.state.strands.equals(behind.state.strands)
+    behind.record(_fake_build(3))
+    behind.close()  # close writes what is still queued
+    assert len(Session.recover(tmp_path / "b.journal")) == 4
+
+
+# A process that journals behind, waits for 3 steps to be on disk, hands over 20 more and is killed at once.
+_KILLED = """
+import os, signal, sys
+from hairsketch.core.frame import View
+from hairsketch.session.session import Session
+s = Session(journal=sys.argv[1])
+s._journal.write_behind()
+for yaw in (1.0, 2.0, 3.0):
+    s.do("view", View(yaw).to_dict())
+s.flush_journal()
+for k in range(20):
+    s.do("view", View(10.0 + k).to_dict())
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_a_crash_with_records_queued_leaves_every_flushed_step_and_an_ordered_prefix(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from hairsketch.session.journal import recover_journal
+
+    root = Path(__file__).resolve().parents[1]
+    path = tmp_path / "killed.journal"
+    env = dict(os.environ, PYTHONPATH=str(root))
+    r = subprocess.run([sys.executable, "-c", _KILLED, str(path)], env=env, capture_output=True, timeout=60)
+    assert r.returncode == -9, r.stderr
+    yaws = [op["params"]["yaw"] for op in recover_journal(path)["operations"]]
+    wanted = [1.0, 2.0, 3.0] + [10.0 + k for k in range(20)]
+    assert len(yaws) >= 3 and yaws == wanted[: len(yaws)]  # what was flushed, then steps in order
+
+
+def test_a_failed_write_behind_is_raised_by_the_next_step_and_keeps_the_journal_readable(
+    tmp_path, monkeypatch
+):
+    from hairsketch.session import journal as journal_mod
+    from hairsketch.session.fileformat import SessionFileError
+
+    s = Session(journal=tmp_path / "auto.journal")
+    s._journal.write_behind()
+    s.do("view", View(10.0).to_dict())
+    s.flush_journal()
+
+    def full(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(journal_mod.os, "fsync", full)
+    s.record(_fake_build(1))  # handed over: fails on the writer thread
+    with pytest.raises(SessionFileError, match="No space left on device"):
+        s.flush_journal()
+    with pytest.raises(SessionFileError, match="No space left on device"):
+        s.do("view", View(20.0).to_dict())
+    monkeypatch.undo()
+    s.close()
+    doc = Session.recover(tmp_path / "auto.journal")
+    assert len(doc) == 1 and doc.state.view == View(10.0)  # the partial record was taken back

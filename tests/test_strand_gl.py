@@ -373,3 +373,65 @@ def test_viewer_frames_the_hair_with_f():
     c = viewer_control(strands)
     cam = c.key("f")  # was: float() argument must be ... 'method'
     assert np.allclose(cam.target, strands.bounds().mean(0), atol=1e-6) and cam.distance < 1.0
+
+
+def test_strip_indices_every_kth_vertex_keeps_each_strands_last(gl):
+    strand_gl, _ = gl
+    idx = strand_gl.strip_indices(np.array([0, 5, 7]), vstep=2)  # strand 0: vertices 0 2 4; strand 1: 5 6
+    assert idx.tolist() == [0, 0, 1, 4, 5, 8, 9, 9, 10, 10, 11, 12, 13, 13]
+    assert strand_gl.strip_indices(np.array([0, 5]), vstep=3).tolist() == [0, 0, 1, 6, 7, 8, 9, 9]
+    rng = np.random.default_rng(0)
+    offsets = np.concatenate([[0], np.cumsum(rng.integers(0, 30, 200))])
+    for step, vstep in ((1, 1), (3, 1), (2, 4), (7, 5)):
+        want = []
+        for a, b in zip(offsets[:-1][::step], offsets[1:][::step], strict=True):
+            if b - a < 2:
+                continue
+            picks = list(range(a, b - 1, vstep)) + [b - 1]
+            gl_ids = [2 * p + side for p in picks for side in (0, 1)]
+            want += [gl_ids[0]] + gl_ids + [gl_ids[-1]]
+        assert strand_gl.strip_indices(offsets, step, vstep).tolist() == want, (step, vstep)
+
+
+def test_coarse_bust_keeps_its_silhouette_with_far_fewer_triangles(gl):
+    from hairsketch.core.bust import Bust
+
+    strand_gl, ctx = gl
+    bust = Bust.default()
+    v, f = strand_gl.cluster_mesh(bust.vertices, bust.faces, strand_gl.LOD_BUST_CELL)
+    assert len(f) < 0.5 * len(bust.faces) and f.min() >= 0 and f.max() < len(v)
+    assert np.all((f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2]))
+    assert len(np.unique(np.sort(f, axis=1), axis=0)) == len(f)
+    assert np.all(v >= bust.vertices.min(0) - 1e-6) and np.all(v <= bust.vertices.max(0) + 1e-6)
+    r = strand_gl.StrandRenderer(ctx, (320, 240), samples=0)
+    r.set_bust(bust.vertices, bust.faces, bust.vertex_normals)
+    bg = np.array(strand_gl.StrandStyle().background) * 255
+    masks = []
+    for yaw in (0.0, 90.0, 180.0):
+        cam = OrbitCamera(yaw=yaw)
+        r.render(cam, antialias=False, lod=False, scale=2)  # the whole bust, at half size
+        full = np.abs(r.read().astype(float) - bg).max(axis=2) > 8
+        r.render(cam, antialias=False, lod=True, scale=2)  # its coarse copy
+        coarse = np.abs(r.read().astype(float) - bg).max(axis=2) > 8
+        masks.append((full, coarse))
+    r.release()
+    for full, coarse in masks:
+        assert full.shape == (120, 160) and full.sum() > 2000
+        assert (full & coarse).sum() / (full | coarse).sum() > 0.97
+
+
+def test_a_frame_drawn_at_a_scale_reads_back_at_its_own_size(gl):
+    strand_gl, ctx = gl
+    r = strand_gl.StrandRenderer(ctx, (161, 121), samples=0, style=strand_gl.StrandStyle(min_px_width=1.0))
+    r.set_strands(vertical_strands(8))
+    r.render(OrbitCamera(), antialias=False, lod=True, scale=2)
+    small = r.read()
+    r.render(OrbitCamera())
+    full = r.read()
+    r.release()
+    assert small.shape == (61, 81, 3) and full.shape == (121, 161, 3)
+    cols = lambda m: np.flatnonzero(m.any(axis=0))  # noqa: E731
+    runs = lambda c: 1 + int((np.diff(c) > 1).sum())  # noqa: E731
+    assert runs(cols(is_red(small))) == 8 == runs(cols(is_red(full)))  # the same strands, half the size
+    # the strands sit where the full frame has them (to a pixel of the half-size grid)
+    assert abs(cols(is_red(small)).mean() * 2 - cols(is_red(full)).mean()) < 2.5

@@ -52,6 +52,7 @@ class DocumentActions:
                 os.replace(fresh, self.slot.journal)  # the open journal follows its file
                 j = session._journal
                 j.path, j.name = self.slot.journal, os.fsdecode(self.slot.journal)
+                j.write_behind()  # a build's record (megabytes) is written off the UI thread
             except (OSError, ValueError) as e:
                 if session is not None:
                     session.close()

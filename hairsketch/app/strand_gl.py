@@ -31,7 +31,9 @@ __all__ = [
     "strip_indices",
 ]
 
-LOD_STRANDS = 1500  # strands a level-of-detail frame draws at most (about)
+LOD_STRANDS = 1200  # strands a level-of-detail frame draws at most (about)
+LOD_POINTS = 12000  # strand vertices a level-of-detail frame draws at most (about): every k-th vertex
+LOD_BUST_CELL = 0.008  # world units: the grid cell of the bust's level of detail (58k -> ~24k triangles)
 _MISSING = (
     "no OpenGL 3.3 context could be created ({why}); headless rendering needs EGL and Mesa: "
     "apt-get install libegl1 libgl1-mesa-dri (and libglfw3 xvfb for the window)"
@@ -156,9 +158,10 @@ def bust_occlusion(points: np.ndarray, bust, reach: float = 0.035, floor: float 
     return (floor + (1.0 - floor) * d * d * (3 - 2 * d)).astype(np.float32)
 
 
-def strip_indices(offsets: np.ndarray, step: int = 1) -> np.ndarray:
+def strip_indices(offsets: np.ndarray, step: int = 1, vstep: int = 1) -> np.ndarray:
     """(K,) uint32 triangle-strip indices drawing every strand of ``offsets`` ((S + 1,) int64) as a ribbon
-    (every ``step``-th strand when ``step`` > 1: the level of detail drawn while the camera moves).
+    (every ``step``-th strand when ``step`` > 1, and every ``vstep``-th vertex of each, its last vertex
+    always: the level of detail drawn while the camera moves).
 
     Strand vertex ``i`` is GL vertices ``2i`` (left) and ``2i + 1`` (right). A
     strand of n >= 2 vertices gives ``2i0, 2i0, 2i0 + 1, ..., 2(i0 + n) - 1,
@@ -167,17 +170,42 @@ def strip_indices(offsets: np.ndarray, step: int = 1) -> np.ndarray:
     Strands of fewer than 2 vertices are skipped.
     """
     offsets = np.asarray(offsets, np.int64)
-    counts = np.diff(offsets)[:: max(int(step), 1)]
-    starts = offsets[:-1][:: max(int(step), 1)]
+    step, vstep = max(int(step), 1), max(int(vstep), 1)
+    counts = np.diff(offsets)[::step]
+    starts = offsets[:-1][::step]
     keep = counts >= 2
     first, n = starts[keep], counts[keep]
-    lens = 2 * n + 2
+    m = 1 + -(-(n - 1) // vstep)  # vertices drawn per strand: 0, vstep, ..., and the last
+    lens = 2 * m + 2
     if len(lens) == 0:
         return np.zeros(0, np.uint32)
-    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
-    k = np.arange(int(lens.sum())) - np.repeat(starts, lens)
-    local = np.clip(k - 1, 0, np.repeat(2 * n - 1, lens))
-    return (np.repeat(2 * first, lens) + local).astype(np.uint32)
+    begin = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    k = np.arange(int(lens.sum())) - np.repeat(begin, lens)
+    local = np.clip(k - 1, 0, np.repeat(2 * m - 1, lens))  # position along the strip, 0 .. 2m - 1
+    vertex = np.minimum((local >> 1) * vstep, np.repeat(n - 1, lens))
+    return (2 * (np.repeat(first, lens) + vertex) + (local & 1)).astype(np.uint32)
+
+
+def cluster_mesh(vertices: np.ndarray, faces: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """A coarser copy of a triangle mesh by vertex clustering: the level of detail of the bust.
+
+    vertices : (V, 3) float; faces : (F, 3) int; cell : side of the grid cells merged into one vertex
+    returns : (V', 3) float32 vertices (each the mean of its cell's) and (F', 3) int64 faces, every
+    face that did not collapse, with its winding, each once
+    """
+    v = np.asarray(vertices, np.float64).reshape(-1, 3)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    _, cell_of, count = np.unique(
+        np.floor(v / float(cell)).astype(np.int64), axis=0, return_inverse=True, return_counts=True
+    )
+    cell_of = cell_of.reshape(-1)
+    merged = np.zeros((len(count), 3))
+    np.add.at(merged, cell_of, v)
+    merged /= count[:, None]
+    g = cell_of[f]
+    g = g[(g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 0] != g[:, 2])]
+    _, once = np.unique(np.sort(g, axis=1), axis=0, return_index=True)
+    return merged.astype(np.float32), g[np.sort(once)]
 
 
 class StrandRenderer:
@@ -201,13 +229,17 @@ class StrandRenderer:
         self._lod_vao = None
         self.lod_step = 1
         """Every how many strands a level-of-detail frame draws (see :meth:`render`)."""
+        self.lod_vstep = 1
+        """Every how many vertices of those strands it draws (their last vertex always)."""
         self._textures: list[moderngl.Texture] = []
         self._n_segments = 0
-        self._bust_vao = None
+        self._bust_vao = self._bust_lod_vao = None
         self._bust_buffers: list[moderngl.Buffer] = []
         self._fbos: list = []
+        self._small = None  # the framebuffer of frames drawn at a fraction of the size (render's scale)
         self.size = (0, 0)
         self.resize(size)
+        self._last = self._resolved
 
     # -- framebuffers -----------------------------------------------------------------
     def resize(self, size) -> None:
@@ -219,6 +251,7 @@ class StrandRenderer:
             return
         for obj in self._fbos:
             obj.release()
+        self._small = None
         ctx = self.ctx
         self._color = ctx.texture((w, h), 3)
         depth = ctx.depth_renderbuffer((w, h))
@@ -231,6 +264,17 @@ class StrandRenderer:
             self._msaa = ctx.framebuffer(rb, ms_depth)
             self._fbos += [self._msaa, rb, ms_depth]
         self.size = (w, h)
+        self._last = self._resolved
+
+    def _small_target(self, scale: int) -> moderngl.Framebuffer:
+        """The single-sample framebuffer of frames drawn at 1 / ``scale`` of the size (made on first use)."""
+        w, h = self.size
+        size = (max(1, -(-w // scale)), max(1, -(-h // scale)))
+        if self._small is None or self._small.size != size:
+            color, depth = self.ctx.texture(size, 3), self.ctx.depth_renderbuffer(size)
+            self._small = self.ctx.framebuffer(color, depth)
+            self._fbos += [self._small, color, depth]
+        return self._small
 
     @property
     def framebuffer(self) -> moderngl.Framebuffer:
@@ -277,8 +321,9 @@ class StrandRenderer:
         self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
         self._n_segments = len(index) - 2
         self.lod_step = max(1, -(-len(strands) // LOD_STRANDS))
-        if self.lod_step > 1:
-            lod = strip_indices(strands.offsets, self.lod_step)
+        self.lod_vstep = max(1, -(-strands.n_points // (self.lod_step * LOD_POINTS)))
+        if self.lod_step > 1 or self.lod_vstep > 1:
+            lod = strip_indices(strands.offsets, self.lod_step, self.lod_vstep)
             self._lod_index = self.ctx.buffer(lod.tobytes())
             self._lod_vao = self.ctx.vertex_array(
                 self._strand_prog, [], self._lod_index, index_element_size=4
@@ -325,7 +370,7 @@ class StrandRenderer:
         """Upload a triangle mesh: vertices (V, 3), faces (F, 3) int, optional normals (V, 3); None clears."""
         for b in self._bust_buffers:
             b.release()
-        self._bust_buffers, self._bust_vao = [], None
+        self._bust_buffers, self._bust_vao, self._bust_lod_vao = [], None, None
         if vertices is None:
             return
         v = np.asarray(vertices, np.float32).reshape(-1, 3)
@@ -333,23 +378,38 @@ class StrandRenderer:
         if len(f) and (f.min() < 0 or f.max() >= len(v)):
             raise ValueError(f"bust faces index vertices 0..{len(v) - 1}, got {f.min()}..{f.max()}")
         n = _vertex_normals(v, f) if normals is None else np.asarray(normals, np.float32).reshape(-1, 3)
+        self._bust_vao = self._mesh_vao(v, f, n)
+        self._bust_lod_vao = self._bust_vao
+        if len(f) > 4 * 2500:  # a detailed mesh: orbit frames draw a coarse copy (cluster_mesh)
+            lv, lf = cluster_mesh(v, f, LOD_BUST_CELL)
+            if len(lf):
+                self._bust_lod_vao = self._mesh_vao(lv, lf, _vertex_normals(lv, lf))
+
+    def _mesh_vao(self, v: np.ndarray, f: np.ndarray, n: np.ndarray):
         vbo = self.ctx.buffer(np.column_stack([v, n]).astype(np.float32).tobytes())
         ibo = self.ctx.buffer(f.astype(np.uint32).tobytes())
-        self._bust_vao = self.ctx.vertex_array(self._bust_prog, [(vbo, "3f 3f", "in_pos", "in_normal")], ibo)
-        self._bust_buffers = [vbo, ibo, self._bust_vao]
+        vao = self.ctx.vertex_array(self._bust_prog, [(vbo, "3f 3f", "in_pos", "in_normal")], ibo)
+        self._bust_buffers += [vbo, ibo, vao]
+        return vao
 
     # -- drawing ----------------------------------------------------------------------
-    def render(self, camera: OrbitCamera, antialias: bool = True, lod: bool = False) -> None:
+    def render(self, camera: OrbitCamera, antialias: bool = True, lod: bool = False, scale: int = 1) -> None:
         """Draw the scene seen by ``camera`` into :attr:`framebuffer` (MSAA resolved).
 
         antialias=False skips MSAA for this frame (a fast frame while the user
         drags, where MSAA is expensive, as on a software renderer); lod=True
         draws every :attr:`lod_step`-th strand (at most about LOD_STRANDS),
-        twice as wide, for frames while the camera moves.
+        every :attr:`lod_vstep`-th vertex of each (about LOD_POINTS in all),
+        twice as wide, for frames while the camera moves. ``scale`` > 1 draws
+        at 1 / scale of the size, without MSAA, into a framebuffer of its own
+        that :meth:`read` then reads (the camera-moving frames of a software
+        renderer, shown stretched); with lod, such a frame also draws the
+        bust's coarse copy (:func:`cluster_mesh`, ``LOD_BUST_CELL``).
         """
         ctx, st = self.ctx, self.style
-        target = self._msaa if antialias else self._resolved
-        w, h = self.size
+        scale = max(int(scale), 1)
+        target = self._small_target(scale) if scale > 1 else self._msaa if antialias else self._resolved
+        w, h = target.size if scale > 1 else self.size
         view = gl_bytes(camera.view_matrix())
         proj = gl_bytes(camera.projection_matrix(w / h))
         ortho = 1.0 if camera.fov == 0 else 0.0
@@ -366,14 +426,15 @@ class StrandRenderer:
             p["u_light"].value, p["u_fill"].value = light, fill
             p["u_color"].value = tuple(st.bust_color)
             p["u_ortho"].value = ortho
-            self._bust_vao.render(moderngl.TRIANGLES)
+            (self._bust_lod_vao if lod and scale > 1 else self._bust_vao).render(moderngl.TRIANGLES)
         if self._n_segments:
             p = self._strand_prog
             p["u_view"].write(view)
             p["u_proj"].write(proj)
             p["u_viewport"].value = (float(w), float(h))
+            wide = 2.0 / scale if lod else 1.0  # twice as wide on the full-size screen
             lod = lod and self._lod_vao is not None
-            p["u_min_px"].value = float(st.min_px_width) * (2.0 if lod else 1.0)
+            p["u_min_px"].value = float(st.min_px_width) * max(wide, 1.0)
             p["u_taper"].value = float(st.taper)
             p["u_jitter"].value = float(st.jitter)
             p["u_root_dark"].value = float(st.root_darkness)
@@ -385,13 +446,15 @@ class StrandRenderer:
             for unit, tex in enumerate(self._textures):
                 tex.use(unit)
             (self._lod_vao if lod else self._strand_vao).render(moderngl.TRIANGLE_STRIP)
-        if target is not self._resolved:
+        if target is self._msaa and target is not self._resolved:
             ctx.copy_framebuffer(self._resolved, target)
+        self._last = self._resolved if target is self._msaa else target
 
     def read(self) -> np.ndarray:
-        """(H, W, 3) uint8 sRGB pixels of the last frame, top row first."""
-        w, h = self.size
-        data = self._resolved.read(components=3, alignment=1)
+        """(H, W, 3) uint8 sRGB pixels of the last frame, top row first (its own size when it was drawn
+        at a ``scale``)."""
+        w, h = self._last.size
+        data = self._last.read(components=3, alignment=1)
         return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
 
     def blit(self, target: moderngl.Framebuffer | None = None) -> None:

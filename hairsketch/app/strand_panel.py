@@ -5,8 +5,11 @@ Left drag orbits, right or middle drag pans, the wheel zooms
 A frame is drawn only when the camera, the size or the hair changed; the
 panel measures each frame (render, read back, upload) for the FPS figure.
 While a drag moves the camera and full frames are slow (software GL), frames
-are drawn without MSAA and with a level of detail (every k-th strand,
-``StrandRenderer.lod_step``); the full hair is drawn when the drag ends.
+are drawn without MSAA, with a level of detail (every k-th strand and every
+j-th of its vertices, ``StrandRenderer.lod_step`` / ``lod_vstep``, and a coarse
+bust) at half the size (``FAST_SCALE``), shown stretched from a texture of
+their own; the full hair is drawn when the drag ends. New hair shows the
+same way first (a fast frame), and in full on the next frame.
 The hair's fake self-shadowing (:func:`bust_occlusion`, a CPU pass over all
 vertices) runs on a thread: the hair appears unshaded at once and shaded
 a moment later.
@@ -25,7 +28,9 @@ from hairsketch.app.input_queue import LEFT, MIDDLE, RIGHT, PointerTracker
 from hairsketch.app.viewer import SLOW_FRAME_MS, OrbitControl
 from hairsketch.strands.strands import Strands
 
-__all__ = ["StrandPanel"]
+__all__ = ["FAST_SCALE", "StrandPanel"]
+
+FAST_SCALE = 2  # fast frames (dragging, new hair on a slow renderer) are drawn at 1 / FAST_SCALE the size
 
 _BUTTONS = {LEFT: 0, RIGHT: 1, MIDDLE: 2}  # input bits -> OrbitControl buttons
 
@@ -53,6 +58,7 @@ class StrandPanel:
         self.frames = 0
         self._dirty = True
         self._smooth_pending = False
+        self._fast_next = False  # new hair: one fast frame first (when full frames are slow)
         self._tracker = PointerTracker(LEFT | RIGHT | MIDDLE)
         self._occlusion: dict = {}
         self._pending: threading.Thread | None = None
@@ -91,17 +97,22 @@ class StrandPanel:
 
     def _make_texture(self) -> None:
         w, h = self.size
-        old = getattr(self, "texture", None)
+        sw, sh = -(-w // FAST_SCALE), -(-h // FAST_SCALE)
+        old = (getattr(self, "texture", None), getattr(self, "fast_texture", None))
         # a raw texture reads this buffer when it draws: keep it alive, fill it in place
         self._buffer = np.zeros(w * h * 3, np.float32)
+        self._fast_buffer = np.zeros(sw * sh * 3, np.float32)
         with dpg.texture_registry():
             self.texture = dpg.add_raw_texture(w, h, self._buffer, format=dpg.mvFormat_Float_rgb)
+            self.fast_texture = dpg.add_raw_texture(sw, sh, self._fast_buffer, format=dpg.mvFormat_Float_rgb)
         if getattr(self, "image", None) is None:
             self.image = dpg.add_image(self.texture, parent=self.group, width=w, height=h)
         else:
             dpg.configure_item(self.image, texture_tag=self.texture, width=w, height=h)
-        if old is not None:
-            dpg.delete_item(old)
+        self._shown_texture = self.texture
+        for tag in old:
+            if tag is not None:
+                dpg.delete_item(tag)
         self._dirty = True
 
     # -- content --------------------------------------------------------------------------
@@ -126,6 +137,7 @@ class StrandPanel:
                 interim = prev[1]
         self.renderer.set_strands(strands, interim if occ is None else occ[1], selection)
         self._dirty = True
+        self._fast_next = strands is not None
         if strands is not None and occ is None and len(strands):
             self.control.bounds = strands.bounds()
             t = threading.Thread(target=self._shade, args=(strands,), daemon=True)
@@ -248,14 +260,21 @@ class StrandPanel:
             self._dirty, self._smooth_pending = True, False  # the drag ended: the full hair
         if not (self._dirty or force):
             return False
-        # dragging with slow MSAA frames (software GL): aliased frames, one smooth frame on release
-        fast = (self.control.dragging or self.previewing) and self.frame_ms > SLOW_FRAME_MS
+        # dragging with slow full frames (software GL): fast frames, one full frame on release; new
+        # hair likewise shows in a fast frame first, in full on the next frame
+        moving = self.control.dragging or self.previewing or self._fast_next
+        fast = moving and self.frame_ms > SLOW_FRAME_MS
+        self._fast_next = False
         t = time.perf_counter()
-        self.renderer.render(self.control.camera, antialias=not fast, lod=fast)
+        self.renderer.render(self.control.camera, antialias=not fast, lod=fast, scale=FAST_SCALE if fast else 1)
         pixels = self.renderer.read()
         self.ctx.screen.use()
-        np.multiply(pixels.reshape(-1), np.float32(1.0 / 255.0), out=self._buffer)
-        dpg.set_value(self.texture, self._buffer)
+        buffer, texture = (self._fast_buffer, self.fast_texture) if fast else (self._buffer, self.texture)
+        np.multiply(pixels.reshape(-1), np.float32(1.0 / 255.0), out=buffer)
+        dpg.set_value(texture, buffer)
+        if texture != self._shown_texture:
+            dpg.configure_item(self.image, texture_tag=texture)
+            self._shown_texture = texture
         ms = (time.perf_counter() - t) * 1000.0
         if fast:
             self.fast_ms = ms
@@ -263,7 +282,7 @@ class StrandPanel:
             self.frame_ms = ms if self.frames == 0 else 0.8 * self.frame_ms + 0.2 * ms
         self.frames += 1
         self._dirty = False
-        self._smooth_pending = fast  # the full frame follows once the drag ends
+        self._smooth_pending = fast  # the full frame follows once the drag ends (or at once: new hair)
         return True
 
     @property

@@ -5,14 +5,22 @@ Layout (docs/SESSION_FORMAT.md): ``b"HAIRJRNL"``, then records, each
 Record 0 is the header ``{"format": "hairsketch.journal", "version": 1, "meta": {...}}``;
 then ``{"type": "append", "at": i, "op": {...}}`` (drop the operations from
 ``i`` on, append ``op``, cursor = i + 1) and ``{"type": "cursor", "cursor": c}``.
-Every record is flushed and fsynced before :meth:`Journal.append` returns.
+Every record is flushed and fsynced before :meth:`Journal.append` returns, unless
+:meth:`Journal.write_behind` was called (the app does): then each record is encoded,
+written and fsynced on a thread of the journal's own, in order, and ``append`` returns
+at once. Records stay whole either way (a crash mid-write leaves a torn tail, which
+recovery ignores); a crash loses only the steps still queued, a fraction of a second's.
+:meth:`Journal.flush` waits for them, :meth:`Journal.close` writes them all first, and a
+failed write is raised by the next call.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import queue
 import struct
+import threading
 
 from hairsketch.session.fileformat import (
     MAGIC,
@@ -78,6 +86,9 @@ class Journal:
         self._file, self._end, self._broken = file, file.tell(), None
         self._ops: list[dict] = []
         self._cursor = 0
+        self._queue: queue.Queue | None = None  # records waiting for the writer thread (write_behind)
+        self._writer: threading.Thread | None = None
+        self._failure: SessionFileError | None = None
 
     @classmethod
     def create(cls, path, meta: dict, *, overwrite: bool = False, level: int = ZLIB_LEVEL) -> Journal:
@@ -137,7 +148,7 @@ class Journal:
         if self._cursor >= MAX_OPERATIONS:
             raise SessionFileError(self.name, f"the session holds {MAX_OPERATIONS} operations (the limit)")
         record = {"type": "append", "at": self._cursor, "op": _op(op)}
-        self._write(_record(record, self.name, "operation", self.level))
+        self._submit(lambda: _record(record, self.name, "operation", self.level))
         self._ops[self._cursor :] = [op]
         self._cursor = len(self._ops)
 
@@ -145,11 +156,61 @@ class Journal:
         """Journal an undo or redo: the first ``cursor`` operations are applied."""
         self._check_open()
         check_cursor(cursor, len(self._ops), self.name)
-        self._write(_record({"type": "cursor", "cursor": cursor}, self.name, "", self.level))
+        self._submit(lambda: _record({"type": "cursor", "cursor": cursor}, self.name, "", self.level))
         self._cursor = cursor
 
+    def write_behind(self) -> None:
+        """From now on encode, write and fsync each record on a thread, in order (see the module
+        doc): ``append`` and ``set_cursor`` return at once. Operations handed to it must not change
+        afterwards (sessions never change theirs)."""
+        self._check_open()
+        if self._writer is None:
+            self._queue = queue.Queue()
+            self._writer = threading.Thread(target=self._drain, name="hairsketch-journal", daemon=True)
+            self._writer.start()
+
+    def flush(self) -> None:
+        """Wait until every record handed over is on disk; raises the SessionFileError of a failed write."""
+        if self._queue is not None:
+            self._queue.join()
+        if self._failure is not None:
+            raise self._failure
+
+    @property
+    def pending(self) -> int:
+        """Records handed over and not yet on disk (0 without :meth:`write_behind`)."""
+        return 0 if self._queue is None else self._queue.unfinished_tasks
+
     def close(self) -> None:
+        """Write what is queued, then close the file (a failed write is not raised here: it was or
+        will be seen by ``flush``)."""
+        if self._writer is not None:
+            self._queue.put(None)
+            self._writer.join()
+            self._writer = None
         self._file.close()
+
+    def _submit(self, encode) -> None:
+        """Write the record ``encode()`` returns, now or on the writer thread."""
+        if self._queue is None:
+            self._write(encode())
+        else:
+            self._queue.put(encode)
+
+    def _drain(self) -> None:
+        while True:
+            encode = self._queue.get()
+            try:
+                if encode is None:
+                    return
+                if self._failure is None:  # after a failure nothing more is written: records stay in order
+                    self._write(encode())
+            except SessionFileError as e:
+                self._failure = e
+            except Exception as e:  # noqa: BLE001 (an encoding bug: reported by the next call, not lost)
+                self._failure = SessionFileError(self.name, f"cannot write the journal ({e})")
+            finally:
+                self._queue.task_done()
 
     def __enter__(self) -> Journal:
         return self
@@ -162,6 +223,8 @@ class Journal:
             raise ValueError(f"{self.name}: the journal is closed")
         if self._broken:
             raise SessionFileError(self.name, f"the journal cannot be written any more ({self._broken})")
+        if self._failure is not None:
+            raise self._failure
 
     def _write(self, data: bytes) -> None:
         view = memoryview(data)

@@ -155,6 +155,12 @@ class Session:
         except OperationError as e:
             raise SessionFileError(journal, str(e)) from None
 
+    def flush_journal(self) -> None:
+        """Wait until every step is on disk in the journal (one that writes behind, see
+        :meth:`~hairsketch.session.journal.Journal.write_behind`); raises a failed write's error."""
+        if self._journal is not None:
+            self._journal.flush()
+
     def close(self) -> None:
         if self._journal is not None:
             self._journal.close()
