@@ -266,7 +266,8 @@ class StrandPanel:
         fast = moving and self.frame_ms > SLOW_FRAME_MS
         self._fast_next = False
         t = time.perf_counter()
-        self.renderer.render(self.control.camera, antialias=not fast, lod=fast, scale=FAST_SCALE if fast else 1)
+        scale = FAST_SCALE if fast else 1
+        self.renderer.render(self.control.camera, antialias=not fast, lod=fast, scale=scale)
         pixels = self.renderer.read()
         self.ctx.screen.use()
         buffer, texture = (self._fast_buffer, self.fast_texture) if fast else (self._buffer, self.texture)
