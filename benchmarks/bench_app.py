@@ -81,7 +81,6 @@ def bench_app(roots: int, idle_s: float) -> None:
             app._refresh()
             t = time.perf_counter()
             app.build()
-            elapsed = None
             while app.worker.busy or app.worker.has_events:
                 before = len(app.messages)
                 app.run(max_seconds=0.05)
@@ -89,15 +88,15 @@ def bench_app(roots: int, idle_s: float) -> None:
                     if kind == "error":
                         raise SystemExit(f"the build failed in the app: {text}")
             shown = time.perf_counter() - t
-            last = app.session.operations[app.session.cursor - 1]
-            elapsed = (
-                float(sum(last["outputs"]["timings"].values())) if "timings" in last["outputs"] else None
-            )
-            return shown, elapsed
+            panel = app.strand_panel
+            while panel.last_fast or panel.needs_draw:  # the full hair follows on the next frame
+                app.run(max_seconds=0.02)
+            full = time.perf_counter() - t
+            return shown, full
 
-        first_shown, _ = in_app([sketch_front])
+        first_shown, first_full = in_app([sketch_front])
         first_worker = app.worker_elapsed
-        upd_shown, _ = in_app([view_side, sketch_side])
+        upd_shown, upd_full = in_app([view_side, sketch_side])
         upd_worker = app.worker_elapsed
         strands = app.session.state.strands
 
@@ -115,23 +114,42 @@ def bench_app(roots: int, idle_s: float) -> None:
             s.do("edit", params)
             plain_edit.append(time.perf_counter() - t)
         app.new()
-        warm_shown, _ = in_app([sketch_front])
+        warm_shown, warm_full = in_app([sketch_front])
         warm_worker = app.worker_elapsed
-        upd2_shown, _ = in_app([view_side, sketch_side])
+        upd2_shown, upd2_full = in_app([view_side, sketch_side])
         upd2_worker = app.worker_elapsed
+        # the plain calls once more, right after the app's (the machine is shared: back to back)
+        for _ in range(1):
+            s = Session()
+            s.record(sketch_front)
+            t = time.perf_counter()
+            s.do("build", params)
+            plain_build.append(time.perf_counter() - t)
+            s.record(view_side)
+            s.record(sketch_side)
+            t = time.perf_counter()
+            s.do("edit", params)
+            plain_edit.append(time.perf_counter() - t)
         pb, pe = min(plain_build), min(plain_edit)
+
+        def times(worker, shown, full):
+            return f"{worker:.2f} s worker, {shown:.2f} s shown, {full:.2f} s full frame"
+
         rows += [
+            (f"first build in the app ({roots} roots)", times(first_worker, first_shown, first_full)),
+            ("first update in the app", times(upd_worker, upd_shown, upd_full)),
+            ("build, plain process (warm, best of 3)", f"{pb:.2f} s"),
+            ("update, plain process (warm, best of 3)", f"{pe:.2f} s"),
+            ("build in the app again (warm)", times(warm_worker, warm_shown, warm_full)),
+            ("update in the app again (warm)", times(upd2_worker, upd2_shown, upd2_full)),
             (
-                f"first build in the app ({roots} roots)",
-                f"{first_worker:.2f} s worker, {first_shown:.2f} s shown",
+                "app / plain, build (worker, shown, full)",
+                f"{warm_worker / pb:.2f}x, {warm_shown / pb:.2f}x, {warm_full / pb:.2f}x",
             ),
-            ("first update in the app", f"{upd_worker:.2f} s worker, {upd_shown:.2f} s shown"),
-            ("build, plain process (warm, best of 2)", f"{pb:.2f} s"),
-            ("update, plain process (warm, best of 2)", f"{pe:.2f} s"),
-            ("build in the app again (warm)", f"{warm_worker:.2f} s worker, {warm_shown:.2f} s shown"),
-            ("update in the app again (warm)", f"{upd2_worker:.2f} s worker, {upd2_shown:.2f} s shown"),
-            ("app / plain, build (shown)", f"{warm_shown / pb:.2f}x"),
-            ("app / plain, update (shown)", f"{upd2_shown / pe:.2f}x"),
+            (
+                "app / plain, update (worker, shown, full)",
+                f"{upd2_worker / pe:.2f}x, {upd2_shown / pe:.2f}x, {upd2_full / pe:.2f}x",
+            ),
         ]
 
         gl = app.sketch_panel.gl
@@ -152,27 +170,33 @@ def bench_app(roots: int, idle_s: float) -> None:
         def orbit(n=12):
             panel.control.press(0, w / 2, h / 2)
             panel.frame_ms = max(panel.frame_ms, strand_panel.SLOW_FRAME_MS + 1)  # as after a slow frame
-            ts = []
+            ts, view, cpu = [], [], []
             for i in range(n):
                 panel.control.drag(w / 2 + 10 * (i + 1), h / 2, h)
                 panel._dirty = True
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 app.frame()
                 ts.append(time.perf_counter() - t)
+                cpu.append(time.process_time() - c)
+                view.append(panel.fast_ms / 1000 if panel.last_fast else panel.frame_ms / 1000)
             panel.control.release()
             app.run(max_seconds=0.5)
-            return statistics.median(ts[2:])
+            return statistics.median(ts[2:]), statistics.median(view[2:]), statistics.median(cpu[2:])
 
-        lod = orbit()
-        step = panel.renderer.lod_step
+        lod, lod_view, lod_cpu = orbit()
+        step, vstep = panel.renderer.lod_step, panel.renderer.lod_vstep
         old = strand_panel.SLOW_FRAME_MS
         strand_panel.SLOW_FRAME_MS = float("inf")  # never LOD: every frame the full hair
-        full = orbit()
+        full, _, _ = orbit()
         strand_panel.SLOW_FRAME_MS = old
         rows += [
             (
-                f"orbit frame, LOD every {step}th strand",
+                f"orbit frame, LOD every {step}th strand, {vstep}th vertex, 1/{strand_panel.FAST_SCALE} size",
                 f"{1000 * lod:.0f} ms = {1 / lod:.1f} fps (whole window)",
+            ),
+            (
+                "  of which the strand view (render, read, upload)",
+                f"{1000 * lod_view:.0f} ms; process CPU per frame {1000 * lod_cpu:.0f} ms",
             ),
             (
                 f"orbit frame, full hair ({panel.renderer.samples}x MSAA)",

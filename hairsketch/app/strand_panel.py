@@ -56,6 +56,8 @@ class StrandPanel:
         self.fast_ms = 0.0
         """Milliseconds of the last aliased frame drawn while dragging."""
         self.frames = 0
+        self.last_fast = False
+        """Whether the last frame drawn was a fast one (level of detail, at 1 / FAST_SCALE the size)."""
         self._dirty = True
         self._smooth_pending = False
         self._fast_next = False  # new hair: one fast frame first (when full frames are slow)
@@ -282,6 +284,7 @@ class StrandPanel:
         else:
             self.frame_ms = ms if self.frames == 0 else 0.8 * self.frame_ms + 0.2 * ms
         self.frames += 1
+        self.last_fast = fast
         self._dirty = False
         self._smooth_pending = fast  # the full frame follows once the drag ends (or at once: new hair)
         return True
