@@ -1066,3 +1066,51 @@ def test_import_portrait_shows_the_photo_and_builds_from_it(app, tmp_path):
     assert not app.errors[1:], app.errors
     assert app.session.state.strands is not None and len(app.session.state.strands) > 50
     assert app.session.operations[-1]["kind"] == "build"
+
+
+# -- fast frames on a slow renderer --------------------------------------------------------------
+
+
+def test_new_hair_shows_in_a_fast_frame_first_then_in_full_and_orbit_frames_are_fast(app):
+    from hairsketch.app import strand_panel as sp
+
+    panel = app.strand_panel
+    hair = Strands.from_array(
+        np.stack([np.linspace([x, 0.1, HAIR_Z], [x, -0.1, HAIR_Z], 8) for x in np.linspace(-0.1, 0.1, 40)])
+    )
+    bg = np.array(panel.renderer.style.background) * 255
+
+    def lit(buffer, w, h):  # pixels away from the background colour
+        img = buffer.reshape(h, w, 3) * 255
+        return int((np.abs(img - bg).max(axis=2) > 30).sum())
+
+    w, h = panel.size
+    sw, sh = -(-w // sp.FAST_SCALE), -(-h // sp.FAST_SCALE)
+    panel.frame_ms = sp.SLOW_FRAME_MS + 50  # as measured on a slow (software) renderer
+    empty = lit(panel._buffer, w, h)
+    panel.set_strands(hair)
+    panel.wait_shading()  # its shading is taken up by the next frame
+    app.frame()
+    assert panel.last_fast and panel._shown_texture == panel.fast_texture
+    assert panel.renderer.read().shape == (sh, sw, 3)
+    assert lit(panel._fast_buffer, sw, sh) > 0.15 * empty / sp.FAST_SCALE**2  # bust and hair, half size
+    assert panel.needs_draw  # the full hair follows on the next frame
+    app.frame()
+    assert not panel.last_fast and panel._shown_texture == panel.texture and not panel.needs_draw
+    assert panel.renderer.read().shape == (h, w, 3)
+    # orbiting: fast frames while the drag lasts, the full frame when it ends
+    panel.frame_ms = sp.SLOW_FRAME_MS + 50
+    panel.control.press(0, w / 2, h / 2)
+    panel.control.drag(w / 2 + 40, h / 2, h)
+    panel._dirty = True
+    app.frame()
+    assert panel.last_fast
+    panel.control.release()
+    app.frame()
+    assert not panel.last_fast and panel._shown_texture == panel.texture
+    # a fast renderer never draws fast frames: new hair shows in full at once
+    panel.frame_ms = 1.0
+    panel.set_strands(Strands.from_array(hair.points.reshape(40, 8, 3)[::2].copy()))
+    panel.wait_shading()
+    app.frame()
+    assert not panel.last_fast and not panel.needs_draw
