@@ -125,6 +125,22 @@ def test_worker_cancels_between_stages_and_reports_errors(fake_build):
     assert isinstance(err.error, ValueError) and "no sketch" in str(err.error)
 
 
+def test_stage_events_are_not_a_result_the_window_must_draw_at_once(fake_build):
+    s = _sketched_state()
+    w = Worker()
+    fake_build["event"] = gate = threading.Event()
+    w.start("build", s.state, {"roots": 10})
+    t = time.perf_counter()
+    while not w.has_events and time.perf_counter() - t < 10:
+        time.sleep(0.01)
+    assert w.has_events and not w.has_result  # "S2ONet" only: it waits for the next progress frame
+    gate.set()
+    w.wait(10)
+    assert w.has_result
+    events = w.poll()
+    assert [e.type for e in events][-1] == "done" and not w.has_result and not w.has_events
+
+
 # -- the window ------------------------------------------------------------------------------------
 
 

@@ -567,9 +567,10 @@ class App(DocumentActions, EditActions):
 
     @property
     def changed(self) -> bool:
-        """Something waits to be shown: worker events, a view to commit, a panel to redraw."""
+        """Something waits to be shown: a worker's result (its stage events wait for the next
+        progress frame), a view to commit, a panel to redraw."""
         return (
-            self.worker.has_events
+            self.worker.has_result
             or self._pending_view is not None
             or self.strand_panel.needs_draw
             or self.sketch_panel.needs_poll

@@ -123,9 +123,11 @@ class Worker:
     def __init__(self, threads: int | None = None):
         self.threads = worker_threads() if threads is None else max(1, int(threads))
         self._events: queue.Queue[WorkerEvent] = queue.Queue()
+        self._results = 0  # result events queued and not yet polled
         self._thread: threading.Thread | None = None
         self._prefetch: threading.Thread | None = None
         self._cancel = threading.Event()
+        self._lock = threading.Lock()
         self.kind: str | None = None
         self.stage = ""
         self.started = 0.0
@@ -167,6 +169,13 @@ class Worker:
         """Whether :meth:`poll` has something to return."""
         return not self._events.empty()
 
+    @property
+    def has_result(self) -> bool:
+        """Whether :meth:`poll` has the end of a computation to return (done, error or cancelled),
+        not only stage events: the window draws a frame at once for a result, while a stage
+        waits for the next progress frame (a frame on a software renderer takes CPU from the build)."""
+        return self._results > 0
+
     def cancel(self) -> bool:
         """Ask the running computation to stop at its next stage; False when idle."""
         if not self.busy:
@@ -184,6 +193,9 @@ class Worker:
                 return out
             if ev.type == "stage":
                 self.stage = ev.stage
+            else:
+                with self._lock:
+                    self._results -= 1
             out.append(ev)
 
     def wait(self, timeout: float | None = None) -> bool:
@@ -218,12 +230,15 @@ class Worker:
             if cancel.is_set():
                 raise Cancelled(kind)
             op["outputs"] = outputs
-            self._events.put(WorkerEvent("done", kind, op=op, timings=timings, elapsed=now - t0))
+            self._result(WorkerEvent("done", kind, op=op, timings=timings, elapsed=now - t0))
         except Cancelled:
-            self._events.put(
-                WorkerEvent("cancelled", kind, timings=timings, elapsed=time.perf_counter() - t0)
-            )
+            self._result(WorkerEvent("cancelled", kind, timings=timings, elapsed=time.perf_counter() - t0))
         except Exception as e:  # shown in the window, never raised into the UI loop
-            self._events.put(
+            self._result(
                 WorkerEvent("error", kind, error=e, timings=timings, elapsed=time.perf_counter() - t0)
             )
+
+    def _result(self, ev: WorkerEvent) -> None:
+        with self._lock:
+            self._results += 1
+        self._events.put(ev)
