@@ -79,7 +79,7 @@ def bench_app(roots: int, idle_s: float) -> None:
             for op in kind_ops:
                 app.session.record(op)
             app._refresh()
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             app.build()
             while app.worker.busy or app.worker.has_events:
                 before = len(app.messages)
@@ -88,12 +88,14 @@ def bench_app(roots: int, idle_s: float) -> None:
                     if kind == "error":
                         raise SystemExit(f"the build failed in the app: {text}")
             shown = time.perf_counter() - t
+            cpu["app"] = time.process_time() - c  # every thread of the process, until shown
             panel = app.strand_panel
             while panel.last_fast or panel.needs_draw:  # the full hair follows on the next frame
                 app.run(max_seconds=0.02)
             full = time.perf_counter() - t
             return shown, full
 
+        cpu = {}
         first_shown, first_full = in_app([sketch_front])
         first_worker = app.worker_elapsed
         upd_shown, upd_full = in_app([view_side, sketch_side])
@@ -101,36 +103,33 @@ def bench_app(roots: int, idle_s: float) -> None:
         strands = app.session.state.strands
 
         params = {"roots": roots, "seed": 0}
-        plain_build, plain_edit = [], []
-        for _ in range(2):
+        plain_build, plain_edit, plain_cpu = [], [], {"build": [], "edit": []}
+
+        def plain():
             s = Session()
             s.record(sketch_front)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             s.do("build", params)
             plain_build.append(time.perf_counter() - t)
+            plain_cpu["build"].append(time.process_time() - c)
             s.record(view_side)
             s.record(sketch_side)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             s.do("edit", params)
             plain_edit.append(time.perf_counter() - t)
+            plain_cpu["edit"].append(time.process_time() - c)
+
+        for _ in range(2):
+            plain()
         app.new()
         warm_shown, warm_full = in_app([sketch_front])
-        warm_worker = app.worker_elapsed
+        warm_worker, warm_cpu = app.worker_elapsed, cpu["app"]
         upd2_shown, upd2_full = in_app([view_side, sketch_side])
-        upd2_worker = app.worker_elapsed
+        upd2_worker, upd2_cpu = app.worker_elapsed, cpu["app"]
         # the plain calls once more, right after the app's (the machine is shared: back to back)
-        for _ in range(1):
-            s = Session()
-            s.record(sketch_front)
-            t = time.perf_counter()
-            s.do("build", params)
-            plain_build.append(time.perf_counter() - t)
-            s.record(view_side)
-            s.record(sketch_side)
-            t = time.perf_counter()
-            s.do("edit", params)
-            plain_edit.append(time.perf_counter() - t)
+        plain()
         pb, pe = min(plain_build), min(plain_edit)
+        cb, ce = min(plain_cpu["build"]), min(plain_cpu["edit"])
 
         def times(worker, shown, full):
             return f"{worker:.2f} s worker, {shown:.2f} s shown, {full:.2f} s full frame"
@@ -149,6 +148,14 @@ def bench_app(roots: int, idle_s: float) -> None:
             (
                 "app / plain, update (worker, shown, full)",
                 f"{upd2_worker / pe:.2f}x, {upd2_shown / pe:.2f}x, {upd2_full / pe:.2f}x",
+            ),
+            (
+                "process CPU until shown, app / plain: build",
+                f"{warm_cpu:.2f} s / {cb:.2f} s = {warm_cpu / cb:.2f}x",
+            ),
+            (
+                "process CPU until shown, app / plain: update",
+                f"{upd2_cpu:.2f} s / {ce:.2f} s = {upd2_cpu / ce:.2f}x",
             ),
         ]
 
@@ -259,8 +266,11 @@ def bench_first(roots: int) -> None:
             ]
             wall, _ = _run(cmd, Path(tmp))
             rows.append((f"hairsketch build, whole process, {name}", f"{wall:.2f} s"))
-    wall, _ = _run([sys.executable, "-c", "import hairsketch.pipeline"], Path(tempfile.gettempdir()))
-    rows.append(("python -c 'import hairsketch.pipeline'", f"{wall:.2f} s"))
+    # what a whole process cannot avoid: the interpreter and the imports a build needs (best of 3 each)
+    imports = ("pass", "import numpy", "import scipy.ndimage", "import torch", "import hairsketch.pipeline")
+    for code in imports:
+        wall = min(_run([sys.executable, "-c", code], Path(tempfile.gettempdir()))[0] for _ in range(3))
+        rows.append((f"python -c '{code}' (best of 3)", f"{wall:.2f} s"))
     _table(f"first builds ({roots} roots, {SKETCH.name}, {os.cpu_count()} cores)", rows)
 
 

@@ -1097,7 +1097,7 @@ def test_new_hair_shows_in_a_fast_frame_first_then_in_full_and_orbit_frames_are_
     bg = np.array(panel.renderer.style.background) * 255
 
     def lit(buffer, w, h):  # pixels away from the background colour
-        img = buffer.reshape(h, w, 3) * 255
+        img = buffer.reshape(h, w, 4)[..., :3] * 255
         return int((np.abs(img - bg).max(axis=2) > 30).sum())
 
     w, h = panel.size

@@ -101,12 +101,14 @@ class StrandPanel:
         w, h = self.size
         sw, sh = -(-w // FAST_SCALE), -(-h // FAST_SCALE)
         old = (getattr(self, "texture", None), getattr(self, "fast_texture", None))
-        # a raw texture reads this buffer when it draws: keep it alive, fill it in place
-        self._buffer = np.zeros(w * h * 3, np.float32)
-        self._fast_buffer = np.zeros(sw * sh * 3, np.float32)
+        # dynamic textures: uploaded when set, not every frame as a raw texture is (each 640 x 610 one
+        # cost 6-8 ms of every window frame on llvmpipe); RGBA float buffers, filled in place
+        self._buffer = np.zeros(w * h * 4, np.float32)
+        self._fast_buffer = np.zeros(sw * sh * 4, np.float32)
+        self._buffer[3::4] = self._fast_buffer[3::4] = 1.0  # opaque black until the first frame
         with dpg.texture_registry():
-            self.texture = dpg.add_raw_texture(w, h, self._buffer, format=dpg.mvFormat_Float_rgb)
-            self.fast_texture = dpg.add_raw_texture(sw, sh, self._fast_buffer, format=dpg.mvFormat_Float_rgb)
+            self.texture = dpg.add_dynamic_texture(w, h, self._buffer)
+            self.fast_texture = dpg.add_dynamic_texture(sw, sh, self._fast_buffer)
         if getattr(self, "image", None) is None:
             self.image = dpg.add_image(self.texture, parent=self.group, width=w, height=h)
         else:
@@ -273,7 +275,7 @@ class StrandPanel:
         pixels = self.renderer.read()
         self.ctx.screen.use()
         buffer, texture = (self._fast_buffer, self.fast_texture) if fast else (self._buffer, self.texture)
-        np.multiply(pixels.reshape(-1), np.float32(1.0 / 255.0), out=buffer)
+        np.multiply(pixels.reshape(-1, 3), np.float32(1.0 / 255.0), out=buffer.reshape(-1, 4)[:, :3])
         dpg.set_value(texture, buffer)
         if texture != self._shown_texture:
             dpg.configure_item(self.image, texture_tag=texture)
