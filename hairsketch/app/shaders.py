@@ -29,6 +29,7 @@ uniform mat4 u_view;
 uniform mat4 u_proj;
 uniform vec2 u_viewport;
 uniform float u_min_px;
+uniform float u_widen;  // ribbons this many times their width (a level of detail's fewer strands)
 uniform float u_taper;
 uniform float u_jitter;
 uniform float u_root_dark;
@@ -73,7 +74,7 @@ void main() {
     float w_clip = ortho ? 1.0 : -pe.z;
     float wpp = 2.0 * w_clip / (u_proj[1][1] * u_viewport.y);
     float taper = 1.0 - u_taper * p.w * p.w;
-    float width = max(s.w, u_min_px * wpp) * taper;
+    float width = max(s.w, u_min_px * wpp) * u_widen * taper;
     gl_Position = u_proj * vec4(pe + side * (0.5 * width * across), 1.0);
 
     // per-strand jitter (integer hash of the strand index) and darker roots

@@ -33,6 +33,7 @@ __all__ = [
 
 LOD_STRANDS = 1200  # strands a level-of-detail frame draws at most (about)
 LOD_POINTS = 12000  # strand vertices a level-of-detail frame draws at most (about): every k-th vertex
+LOD_WIDEN = 1.5  # a level of detail's ribbons are this many times wider (fewer strands, about the same fill)
 LOD_BUST_CELL = 0.008  # world units: the grid cell of the bust's level of detail (58k -> ~24k triangles)
 _MISSING = (
     "no OpenGL 3.3 context could be created ({why}); headless rendering needs EGL and Mesa: "
@@ -400,7 +401,8 @@ class StrandRenderer:
         drags, where MSAA is expensive, as on a software renderer); lod=True
         draws every :attr:`lod_step`-th strand (at most about LOD_STRANDS),
         every :attr:`lod_vstep`-th vertex of each (about LOD_POINTS in all),
-        twice as wide, for frames while the camera moves. ``scale`` > 1 draws
+        twice as wide on screen at least, then LOD_WIDEN times, for frames while
+        the camera moves. ``scale`` > 1 draws
         at 1 / scale of the size, without MSAA, into a framebuffer of its own
         that :meth:`read` then reads (the camera-moving frames of a software
         renderer, shown stretched); with lod, such a frame also draws the
@@ -435,6 +437,8 @@ class StrandRenderer:
             wide = 2.0 / scale if lod else 1.0  # twice as wide on the full-size screen
             lod = lod and self._lod_vao is not None
             p["u_min_px"].value = float(st.min_px_width) * max(wide, 1.0)
+            # fewer strands drawn wider, so the hair keeps more of its fill
+            p["u_widen"].value = LOD_WIDEN if lod else 1.0
             p["u_taper"].value = float(st.taper)
             p["u_jitter"].value = float(st.jitter)
             p["u_root_dark"].value = float(st.root_darkness)
