@@ -506,7 +506,7 @@ class App(DocumentActions, EditActions):
             orient = st.orientation
         self.sketch_panel.photo = self._photo(st)
         self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection)
-        self.sketch_panel.set_warnings(sketch_warnings(st.sketch, st.portrait is not None))
+        self.sketch_panel.set_warnings(self._sketch_warnings(st))
         self.strand_panel.set_strands(st.strands, st.selection)
         if self.follow_view and self._followed != st.view:
             self._followed = st.view
@@ -517,6 +517,15 @@ class App(DocumentActions, EditActions):
         name = self.path.name if self.path else "untitled"
         dirty = "*" if self.dirty else ""
         dpg.set_viewport_title(f"hairsketch - {name}{dirty}")
+
+    def _sketch_warnings(self, st) -> list[str]:
+        """:func:`sketch_warnings` of the state's sketch, recomputed only when the sketch (immutable)
+        or the photo changed: filling a mask of many loops takes a fifth of a second."""
+        photo = st.portrait is not None
+        last = getattr(self, "_warned", None)
+        if last is None or last[0] is not st.sketch or last[1] != photo:
+            self._warned = (st.sketch, photo, sketch_warnings(st.sketch, photo))
+        return self._warned[2]
 
     def _build_label(self, busy: bool | None = None) -> None:
         st = self.session.state
