@@ -78,7 +78,7 @@ def fake_build(monkeypatch):
 # -- the worker, no window ------------------------------------------------------------------------
 
 
-def _wait_events(worker, kind, timeout=10.0):
+def _wait_events(worker, kind, timeout=60.0):  # the first start imports torch (10 s and more under load)
     events, t = [], time.perf_counter()
     while time.perf_counter() - t < timeout:
         events += worker.poll()
