@@ -986,7 +986,12 @@ def test_real_mouse_keeps_a_curved_stroke_and_a_drag_over_one_slow_frame(app, di
     for s in (slow, fast):
         r = np.hypot(s[:, 0] - 200, s[:, 1] - 250)
         assert len(s) > 15 and np.abs(r - 100).max() < 6, "the stroke lost its curve"
-    assert np.abs(slow[len(slow) // 2] - fast[len(fast) // 2]).max() < 8
+
+    def halfway(s):  # the point at half the stroke's arclength (the two are sampled differently)
+        d = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(s, axis=0).T))])
+        return np.array([np.interp(d[-1] / 2, d, s[:, k]) for k in (0, 1)])
+
+    assert np.abs(halfway(slow) - halfway(fast)).max() < 8
 
     sx, sy = dpg.get_item_rect_min(app.strand_panel.image)
     yaw0 = app.strand_panel.control.camera.yaw
