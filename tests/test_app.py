@@ -78,7 +78,7 @@ def fake_build(monkeypatch):
 # -- the worker, no window ------------------------------------------------------------------------
 
 
-def _wait_events(worker, kind, timeout=10.0):
+def _wait_events(worker, kind, timeout=60.0):  # the first start imports torch (10 s and more under load)
     events, t = [], time.perf_counter()
     while time.perf_counter() - t < timeout:
         events += worker.poll()
@@ -123,6 +123,22 @@ def test_worker_cancels_between_stages_and_reports_errors(fake_build):
     w.start("build", Session().state)  # no sketch: an OperationError comes back, not raised
     err = _wait_events(w, "error")[-1]
     assert isinstance(err.error, ValueError) and "no sketch" in str(err.error)
+
+
+def test_stage_events_are_not_a_result_the_window_must_draw_at_once(fake_build):
+    s = _sketched_state()
+    w = Worker()
+    fake_build["event"] = gate = threading.Event()
+    w.start("build", s.state, {"roots": 10})
+    t = time.perf_counter()
+    while not w.has_events and time.perf_counter() - t < 10:
+        time.sleep(0.01)
+    assert w.has_events and not w.has_result  # "S2ONet" only: it waits for the next progress frame
+    gate.set()
+    w.wait(10)
+    assert w.has_result
+    events = w.poll()
+    assert [e.type for e in events][-1] == "done" and not w.has_result and not w.has_events
 
 
 # -- the window ------------------------------------------------------------------------------------
@@ -718,6 +734,7 @@ def test_edit_tools_cut_select_deform_in_the_window(app, display):
 def _own_ops(app):
     from hairsketch.session.journal import recover_journal
 
+    app.session.flush_journal()  # the app's journal writes behind, on a thread
     return recover_journal(app.slot.journal)["operations"]
 
 
@@ -969,7 +986,12 @@ def test_real_mouse_keeps_a_curved_stroke_and_a_drag_over_one_slow_frame(app, di
     for s in (slow, fast):
         r = np.hypot(s[:, 0] - 200, s[:, 1] - 250)
         assert len(s) > 15 and np.abs(r - 100).max() < 6, "the stroke lost its curve"
-    assert np.abs(slow[len(slow) // 2] - fast[len(fast) // 2]).max() < 8
+
+    def halfway(s):  # the point at half the stroke's arclength (the two are sampled differently)
+        d = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(s, axis=0).T))])
+        return np.array([np.interp(d[-1] / 2, d, s[:, k]) for k in (0, 1)])
+
+    assert np.abs(halfway(slow) - halfway(fast)).max() < 8
 
     sx, sy = dpg.get_item_rect_min(app.strand_panel.image)
     yaw0 = app.strand_panel.control.camera.yaw
@@ -1199,3 +1221,51 @@ def test_side_photo_placed_by_hand_drives_the_update(app, tmp_path):
     mask = st.sketch.rasterize()[1]
     assert op["kind"] == "edit" and app.session.state.edited
     np.testing.assert_array_equal(op["outputs"]["orientation"][:, mask], st.portrait["orientation"][:, mask])
+
+
+# -- fast frames on a slow renderer --------------------------------------------------------------
+
+
+def test_new_hair_shows_in_a_fast_frame_first_then_in_full_and_orbit_frames_are_fast(app):
+    from hairsketch.app import strand_panel as sp
+
+    panel = app.strand_panel
+    hair = Strands.from_array(
+        np.stack([np.linspace([x, 0.1, HAIR_Z], [x, -0.1, HAIR_Z], 8) for x in np.linspace(-0.1, 0.1, 40)])
+    )
+    bg = np.array(panel.renderer.style.background) * 255
+
+    def lit(buffer, w, h):  # pixels away from the background colour
+        img = buffer.reshape(h, w, 4)[..., :3] * 255
+        return int((np.abs(img - bg).max(axis=2) > 30).sum())
+
+    w, h = panel.size
+    sw, sh = -(-w // sp.FAST_SCALE), -(-h // sp.FAST_SCALE)
+    panel.frame_ms = sp.SLOW_FRAME_MS + 50  # as measured on a slow (software) renderer
+    empty = lit(panel._buffer, w, h)
+    panel.set_strands(hair)
+    panel.wait_shading()  # its shading is taken up by the next frame
+    app.frame()
+    assert panel.last_fast and panel._shown_texture == panel.fast_texture
+    assert panel.renderer.read().shape == (sh, sw, 3)
+    assert lit(panel._fast_buffer, sw, sh) > 0.15 * empty / sp.FAST_SCALE**2  # bust and hair, half size
+    assert panel.needs_draw  # the full hair follows on the next frame
+    app.frame()
+    assert not panel.last_fast and panel._shown_texture == panel.texture and not panel.needs_draw
+    assert panel.renderer.read().shape == (h, w, 3)
+    # orbiting: fast frames while the drag lasts, the full frame when it ends
+    panel.frame_ms = sp.SLOW_FRAME_MS + 50
+    panel.control.press(0, w / 2, h / 2)
+    panel.control.drag(w / 2 + 40, h / 2, h)
+    panel._dirty = True
+    app.frame()
+    assert panel.last_fast
+    panel.control.release()
+    app.frame()
+    assert not panel.last_fast and panel._shown_texture == panel.texture
+    # a fast renderer never draws fast frames: new hair shows in full at once
+    panel.frame_ms = 1.0
+    panel.set_strands(Strands.from_array(hair.points.reshape(40, 8, 3)[::2].copy()))
+    panel.wait_shading()
+    app.frame()
+    assert not panel.last_fast and not panel.needs_draw
