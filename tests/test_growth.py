@@ -109,14 +109,43 @@ def test_hems_end_between_voxels_not_on_their_steps():
     x = HALF.lo[0] + HALF.cell * np.linspace(21.0, 38.0, 120)
     starts = np.stack([x, np.full_like(x, 1.8), np.full_like(x, 0.0)], 1)
 
-    def biggest_jump(level):  # cells, between strands 1/7 cell apart
-        s = grow_from_points(field, starts, config=GrowthConfig(second_pass=None, end_level=level))
+    def biggest_jump(level):  # cells, between strands 1/7 cell apart; one level for all
+        cfg = GrowthConfig(second_pass=None, end_level=level, end_spread=0.0)
+        s = grow_from_points(field, starts, config=cfg)
         assert len(s) == len(starts)
         return np.abs(np.diff(s.tips[:, 1])).max() / HALF.cell
 
     stepped, smooth = biggest_jump(None), biggest_jump(0.5)
     assert stepped >= 1.0  # a voxel's step (and the step lattice's 0.75 on top)
     assert smooth < 0.65 * stepped
+
+
+def test_spread_end_levels_unlock_the_tips_from_the_voxel_rows():
+    """A flat hem (the field empty below one plane between cell rows), strands started off one
+    step lattice: one end level puts every tip at the same height, on the cells' boundary; spread
+    levels scatter the tips over most of a cell about it, each strand at its own fixed level."""
+    from hairsketch.strands.growth import end_levels
+
+    c = HALF.cell_centers()
+    field = flow_field(HALF, lambda c: np.broadcast_to([0.0, -1.0, 0.0], c.shape))
+    field[:, c[..., 1] < 1.5] = 0.0
+    x = HALF.lo[0] + HALF.cell * np.linspace(21.0, 38.0, 200)
+    y = 1.8 + HALF.cell * np.random.default_rng(0).random(200)  # starts off one step lattice
+    starts = np.stack([x, y, np.full_like(x, 0.0)], 1)
+
+    def tips(spread):
+        s = grow_from_points(field, starts, config=GrowthConfig(second_pass=None, end_spread=spread))
+        assert len(s) == len(starts)
+        return s.tips[:, 1] / HALF.cell
+
+    one, spread = tips(0.0), tips(0.8)
+    assert np.ptp(one) < 0.1  # locked: every tip on one height, the cells' boundary
+    assert 0.6 < np.ptp(spread) < 1.2  # over most of a cell about it
+    assert np.histogram(spread, bins=4)[0].min() > 15  # spread out, not in clumps
+    lv = end_levels(np.arange(1000), GrowthConfig())
+    assert 0.1 - 1e-9 <= lv.min() and lv.max() <= 0.9 and abs(lv.mean() - 0.5) < 0.01
+    with pytest.raises(GrowthError, match="end_spread"):
+        GrowthConfig(end_level=0.2, end_spread=0.8)
 
 
 def helix_field(c, axis, pitch):

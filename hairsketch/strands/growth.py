@@ -22,8 +22,9 @@ direction ``prev``:
 5. ``q`` outside the box, or whose nearest cell is invalid (``|v|^2 < 0.5``),
    ends the strand without ``q``, but with a shorter last step (beyond §4.3,
    ``end_level``): to where ``|v|``, linear between the trilinear field at
-   ``p`` and at ``q``, falls to 0.5. Hems are then cut between the voxels, on
-   the trilinear occupancy's level, not on the voxels' staircase.
+   ``p`` and at ``q``, falls to the strand's own level (0.5 +- 0.4, fixed by its
+   index: :func:`end_levels`). Hems are then cut between the voxels, anywhere
+   within 0.8 of a cell of the occupancy's boundary, not on the voxels' staircase.
 6. Beyond §4.3: ``q`` in a cell the strand passed 12 or more cells of arc
    earlier ends it (:class:`_LoopGuard`). The field is stationary, so such a
    strand is on a closed streamline and would circle it up to ``max_length``
@@ -148,6 +149,12 @@ class GrowthConfig:
     """Sub-voxel ends: a strand that steps into an invalid cell ends with one more vertex where
     the trilinear ``|v|`` falls to this level on its last step (None: it ends at its last vertex
     in a valid cell, a voxel-stepped hem)."""
+    end_spread: float = 0.8
+    """Each strand's own end level lies in ``end_level +- end_spread / 2`` (:func:`end_levels`,
+    fixed by the strand's index). Between a valid cell's centre and an empty one's the trilinear
+    ``|v|`` falls linearly, so one level for all puts every tip on the cells' boundary (a hem on
+    the voxel staircase, shifted half a cell); spread levels put the tips anywhere within
+    ``end_spread`` of a cell of it. 0: one level."""
     second_pass: SecondPassConfig | None = dc_field(default_factory=SecondPassConfig)
     """The second pass; None to skip it."""
 
@@ -170,6 +177,15 @@ class GrowthConfig:
             raise GrowthError(f"scalp_reach must be >= 0 cells or None, got {self.scalp_reach!r}")
         if self.end_level is not None and not 0.0 < self.end_level < 1.0:
             raise GrowthError(f"end_level must be in (0, 1) or None, got {self.end_level!r}")
+        if self.end_level is not None and not (
+            0.0 <= self.end_spread
+            and 0.0 < self.end_level - self.end_spread / 2
+            and self.end_level + self.end_spread / 2 < 1.0
+        ):
+            raise GrowthError(
+                f"end_level +- end_spread / 2 must lie in (0, 1), "
+                f"got {self.end_level!r} +- {self.end_spread!r} / 2"
+            )
         if not self.bust_offset >= 0 or not self.min_length >= 0:
             raise GrowthError("bust_offset and min_length must not be negative")
 
@@ -353,7 +369,8 @@ def trace(
         rec_ids.append(ids)
         shown = act
         if config.end_level is not None and ending.any():
-            q_end, ok = _end_vertex(vol, p, q, v_p, vals, ending, config.end_level)
+            levels = end_levels(ids, config)
+            q_end, ok = _end_vertex(vol, p, q, v_p, vals, ending, levels)
             if ok.size:
                 shown = act.copy()
                 shown[ok] = True
@@ -367,10 +384,18 @@ def trace(
     return _assemble(n, (rec_ids, rec_pts, rec_alive), reached if min_vertices > 1 else None, min_vertices)
 
 
+def end_levels(ids: np.ndarray, config: GrowthConfig) -> np.ndarray:
+    """ids (A,) strand indices -> (A,) float64, each strand's end level (``config.end_spread``):
+    ``end_level + end_spread * (u - 0.5)`` with ``u`` the fractional part of ``id`` times the
+    golden ratio (fixed per strand, evenly spread over any run of indices)."""
+    u = np.modf(np.asarray(ids, np.float64) * 0.6180339887498949)[0]
+    return config.end_level + config.end_spread * (u - 0.5)
+
+
 def _end_vertex(vol, p, q, v_p, v_q, ending, level):
     """The sub-voxel last vertices of strands that step from ``p`` to ``q`` (3, A) into an invalid
     cell (``ending`` (A,) bool): where ``|v|``, linear between the trilinear field at p and q
-    (``v_p`` (3, A), ``v_q`` (4, A)), falls to ``level``.
+    (``v_p`` (3, A), ``v_q`` (4, A)), falls to ``level`` (A,).
 
     returns : the vertices (3, E) float32 and their columns (E,) among A; strands whose crossing
       lies within 0.05 of a step of ``p`` get none
@@ -378,7 +403,7 @@ def _end_vertex(vol, p, q, v_p, v_q, ending, level):
     cols = np.flatnonzero(ending)
     a = np.sqrt(np.einsum("ij,ij->j", v_p[:, cols], v_p[:, cols]))
     b = np.sqrt(np.einsum("ij,ij->j", v_q[:3, cols], v_q[:3, cols]))
-    t = np.clip((a - level) / np.maximum(a - b, 1e-6), 0.0, 1.0)
+    t = np.clip((a - level[cols]) / np.maximum(a - b, 1e-6), 0.0, 1.0)
     t = np.where(a > b, t, 0.0)
     keep = t > 0.05
     cols, t = cols[keep], t[keep].astype(np.float32)

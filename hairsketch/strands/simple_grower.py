@@ -19,7 +19,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from hairsketch.strands.growth import AB2_ANGLE, Collider, GrowthConfig, Volume, grow_strands, scalp_start
+from hairsketch.strands.growth import (
+    AB2_ANGLE,
+    Collider,
+    GrowthConfig,
+    Volume,
+    end_levels,
+    grow_strands,
+    scalp_start,
+)
 from hairsketch.strands.strands import Strands
 
 __all__ = ["SIMPLE_STOP_ANGLE", "reference_grow", "simple_config", "simple_grow_strands"]
@@ -59,8 +67,11 @@ def reference_grow(field, bust=None, config: GrowthConfig | None = None, limit: 
     sampler = _ScalarSampler(vol)
     min_vertices = max(int(math.ceil(config.min_length / config.step)) + 1, 2)
     out = []
-    for root, normal in zip(roots, normals, strict=True):
-        pts, reached = _grow_one(sampler, collider, root, normal, config, vol.box.cell, vol.sdf_slack)
+    levels = (
+        end_levels(np.arange(len(roots)), config) if config.end_level is not None else [None] * len(roots)
+    )
+    for root, normal, level in zip(roots, normals, levels, strict=True):
+        pts, reached = _grow_one(sampler, collider, root, normal, config, vol.box.cell, vol.sdf_slack, level)
         if reached and len(pts) >= min_vertices:
             out.append(np.asarray(pts, dtype=np.float32))
     return Strands.from_list(out)
@@ -106,8 +117,9 @@ def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def _grow_one(sample, collider, root, normal, config: GrowthConfig, cell: float, slack: float):
-    """One strand from ``root``: its vertices (list of 3-lists) and whether it reached a valid cell."""
+def _grow_one(sample, collider, root, normal, config: GrowthConfig, cell: float, slack: float, level=None):
+    """One strand from ``root``: its vertices (list of 3-lists) and whether it reached a valid cell;
+    ``level``: its end level (:func:`~hairsketch.strands.growth.end_levels`)."""
     h = config.step * cell
     cos_stop = math.cos(math.radians(config.stop_angle))
     cos_mean = -2.0 if config.mean_angle is None else math.cos(math.radians(config.mean_angle))
@@ -151,7 +163,7 @@ def _grow_one(sample, collider, root, normal, config: GrowthConfig, cell: float,
         if not (valid or (lifting and lifted + h <= max_lift)):
             if not lifting and config.end_level is not None:  # the sub-voxel last vertex
                 a, b = math.sqrt(_dot(v_p, v_p)), math.sqrt(_dot(vals[:3], vals[:3]))
-                t = min(max((a - config.end_level) / max(a - b, 1e-6), 0.0), 1.0) if a > b else 0.0
+                t = min(max((a - level) / max(a - b, 1e-6), 0.0), 1.0) if a > b else 0.0
                 if t > 0.05:
                     pts.append([p[i] + t * (q[i] - p[i]) for i in range(3)])
             break
