@@ -41,7 +41,16 @@ def _sketch(name: str) -> dict:
     return {"sketch": Sketch.load(SKETCHES / f"{name}.json").to_dict()}
 
 
+#: Torch threads the samples are made with; tests/test_replay.py replays them with the same count,
+#: so the regression check compares like with like on any machine (a convolution's sums are
+#: ordered by its threads; test_replay also checks one sample against another count).
+THREADS = 2
+
+
 def main(names: list[str]) -> None:
+    import torch
+
+    torch.set_num_threads(THREADS)
     out = HERE / "sessions"
     out.mkdir(exist_ok=True)
     for name in names:

@@ -17,8 +17,18 @@ def test_there_are_samples():
     assert {p.name for p in SESSIONS} >= {"single_view.hairsession", "with_undo.hairsession"}
 
 
+@pytest.fixture
+def sample_threads():
+    """Torch at the thread count the samples were made with (samples/make_sessions.py), whatever
+    an earlier test in this process set (some pin 1)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.mark.parametrize("path", SESSIONS, ids=lambda p: p.stem)
-def test_every_sample_replays_within_tolerance(path, capsys):
+def test_every_sample_replays_within_tolerance(path, capsys, sample_threads):
     assert main(["replay", str(path), "--check"]) == 0
     out = capsys.readouterr().out
     assert "FAIL" not in out and out.count(" ok ") == len(load_session(path)["operations"])
