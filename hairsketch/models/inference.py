@@ -32,6 +32,7 @@ __all__ = [
     "WEIGHTS_DIR",
     "load_generator",
     "weights_info",
+    "s2o_input",
     "sketch_to_orientation",
     "orientation_to_field",
     "raw_field",
@@ -141,6 +142,23 @@ def is_update(model: nn.Module) -> bool:
     return isinstance(model, (V2VGenerator, Delanoy2DGenerator))
 
 
+def s2o_input(
+    model: nn.Module, sketch_map: np.ndarray, mask: np.ndarray, diffusion: np.ndarray | None = None
+) -> np.ndarray:
+    """S2ONet's input (C, S, S) float32 for one sample: the sketch map (2, S, S), the mask (S, S)
+    and, for the residual variant, the strokes' Laplacian diffusion over the mask (2, S, S;
+    computed here when ``diffusion`` is None)."""
+    m = np.asarray(mask, bool)
+    parts = [sketch_map, m[None].astype(np.float32)]
+    if model.config.residual:  # the residual variant corrects the strokes' diffusion
+        if diffusion is None:
+            from hairsketch.models.laplace import diffuse_strokes
+
+            diffusion = diffuse_strokes(sketch_map, m)
+        parts.append(diffusion)
+    return np.concatenate(parts).astype(np.float32, copy=False)
+
+
 def sketch_to_orientation(model: nn.Module, sketch_map: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """S2ONet: sketch map (2, S, S) + mask (S, S) -> dense orientation map (2, S, S), unit on the mask.
 
@@ -149,12 +167,7 @@ def sketch_to_orientation(model: nn.Module, sketch_map: np.ndarray, mask: np.nda
     if sketch_map.shape != (2, s, s) or mask.shape != (s, s):
         raise ValueError(f"S2ONet needs a (2, {s}, {s}) sketch and a ({s}, {s}) mask")
     m = np.asarray(mask, bool)
-    x = [sketch_map, m[None].astype(np.float32)]
-    if model.config.residual:  # the residual variant corrects the strokes' diffusion
-        from hairsketch.models.laplace import diffuse_strokes
-
-        x.append(diffuse_strokes(sketch_map, m))
-    out = _run(model, np.concatenate(x))
+    out = _run(model, s2o_input(model, sketch_map, m))
     length = np.sqrt((out**2).sum(0))
     good = m & (length > 1e-6)
     out[:, good] /= length[good]

@@ -19,11 +19,11 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from hairsketch.models.inference import orientation_to_field
+from hairsketch.models.inference import orientation_to_field, s2o_input
 from hairsketch.models.laplace import diffuse_strokes
 from hairsketch.progress import Progress
 from hairsketch.training.data import load_split
-from hairsketch.training.metrics import field_metrics, map_metrics
+from hairsketch.training.metrics import angle_deg, field_metrics
 from hairsketch.training.tasks import _fit
 
 __all__ = [
@@ -31,7 +31,6 @@ __all__ = [
     "calibrate_occupancy",
     "evaluate_o2v",
     "evaluate_s2o",
-    "s2o_input",
     "format_models_table",
     "forward_times",
     "inference_time",
@@ -53,15 +52,6 @@ def _net(model) -> Callable[[np.ndarray], np.ndarray]:
             return model(torch.from_numpy(x)).numpy()
 
     return run
-
-
-def s2o_input(model: torch.nn.Module, sketch: np.ndarray, mask: np.ndarray, diffusion=None) -> np.ndarray:
-    """The generator input (1, C, S, S) of one sample: sketch, mask and, for the residual
-    variant, the strokes' diffusion (``diffusion``, computed here when not given)."""
-    parts = [sketch, mask[None].astype(np.float32)]
-    if model.config.residual:
-        parts.append(diffuse_strokes(sketch, mask) if diffusion is None else diffusion)
-    return np.concatenate(parts)[None].astype(np.float32)
 
 
 def evaluate_s2o(
@@ -102,7 +92,7 @@ def evaluate_s2o(
             preds = {"Laplacian diffusion": diffusion, "copy the strokes": sketch * drawn}
             with torch.inference_mode():
                 for k, m in models.items():
-                    x = s2o_input(m, sketch, drawn, diffusion)
+                    x = s2o_input(m, sketch, drawn, diffusion)[None]
                     preds[k] = m(torch.from_numpy(x))[0].numpy()
             px = int(region.sum())
             count["px"] += px
@@ -113,7 +103,7 @@ def evaluate_s2o(
                 sums[k]["sq"] += float(err[region].sum())
                 sums[k][f"sq_{kind}"] += float(err[region].sum())
                 sums[k]["stroke"] += float(err[on].sum())
-                sums[k]["ang"] += float(map_metrics(p[None], true[None], region[None])["angle"]) * px
+                sums[k]["ang"] += float(angle_deg(p, true, 0)[region].sum())
                 per[k].append(float(err[region].mean()))
             bar.update(1)
     if not count["px"]:
