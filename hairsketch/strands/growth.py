@@ -369,8 +369,7 @@ def trace(
         rec_ids.append(ids)
         shown = act
         if config.end_level is not None and ending.any():
-            levels = end_levels(ids, config)
-            q_end, ok = _end_vertex(vol, p, q, v_p, vals, ending, levels)
+            q_end, ok = _end_vertex(vol, p, q, v_p, vals, ending, ids, config)
             if ok.size:
                 shown = act.copy()
                 shown[ok] = True
@@ -392,10 +391,11 @@ def end_levels(ids: np.ndarray, config: GrowthConfig) -> np.ndarray:
     return config.end_level + config.end_spread * (u - 0.5)
 
 
-def _end_vertex(vol, p, q, v_p, v_q, ending, level):
+def _end_vertex(vol, p, q, v_p, v_q, ending, ids, config):
     """The sub-voxel last vertices of strands that step from ``p`` to ``q`` (3, A) into an invalid
     cell (``ending`` (A,) bool): where ``|v|``, linear between the trilinear field at p and q
-    (``v_p`` (3, A), ``v_q`` (4, A)), falls to ``level`` (A,).
+    (``v_p`` (3, A), ``v_q`` (4, A)), falls to each strand's :func:`end_levels` (``ids`` (A,)
+    its strand indices).
 
     returns : the vertices (3, E) float32 and their columns (E,) among A; strands whose crossing
       lies within 0.05 of a step of ``p`` get none
@@ -403,7 +403,7 @@ def _end_vertex(vol, p, q, v_p, v_q, ending, level):
     cols = np.flatnonzero(ending)
     a = np.sqrt(np.einsum("ij,ij->j", v_p[:, cols], v_p[:, cols]))
     b = np.sqrt(np.einsum("ij,ij->j", v_q[:3, cols], v_q[:3, cols]))
-    t = np.clip((a - level[cols]) / np.maximum(a - b, 1e-6), 0.0, 1.0)
+    t = np.clip((a - end_levels(ids[cols], config)) / np.maximum(a - b, 1e-6), 0.0, 1.0)
     t = np.where(a > b, t, 0.0)
     keep = t > 0.05
     cols, t = cols[keep], t[keep].astype(np.float32)
