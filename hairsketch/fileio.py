@@ -31,25 +31,36 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["atomic_write", "OutputFileError", "transaction", "temp_folder", "check_output"]
+__all__ = ["atomic_write", "PathError", "OutputFileError", "transaction", "temp_folder", "check_output"]
 
 _STALE_AGE = 24 * 3600  #: seconds after which a temporary file without a pid counts as stale
 _staged: contextvars.ContextVar[list | None] = contextvars.ContextVar("hairsketch_staged", default=None)
 
 
-class OutputFileError(ValueError):
-    """An output file that cannot be written; ``str(err)`` is ``"{path}: {problem}"``."""
+class PathError(ValueError):
+    """A file the user named and what is wrong with it: ``str(err)`` is ``"{path}: {problem}"``,
+    both parts attributes; it pickles (worker processes) as it was raised. The base of the output,
+    strand-file and session-file errors."""
 
     def __init__(self, path, problem: str):
-        self.path = os.fsdecode(path) if isinstance(path, (str, bytes, os.PathLike)) else str(path)
+        self.path = self.path_name(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")
+
+    @staticmethod
+    def path_name(path) -> str:
+        """The path as the user gave it, for messages."""
+        return os.fsdecode(path) if isinstance(path, (str, bytes, os.PathLike)) else str(path)
 
     def __str__(self) -> str:
         return f"{self.path}: {self.problem}"
 
     def __reduce__(self):
         return (type(self), (self.path, self.problem))
+
+
+class OutputFileError(PathError):
+    """An output file that cannot be written; ``str(err)`` is ``"{path}: {problem}"``."""
 
 
 def _umask() -> int:

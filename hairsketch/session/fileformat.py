@@ -24,6 +24,7 @@ from collections.abc import Callable
 import msgpack
 import numpy as np
 
+from hairsketch.fileio import PathError
 from hairsketch.limits import LIMITS, limit, over
 
 __all__ = [
@@ -68,19 +69,13 @@ _INT64 = (-(2**63), 2**63 - 1)
 _OP_KEYS = ("kind", "params", "outputs")
 
 
-class SessionFileError(ValueError):
-    """A session or journal file that cannot be read or written; ``str(err)`` is ``"{file}: {problem}"``."""
+class SessionFileError(PathError):
+    """A session or journal file that cannot be read or written; ``str(err)`` is ``"{path}: {problem}"``
+    (``file`` is the same as ``path``)."""
 
-    def __init__(self, file, problem: str):
-        self.file = os.fsdecode(file) if isinstance(file, (bytes, os.PathLike)) else str(file)
-        self.problem = problem
-        super().__init__(f"{self.file}: {problem}")
-
-    def __str__(self) -> str:
-        return f"{self.file}: {self.problem}"
-
-    def __reduce__(self):
-        return (type(self), (self.file, self.problem))
+    @property
+    def file(self) -> str:
+        return self.path
 
 
 class SessionFileNotFoundError(SessionFileError, FileNotFoundError):

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import errno
-import os
 
 import numpy as np
 
+from hairsketch.fileio import PathError
 from hairsketch.strands.strands import Strands
 
 __all__ = [
@@ -25,25 +25,18 @@ __all__ = [
 ]
 
 
-class StrandFileError(ValueError):
+class StrandFileError(PathError):
     """A strand file that cannot be read or written.
 
     Raised for damaged files (truncated, lying counts, non-finite numbers, bad
     signature, trailing bytes), unknown file types, and strands that a format
     cannot store. ``str(err)`` is ``"{path}: {problem}"``; both parts are
-    attributes.
+    attributes; in-memory data is ``"<bytes>"`` (:func:`file_name`).
     """
 
-    def __init__(self, path, problem: str):
-        self.path = file_name(path)
-        self.problem = problem
-        super().__init__(f"{self.path}: {problem}")
-
-    def __str__(self) -> str:
-        return f"{self.path}: {self.problem}"
-
-    def __reduce__(self):
-        return (type(self), (self.path, self.problem))
+    @staticmethod
+    def path_name(path) -> str:
+        return file_name(path)
 
 
 class StrandFileNotFoundError(StrandFileError, FileNotFoundError):
@@ -56,9 +49,7 @@ class StrandFileNotFoundError(StrandFileError, FileNotFoundError):
 
 def file_name(path) -> str:
     """The path as the user gave it, for messages; ``"<bytes>"`` for in-memory data."""
-    if path is None:
-        return "<bytes>"
-    return os.fsdecode(path) if isinstance(path, (str, bytes, os.PathLike)) else str(path)
+    return "<bytes>" if path is None else PathError.path_name(path)
 
 
 def read_file(path, **budget) -> bytes:
