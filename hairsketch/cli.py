@@ -656,6 +656,8 @@ def _configure_eval_curl(p):
 def _eval_curl(args):
     from hairsketch.eval.curl import evaluate_curl, format_curl_table
 
+    if args.styles is not None and args.styles < 1:
+        raise ValueError(f"--styles must be at least 1, got {args.styles}")
     variants = {
         "full objective": _weights_path(args.weights, "o2v_full"),
         "without proj. & Lap.": _weights_path(args.weights, "o2v_no_proj"),

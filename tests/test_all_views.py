@@ -238,3 +238,10 @@ def test_curl_evaluation_scores_each_variant_against_the_truth(train_data):
     assert row["a"] == row["b"]  # same weights, same strands: the figure is deterministic
     table = format_curl_table(ev)
     assert "| **all** | 1 |" in table and "a 0 of 1, b 0 of 1" in table  # a tie is nobody's match
+
+
+def test_eval_curl_refuses_a_count_below_one(capsys, tmp_path):
+    from hairsketch.cli import main
+
+    assert main(["eval", "curl", "--data", str(tmp_path), "--styles", "0"]) == 2
+    assert "--styles must be at least 1, got 0" in capsys.readouterr().err
