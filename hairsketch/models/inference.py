@@ -9,27 +9,40 @@ was trained on). The pipeline's networks are :data:`DEFAULTS`: since issue
 dataset v2. The networks trained on dataset v1 stay for the comparison tables:
 ``s2o_v1`` (the paper's S2ONet; ``s2o.pt`` until then), ``s2o_random``, ``o2v_no_proj``, ``o2v_full``
 and ``o2v_2d`` (docs/MODELS.md).
+
+Backends: a network runs in torch or, for S2ONet and O2VNet, in numpy
+(:mod:`hairsketch.models.np_forward`: the same weights read without torch, outputs
+within 1e-5 of torch's). :func:`load_generator` takes ``backend``, else the
+process default (:func:`set_backend`; the environment variable
+``HAIRSKETCH_BACKEND`` when set, else ``"torch"``): ``"torch"``, ``"numpy"``, or
+``"auto"``, which is numpy unless torch is imported already (so a process that
+never needs torch never pays its import) and torch for V2VNet. This module
+imports torch only when a torch network is loaded or run.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import sys
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
-from torch import nn
 
 from hairsketch.core.field import OCCUPIED
-from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
-from hairsketch.models.s2onet import S2OConfig, S2OGenerator, WeightsError, load_weights
-from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
+from hairsketch.models.config import O2VConfig, S2OConfig, WeightsError
+
+if TYPE_CHECKING:
+    from torch import nn
 
 __all__ = [
+    "BACKENDS",
     "WEIGHTS_DIR",
+    "backend",
+    "set_backend",
     "load_generator",
     "weights_info",
     "s2o_input",
@@ -49,6 +62,26 @@ WEIGHTS_DIR = Path(__file__).with_name("weights")
 #: What the pipeline runs when asked for "s2o" or "o2v": the trained variant with
 #: the best validation figure (see docs/MODELS.md for the table and the choice).
 DEFAULTS = {"s2o": "s2o_v2", "o2v": "o2v_v2", "v2v": "v2v"}
+
+#: Where the networks run (module doc): ``auto`` is numpy unless torch is imported already.
+BACKENDS = ("auto", "numpy", "torch")
+_BACKEND_ENV = "HAIRSKETCH_BACKEND"
+_backend: list[str] = []  # set_backend's choice, when made
+
+
+def set_backend(name: str) -> None:
+    """The process default backend of :func:`load_generator` (one of :data:`BACKENDS`)."""
+    if name not in BACKENDS:
+        raise ValueError(f"unknown backend {name!r} (known: {', '.join(BACKENDS)})")
+    _backend[:] = [name]
+
+
+def backend() -> str:
+    """The process default backend: :func:`set_backend`'s, else ``$HAIRSKETCH_BACKEND``, else torch."""
+    name = _backend[0] if _backend else os.environ.get(_BACKEND_ENV, "").strip().lower() or "torch"
+    if name not in BACKENDS:
+        raise ValueError(f"{_BACKEND_ENV}={name!r} names no backend (known: {', '.join(BACKENDS)})")
+    return name
 
 
 def _path(name_or_path: str | os.PathLike) -> Path:
@@ -91,6 +124,10 @@ PRESETS = ("cpu", "paper", "tiny")
 
 
 def _build(network: str, preset: str, variant: str) -> nn.Module:
+    from hairsketch.models.o2vnet import O2VGenerator
+    from hairsketch.models.s2onet import S2OGenerator
+    from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
+
     if preset not in PRESETS:
         raise WeightsError(f"unknown preset {preset!r} in weights sidecar (known: {', '.join(PRESETS)})")
     if network == "s2o":
@@ -106,39 +143,75 @@ def _build(network: str, preset: str, variant: str) -> nn.Module:
     raise WeightsError(f"unknown network {network!r} in weights sidecar")
 
 
+#: The networks the numpy backend runs (:func:`hairsketch.models.np_forward.np_generator`).
+NUMPY_NETWORKS = ("s2o", "o2v")
+
+
 @lru_cache(maxsize=8)
-def _load(path: str, mtimes: tuple[float, float]) -> nn.Module:
+def _load(path: str, mtimes: tuple[float, float], backend: str):
     info = weights_info(path)
     cfg = info["train_config"]
-    model = _build(cfg["network"], cfg["preset"], cfg["variant"])
-    load_weights(model, path)
+    if backend == "auto":
+        backend = "torch" if "torch" in sys.modules or cfg["network"] not in NUMPY_NETWORKS else "numpy"
+    if backend == "numpy":
+        from hairsketch.models.np_forward import np_generator
+        from hairsketch.models.np_weights import read_state_dict
+
+        if cfg["preset"] not in PRESETS:
+            raise WeightsError(f"unknown preset {cfg['preset']!r} in weights sidecar")
+        model = np_generator(cfg["network"], cfg["preset"], cfg["variant"], read_state_dict(path), path)
+    else:
+        from hairsketch.models.s2onet import load_weights
+
+        model = _build(cfg["network"], cfg["preset"], cfg["variant"])
+        load_weights(model, path)
+        model.eval()
     model.occupancy = float(info.get("calibration", {}).get("occupancy", OCCUPIED))
-    return model.eval()
+    return model
 
 
-def load_generator(name_or_path: str | os.PathLike = "s2o") -> nn.Module:
-    """The generator of a weights file (a shipped name such as ``"s2o"``, or a path), in eval mode.
+def load_generator(name_or_path: str | os.PathLike = "s2o", backend: str | None = None):
+    """The generator of a weights file (a shipped name such as ``"s2o"``, or a path): a torch
+    module in eval mode, or its numpy twin (``model.backend == "numpy"``), as ``backend``
+    (one of :data:`BACKENDS`; None: the process default, :func:`backend`) says.
 
-    Raises :class:`WeightsError` naming the file when it is missing or does not fit.
+    Raises :class:`WeightsError` naming the file when it is missing or does not fit, or when
+    the numpy backend is asked for a network it does not run (V2VNet).
     """
+    chosen = globals()["backend"]() if backend is None else backend
+    if chosen not in BACKENDS:
+        raise ValueError(f"unknown backend {chosen!r} (known: {', '.join(BACKENDS)})")
     path = _path(name_or_path)
     if not path.is_file():
         weights_info(path)  # raises the helpful error
     side = path.with_suffix(".json")
     # keyed on both files: a recalibrated sidecar gives a fresh model
-    return _load(str(path), (path.stat().st_mtime, side.stat().st_mtime if side.is_file() else 0.0))
+    mtimes = (path.stat().st_mtime, side.stat().st_mtime if side.is_file() else 0.0)
+    return _load(str(path), mtimes, chosen)
 
 
-def _run(model: nn.Module, *inputs: np.ndarray) -> np.ndarray:
+def _is_numpy(model) -> bool:
+    return getattr(model, "backend", None) == "numpy"
+
+
+def _run(model, *inputs: np.ndarray) -> np.ndarray:
     """The model on single samples (no batch axis), float32 in and out."""
+    if _is_numpy(model):
+        return model(*(np.ascontiguousarray(a, np.float32) for a in inputs))
+    import torch
+
     with torch.inference_mode():
         x = [torch.from_numpy(np.ascontiguousarray(a, np.float32))[None] for a in inputs]
         return model(*x)[0].numpy()
 
 
-def is_update(model: nn.Module) -> bool:
+def is_update(model) -> bool:
     """Whether ``model`` is an update network (V2VNet or the 2D-only update): its
     forward takes R(Y) (B, 3, D, H, W) and the maps, not the maps alone."""
+    if _is_numpy(model):
+        return False  # the numpy backend runs no update network
+    from hairsketch.models.v2vnet import Delanoy2DGenerator, V2VGenerator
+
     return isinstance(model, (V2VGenerator, Delanoy2DGenerator))
 
 

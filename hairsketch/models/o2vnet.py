@@ -37,104 +37,15 @@ differ, and tiled along depth.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from hairsketch.models.blocks import Residual2d
+from hairsketch.models.config import O2V_TILE_SOURCE as _TILE_SOURCE
+from hairsketch.models.config import O2VConfig
 
 __all__ = ["O2VConfig", "O2VCritic", "O2VGenerator"]
-
-_TILE_SOURCE = (1, 2, 1, 0)
-
-
-@dataclass(frozen=True)
-class O2VConfig:
-    """Sizes of the O2VNet generator and critic."""
-
-    in_channels: int = 3
-    """Generator input channels: 2D orientation (2) + bust depth (1)."""
-    image_size: int = 128
-    """Side of the square input image in pixels."""
-    volume_size: int = 128
-    """H = W of the output field (128 full, 64 half resolution)."""
-    depth: int = 96
-    """D of the output field (96 full, 48 half resolution)."""
-    encoder_channels: tuple[int, int, int] = (16, 32, 64)
-    """Output channels of the 2D encoder's residual blocks (each then max-pooled)."""
-    decoder_channels: int = 128
-    """Output channels of every transposed conv of the three axis decoders."""
-    decoder_strides: tuple[int, ...] = (2, 2, 2)
-    """Strides of the decoders' transposed convs (1 or 2)."""
-    unet_down: tuple[int, int] = (32, 64)
-    """Output channels of the 3D U-Net's two downsampling modules."""
-    unet_up: tuple[int, int] = (32, 16)
-    """Output channels of the 3D U-Net's two upsampling modules."""
-    critic_channels: tuple[int, ...] = (32, 64, 128, 256)
-    """Output channels of the critic's stride-2 Conv3d layers."""
-    critic_slope: float = 0.2
-    """Negative slope of the critic's LeakyReLU."""
-    unet: bool = True
-    """With False, the 3D U-Net is left out and the field is ``tanh`` of the
-    stacked decoder outputs: the Hair-GAN-style 2D-only ablation."""
-
-    def __post_init__(self) -> None:
-        chans = (*self.encoder_channels, self.decoder_channels, *self.unet_down, *self.unet_up)
-        if len(self.encoder_channels) != 3 or len(self.unet_down) != 2 or len(self.unet_up) != 2:
-            raise ValueError("O2VConfig: need 3 encoder_channels, 2 unet_down and 2 unet_up")
-        if min(chans) < 1 or not self.critic_channels or min(self.critic_channels) < 1:
-            raise ValueError("O2VConfig: channel counts must be positive")
-        if not self.decoder_strides or any(s not in (1, 2) for s in self.decoder_strides):
-            raise ValueError("O2VConfig: decoder_strides must be non-empty, each 1 or 2")
-        bottleneck = self.image_size / 2 ** len(self.encoder_channels)
-        if bottleneck != int(bottleneck) or bottleneck * math.prod(self.decoder_strides) != self.volume_size:
-            raise ValueError(
-                f"O2VConfig: image_size {self.image_size} / 8 * prod(decoder_strides) must equal "
-                f"volume_size {self.volume_size}"
-            )
-        if self.image_size % self.volume_size:
-            raise ValueError("O2VConfig: image_size must be a multiple of volume_size")
-        factor = 2 ** max(2, len(self.critic_channels))
-        if self.volume_size % factor or self.depth % factor:
-            raise ValueError(f"O2VConfig: volume_size and depth must be multiples of {factor}")
-
-    @classmethod
-    def paper(cls) -> O2VConfig:
-        """The paper's sizes: 128 px in, 96 x 128 x 128 field out."""
-        return cls()
-
-    @classmethod
-    def cpu(cls) -> O2VConfig:
-        """Same topology, half-resolution 48 x 64 x 64 field from 128 px,
-        narrower channels (the last decoder deconv has stride 1)."""
-        return cls(
-            volume_size=64,
-            depth=48,
-            decoder_channels=32,
-            decoder_strides=(2, 2, 1),
-            encoder_channels=(8, 16, 32),
-            unet_down=(16, 32),
-            unet_up=(16, 8),
-            critic_channels=(16, 32, 64, 128),
-        )
-
-    @classmethod
-    def tiny(cls) -> O2VConfig:
-        """Very small network: 32 px in, 16 x 16 x 16 field out, for tests."""
-        return cls(
-            image_size=32,
-            volume_size=16,
-            depth=16,
-            encoder_channels=(4, 8, 8),
-            decoder_channels=8,
-            decoder_strides=(2, 2, 1),
-            unet_down=(4, 8),
-            unet_up=(4, 4),
-            critic_channels=(4, 8, 8, 8),
-        )
 
 
 def _decoder(cfg: O2VConfig) -> nn.Sequential:

@@ -37,12 +37,12 @@ linear layer to a scalar.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, replace
 
 import torch
 from torch import nn
 
 from hairsketch.models.blocks import Residual2d
+from hairsketch.models.config import S2OConfig, WeightsError
 
 __all__ = [
     "S2OConfig",
@@ -53,91 +53,6 @@ __all__ = [
     "load_weights",
     "save_weights",
 ]
-
-
-class WeightsError(ValueError):
-    """A weights file is missing, unreadable or does not fit the model."""
-
-
-@dataclass(frozen=True)
-class S2OConfig:
-    """Sizes of the S2ONet generator and critic."""
-
-    in_channels: int = 3
-    """Generator input channels: sketch orientation (2) + hair mask (1)."""
-    out_channels: int = 2
-    """Generator output channels: the 2D orientation (x, y)."""
-    mask_channel: int = 2
-    """Index of the binary mask channel in the generator input."""
-    image_size: int = 128
-    """Side of the square input image in pixels (the critic's linear layer
-    depends on it)."""
-    down_channels: tuple[int, ...] = (32, 64, 128)
-    """Output channels of the stride-2 downsampling conv modules."""
-    n_residual: int = 8
-    """Number of residual blocks at the bottleneck."""
-    up_channels: tuple[int, ...] = (64, 32, 16)
-    """Output channels of the stride-2 transposed-conv upsampling modules."""
-    critic_channels: tuple[int, ...] = (64, 128, 256, 512)
-    """Output channels of the critic's stride-2 conv layers."""
-    critic_slope: float = 0.2
-    """Negative slope of the critic's LeakyReLU."""
-    residual: bool = False
-    """Predict a correction to the strokes' diffusion (input channels 3, 4) with a
-    full-resolution path, and copy the strokes at stroke pixels (module docstring)."""
-    full_res_channels: int = 8
-    """Channels of the residual variant's full-resolution path."""
-
-    def __post_init__(self) -> None:
-        if self.in_channels < 1 or self.out_channels < 1:
-            raise ValueError("S2OConfig: channel counts must be positive")
-        if not 0 <= self.mask_channel < self.in_channels:
-            raise ValueError(f"S2OConfig: mask_channel {self.mask_channel} is not an input channel")
-        if not self.down_channels or len(self.down_channels) != len(self.up_channels):
-            raise ValueError("S2OConfig: down_channels and up_channels must be non-empty and of equal length")
-        if not self.critic_channels or self.n_residual < 0:
-            raise ValueError("S2OConfig: bad critic_channels or n_residual")
-        if self.residual and self.in_channels != 5:
-            raise ValueError(
-                "S2OConfig: the residual variant takes 5 input channels (sketch, mask, diffusion)"
-            )
-        sizes = (*self.down_channels, *self.up_channels, *self.critic_channels)
-        if min(sizes) < 1:
-            raise ValueError("S2OConfig: channel counts must be positive")
-        factor = 2 ** max(len(self.down_channels), len(self.critic_channels))
-        if self.image_size < factor or self.image_size % factor:
-            raise ValueError(f"S2OConfig: image_size {self.image_size} must be a multiple of {factor}")
-
-    @classmethod
-    def paper(cls) -> S2OConfig:
-        """The sizes of the paper (Fig. S2DNet): 128 px, 8 residual blocks."""
-        return cls()
-
-    @classmethod
-    def cpu(cls) -> S2OConfig:
-        """Same topology, half the channels and 6 residual blocks, for fast
-        interactive inference on a CPU."""
-        return cls(
-            down_channels=(16, 32, 64),
-            n_residual=6,
-            up_channels=(32, 16, 8),
-            critic_channels=(32, 64, 128, 256),
-        )
-
-    @classmethod
-    def tiny(cls) -> S2OConfig:
-        """Very small network on 32 px images, for tests."""
-        return cls(
-            image_size=32,
-            down_channels=(4, 8, 8),
-            n_residual=2,
-            up_channels=(8, 4, 4),
-            critic_channels=(4, 8, 8, 8),
-        )
-
-    def with_residual(self) -> S2OConfig:
-        """The same sizes as the residual variant: diffusion in, strokes copied out."""
-        return replace(self, residual=True, in_channels=5)
 
 
 class S2OGenerator(nn.Module):

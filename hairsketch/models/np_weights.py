@@ -1,0 +1,147 @@
+"""Read a torch weights file (``.pt``) into numpy arrays, without torch.
+
+``torch.save`` writes a zip archive: ``<root>/data.pkl`` (a pickle of the state
+dict whose tensors refer to storages by key), ``<root>/data/<key>`` (each
+storage's raw little-endian bytes) and ``<root>/byteorder``. The pickle is read
+by a *restricted* unpickler that knows only what a state dict of tensors holds:
+``torch._utils._rebuild_tensor_v2``, the typed storage classes
+(``torch.HalfStorage``, ``torch.FloatStorage``, ...) and
+``collections.OrderedDict``, each mapped to a numpy builder. Any other global
+(the way a pickle runs code) is refused, so reading a file never runs code
+from it, and nothing of torch is imported.
+
+Errors are :class:`~hairsketch.models.config.WeightsError` one-liners naming the
+file, as :func:`hairsketch.models.s2onet.load_weights` gives.
+"""
+
+from __future__ import annotations
+
+import collections
+import io
+import os
+import pickle
+import zipfile
+
+import numpy as np
+
+from hairsketch.models.config import WeightsError
+
+__all__ = ["read_state_dict"]
+
+#: torch's typed storages that numpy can hold (bfloat16 has no numpy dtype).
+_STORAGES = {
+    "HalfStorage": np.float16,
+    "FloatStorage": np.float32,
+    "DoubleStorage": np.float64,
+    "LongStorage": np.int64,
+    "IntStorage": np.int32,
+    "ShortStorage": np.int16,
+    "CharStorage": np.int8,
+    "ByteStorage": np.uint8,
+    "BoolStorage": np.bool_,
+}
+
+
+class _Refused(Exception):
+    """Something in the pickle that a state dict of tensors never holds."""
+
+
+class _Storage:
+    """A storage class named in the pickle (its dtype only)."""
+
+    def __init__(self, dtype):
+        self.dtype = np.dtype(dtype)
+
+
+def _rebuild_tensor_v2(storage, offset, size, stride, requires_grad=False, hooks=None, metadata=None):
+    """``torch._utils._rebuild_tensor_v2``: a strided view of ``storage`` (1-D array), copied."""
+    if not isinstance(storage, np.ndarray):
+        raise _Refused("a tensor without a storage")
+    size, stride = tuple(int(s) for s in size), tuple(int(s) for s in stride)
+    if len(size) != len(stride) or min((*size, 0)) < 0 or min((*stride, 0)) < 0 or int(offset) < 0:
+        raise _Refused(f"a tensor of size {size} and stride {stride}")
+    last = int(offset) + sum((n - 1) * s for n, s in zip(size, stride, strict=True)) if all(size) else 0
+    if (all(size) and last >= storage.size) or int(np.prod(size, dtype=np.float64)) > storage.size:
+        raise _Refused(f"a tensor of size {size} beyond its storage ({storage.size} elements)")
+    item = storage.itemsize
+    view = np.lib.stride_tricks.as_strided(
+        storage[int(offset) :], size, tuple(s * item for s in stride), writeable=False
+    )
+    return np.array(view)
+
+
+class _Unpickler(pickle.Unpickler):
+    """Maps torch's tensor and storage globals to numpy builders; refuses every other global."""
+
+    def __init__(self, data: bytes, archive: zipfile.ZipFile, root: str):
+        super().__init__(io.BytesIO(data))
+        self.archive, self.root = archive, root
+
+    def find_class(self, module: str, name: str):
+        if module == "torch._utils" and name == "_rebuild_tensor_v2":
+            return _rebuild_tensor_v2
+        if module == "torch" and name in _STORAGES:
+            return _Storage(_STORAGES[name])
+        if module == "collections" and name == "OrderedDict":
+            return collections.OrderedDict
+        raise _Refused(f"the global {module}.{name}")
+
+    def persistent_load(self, pid):
+        if not (isinstance(pid, tuple) and len(pid) == 5 and pid[0] == "storage"):
+            raise _Refused(f"the persistent id {str(pid)[:60]}")
+        _, kind, key, _location, numel = pid
+        if not isinstance(kind, _Storage) or not isinstance(key, str) or not isinstance(numel, int):
+            raise _Refused(f"the storage {str(pid)[:60]}")
+        try:
+            raw = self.archive.read(f"{self.root}/data/{key}")
+        except KeyError:
+            raise _Refused(f"storage {key!r} missing from the archive") from None
+        if len(raw) != numel * kind.dtype.itemsize:
+            raise _Refused(f"storage {key!r} has {len(raw)} bytes, not {numel} {kind.dtype} values")
+        return np.frombuffer(raw, kind.dtype.newbyteorder("<"))
+
+
+def read_state_dict(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The state dict of a ``torch.save`` file as float32 numpy arrays, keyed as torch keys it.
+
+    Raises :class:`WeightsError` naming the file when it is missing, not a zip, truncated,
+    or holds anything but a dict of tensors (a foreign pickle global is refused, never run).
+    """
+    from hairsketch.limits import not_a
+
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise WeightsError(f"{path}: weights file not found")
+    with open(path, "rb") as f:
+        head = f.read(8)
+    if not head.startswith(b"PK\x03\x04"):
+        raise WeightsError(f"{path}: {not_a('torch weights (.pt)', head, b'PK')}")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            pkl = [n for n in archive.namelist() if n.endswith("/data.pkl") and n.count("/") == 1]
+            if len(pkl) != 1:
+                raise _Refused("no data.pkl (not a torch.save archive)")
+            root = pkl[0].split("/")[0]
+            order = _read_opt(archive, f"{root}/byteorder")
+            if order not in (None, b"little"):
+                raise _Refused(f"byte order {order!r}")
+            state = _Unpickler(archive.read(pkl[0]), archive, root).load()
+    except _Refused as exc:
+        raise WeightsError(
+            f"{path}: not a readable weights file (it holds {exc}, which is never loaded)"
+        ) from None
+    except (zipfile.BadZipFile, EOFError, OSError, pickle.UnpicklingError, ValueError, TypeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise WeightsError(f"{path}: not a readable weights file ({first})") from None
+    if not isinstance(state, dict) or not all(
+        isinstance(k, str) and isinstance(v, np.ndarray) for k, v in state.items()
+    ):
+        raise WeightsError(f"{path}: not a state dict of tensors")
+    return {k: v.astype(np.float32) for k, v in state.items()}
+
+
+def _read_opt(archive: zipfile.ZipFile, name: str) -> bytes | None:
+    try:
+        return archive.read(name).strip()
+    except KeyError:
+        return None
