@@ -807,6 +807,13 @@ def _configure_build(p):
     p.add_argument(
         "--no-contour", action="store_true", help="grow from the network's field alone, unconstrained"
     )
+    p.add_argument(
+        "--backend",
+        choices=("auto", "numpy", "torch"),
+        default="auto",
+        help="where the networks run: numpy (no torch import, faster start), torch, or auto "
+        "(numpy unless torch is loaded already; default)",
+    )
 
 
 @command(
@@ -825,6 +832,7 @@ def _build(args):
     sketch = Sketch.load(args.sketch) if args.sketch else None
     from hairsketch.core.field import OrientationField
     from hairsketch.models.contour import ContourConfig
+    from hairsketch.models.inference import using_backend
     from hairsketch.pipeline import build_single_view
     from hairsketch.strands.growth import GrowthConfig
     from hairsketch.strands.io import save_strands
@@ -832,11 +840,12 @@ def _build(args):
     t0 = time.perf_counter()
     growth = GrowthConfig(n_roots=args.roots)
     contour = None if args.no_contour else ContourConfig()
-    if args.portrait:
-        res = _build_portrait(args, sketch, growth, contour)
-    else:
-        _say_view_note(sketch.view, (args.s2o, args.o2v))
-        res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
+    with using_backend(args.backend):
+        if args.portrait:
+            res = _build_portrait(args, sketch, growth, contour)
+        else:
+            _say_view_note(sketch.view, (args.s2o, args.o2v))
+            res = build_single_view(sketch, s2o=args.s2o, o2v=args.o2v, growth=growth, contour=contour)
     save_strands(args.out, res.strands)
     stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
     print(f"{args.out}: {len(res.strands)} strands in {time.perf_counter() - t0:.2f} s ({stages})")

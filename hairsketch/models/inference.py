@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from contextlib import contextmanager
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
@@ -43,6 +44,7 @@ __all__ = [
     "WEIGHTS_DIR",
     "backend",
     "set_backend",
+    "using_backend",
     "load_generator",
     "weights_info",
     "s2o_input",
@@ -69,11 +71,24 @@ _BACKEND_ENV = "HAIRSKETCH_BACKEND"
 _backend: list[str] = []  # set_backend's choice, when made
 
 
-def set_backend(name: str) -> None:
-    """The process default backend of :func:`load_generator` (one of :data:`BACKENDS`)."""
-    if name not in BACKENDS:
+def set_backend(name: str | None) -> None:
+    """The process default backend of :func:`load_generator` (one of :data:`BACKENDS`; None:
+    back to ``$HAIRSKETCH_BACKEND`` or torch)."""
+    if name is not None and name not in BACKENDS:
         raise ValueError(f"unknown backend {name!r} (known: {', '.join(BACKENDS)})")
-    _backend[:] = [name]
+    _backend[:] = [] if name is None else [name]
+
+
+@contextmanager
+def using_backend(name: str | None):
+    """:func:`set_backend` for the ``with`` block only (None: leave the default as it is)."""
+    before = list(_backend)
+    if name is not None:
+        set_backend(name)
+    try:
+        yield
+    finally:
+        _backend[:] = before
 
 
 def backend() -> str:
