@@ -149,8 +149,9 @@ def build_from_maps(
         orientation = sketch_to_orientation(s2o_net, sketch_map, mask)
     res = build_from_orientation(orientation, mask, view, bust, o2v, growth, progress, contour)
     res.sketch_map = sketch_map
-    res.timings = {**stage.times, **{k: v for k, v in res.timings.items() if k != "load"}}
-    res.timings["load"] += stage.times["load"]
+    inner = res.timings  # its own "load" (O2VNet again, cached) adds to this one's
+    res.timings = {**stage.times, **{k: v for k, v in inner.items() if k != "load"}}
+    res.timings["load"] += inner.get("load", 0.0)
     return res
 
 

@@ -263,3 +263,15 @@ def test_np_forward_output_is_float32():
     x[2, 40:80, 40:80] = 1
     out = net(x)
     assert out.dtype == np.float32 and out.shape == (2, 128, 128) and not out[:, ~(x[2] > 0)].any()
+
+
+def test_one_blas_thread_restores_the_count():
+    from hairsketch.models.np_forward import _openblas, one_blas_thread
+
+    blas = _openblas()
+    if blas is None:
+        pytest.skip("numpy's BLAS here is not OpenBLAS")
+    before = blas[0]()
+    with one_blas_thread():
+        assert blas[0]() == 1
+    assert blas[0]() == before

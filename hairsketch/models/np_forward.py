@@ -12,23 +12,71 @@ Convolutions gather the input under each kernel offset (strided views) into
 columns and multiply by the weights (BLAS), a group of offsets at a time so the
 columns stay under :data:`COLUMN_BYTES`; transposed convolutions multiply first
 and scatter-add each offset's product into the strided output. Instance norm
-uses float64 statistics (eps 1e-5, biased variance, as torch's).
+uses float64 statistics (eps 1e-5, biased variance, as torch's). A forward pass runs
+with one BLAS thread (:func:`one_blas_thread`): its products are small, and OpenBLAS's
+second thread made S2ONet 10x slower on two busy cores (0.41 s against 0.034 s).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
+from contextlib import contextmanager
 from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 
 from hairsketch.core.field import OCCUPIED
 from hairsketch.models.config import O2V_TILE_SOURCE, O2VConfig, S2OConfig, WeightsError
 
-__all__ = ["COLUMN_BYTES", "NpO2V", "NpS2O", "conv", "conv_transpose", "instance_norm", "np_generator"]
+__all__ = [
+    "COLUMN_BYTES",
+    "NpO2V",
+    "NpS2O",
+    "conv",
+    "conv_transpose",
+    "instance_norm",
+    "np_generator",
+    "one_blas_thread",
+]
 
 #: The most bytes of gathered columns (or of a transposed conv's products) held at once.
 COLUMN_BYTES = 1 << 25
+
+
+@lru_cache(maxsize=1)
+def _openblas():
+    """(get, set) of the thread count of the OpenBLAS that numpy loaded, or None (another BLAS,
+    or not found: then nothing is changed)."""
+    try:
+        with open("/proc/self/maps") as f:
+            libs = sorted({line.split()[-1] for line in f if "openblas" in line.lower() and ".so" in line})
+        for lib in libs:
+            dll = ctypes.CDLL(lib)
+            for pre, suf in (("scipy_openblas", "64_"), ("openblas", "64_"), ("openblas", "")):
+                get = getattr(dll, f"{pre}_get_num_threads{suf}", None)
+                put = getattr(dll, f"{pre}_set_num_threads{suf}", None)
+                if get is not None and put is not None:
+                    get.restype, put.argtypes = ctypes.c_int, [ctypes.c_int]
+                    return get, put
+    except OSError:
+        pass
+    return None
+
+
+@contextmanager
+def one_blas_thread():
+    """numpy's OpenBLAS on one thread inside the block (restored after; a no-op elsewhere)."""
+    blas = _openblas()
+    before = blas[0]() if blas else 1
+    if blas and before != 1:
+        blas[1](1)
+    try:
+        yield
+    finally:
+        if blas and before != 1:
+            blas[1](before)
 
 
 def _at(offset: tuple[int, ...], size, stride: int = 1) -> tuple[slice, ...]:
@@ -211,7 +259,11 @@ class NpS2O:
         factor = 2 ** len(cfg.down_channels)
         if x.ndim != 3 or x.shape[0] != cfg.in_channels or x.shape[1] % factor or x.shape[2] % factor:
             raise ValueError(f"NpS2O: expected ({cfg.in_channels}, H, W), H, W multiples of {factor}")
-        x = np.ascontiguousarray(x, np.float32)
+        with one_blas_thread():
+            return self._forward(np.ascontiguousarray(x, np.float32))
+
+    def _forward(self, x: np.ndarray) -> np.ndarray:
+        cfg = self.config
         mask = x[cfg.mask_channel : cfg.mask_channel + 1]
         y = x
         for layer in (*self.down, *self.residual, *self.up):
@@ -278,7 +330,12 @@ class NpO2V:
         cfg, s = self.config, self.config.image_size
         if x.shape != (cfg.in_channels, s, s):
             raise ValueError(f"NpO2V: expected ({cfg.in_channels}, {s}, {s}), got {x.shape}")
-        feats2d, y = [], np.ascontiguousarray(x, np.float32)
+        with one_blas_thread():
+            return self._forward(np.ascontiguousarray(x, np.float32))
+
+    def _forward(self, x: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        feats2d, y = [], x
         for block in self.encoder:
             y = block(y)
             feats2d.append(y)
