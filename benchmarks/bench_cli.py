@@ -4,9 +4,9 @@
 
 Table 1: ``python -m hairsketch build samples/sketches/front_bob.json -o out.obj --backend B``
 as a whole process (wall clock of the subprocess, warm bust cache: one unmeasured run
-first), best and median of ``--runs`` per backend, the runs of the two backends
-interleaved; with the median of each stage the CLI reports (and the write, the rest of its
-in-process time), and the interpreter's floor (``python -c pass``, ``import numpy``,
+first), best, median and worst of ``--runs`` per backend, the runs of the two
+backends interleaved; with the median of each stage the CLI reports (and the write,
+the rest of its in-process time), and the interpreter's floor (``python -c pass``, ``import numpy``,
 ``import hairsketch.pipeline``). Table 2: S2ONet and O2VNet (the shipped weights, on that
 sketch's real inputs) in numpy and in torch in this process: the first call and the best
 and median of ``--runs`` after it.
@@ -52,7 +52,7 @@ def _stages(out: str) -> dict[str, float]:
 
 
 def _fmt(values: list[float]) -> str:
-    return f"{min(values):.2f} / {statistics.median(values):.2f}"
+    return f"{min(values):.2f} / {statistics.median(values):.2f} / {max(values):.2f}"
 
 
 def bench_process(runs: int, roots: int) -> None:
@@ -76,7 +76,7 @@ def bench_process(runs: int, roots: int) -> None:
             for code in ("pass", "import numpy", "import hairsketch.pipeline", "import torch")
         }
     print(f"\nwhole-process `hairsketch build` ({SKETCH.name}, {roots} roots, warm bust cache, "
-          f"{os.cpu_count()} cores), seconds, best / median of {runs}\n")  # fmt: skip
+          f"{os.cpu_count()} cores), seconds, best / median / worst of {runs}\n")  # fmt: skip
     print("| | " + " | ".join(f"--backend {b}" for b in BACKENDS) + " |")
     print("|---|" + "---|" * len(BACKENDS))
     print("| whole process | " + " | ".join(_fmt(walls[b]) for b in BACKENDS) + " |")
