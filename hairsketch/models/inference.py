@@ -166,14 +166,10 @@ NUMPY_NETWORKS = ("s2o", "o2v")
 def _load(path: str, mtimes: tuple[float, float], backend: str):
     info = weights_info(path)
     cfg = info["train_config"]
-    if backend == "auto":
-        backend = "torch" if "torch" in sys.modules or cfg["network"] not in NUMPY_NETWORKS else "numpy"
     if backend == "numpy":
         from hairsketch.models.np_forward import np_generator
         from hairsketch.models.np_weights import read_state_dict
 
-        if cfg["preset"] not in PRESETS:
-            raise WeightsError(f"unknown preset {cfg['preset']!r} in weights sidecar")
         model = np_generator(cfg["network"], cfg["preset"], cfg["variant"], read_state_dict(path), path)
     else:
         from hairsketch.models.s2onet import load_weights
@@ -199,6 +195,9 @@ def load_generator(name_or_path: str | os.PathLike = "s2o", backend: str | None 
     path = _path(name_or_path)
     if not path.is_file():
         weights_info(path)  # raises the helpful error
+    if chosen == "auto":  # resolved here, so that a model cached under one choice is never reused
+        network = weights_info(path)["train_config"]["network"]
+        chosen = "numpy" if "torch" not in sys.modules and network in NUMPY_NETWORKS else "torch"
     side = path.with_suffix(".json")
     # keyed on both files: a recalibrated sidecar gives a fresh model
     mtimes = (path.stat().st_mtime, side.stat().st_mtime if side.is_file() else 0.0)

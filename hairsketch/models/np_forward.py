@@ -51,10 +51,10 @@ def _openblas():
     or not found: then nothing is changed)."""
     try:
         with open("/proc/self/maps") as f:
-            libs = sorted({line.split()[-1] for line in f if "openblas" in line.lower() and ".so" in line})
-        for lib in libs:
+            libs = {line.split()[-1] for line in f if "openblas" in line.lower() and ".so" in line}
+        for lib in sorted(libs, key=lambda name: ("numpy" not in name, name)):  # numpy's own first
             dll = ctypes.CDLL(lib)
-            for pre, suf in (("scipy_openblas", "64_"), ("openblas", "64_"), ("openblas", "")):
+            for pre, suf in (("scipy_openblas", "64_"), ("scipy_openblas", ""), ("openblas", "")):
                 get = getattr(dll, f"{pre}_get_num_threads{suf}", None)
                 put = getattr(dll, f"{pre}_set_num_threads{suf}", None)
                 if get is not None and put is not None:
