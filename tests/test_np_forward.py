@@ -183,8 +183,7 @@ def test_backend_choice():
     assert "torch" in sys.modules  # this test process: auto runs torch
     assert isinstance(load_generator("o2v", backend="auto"), torch.nn.Module)
     assert isinstance(load_generator("v2v", backend="auto"), torch.nn.Module)
-    with pytest.raises(WeightsError, match=r"v2v\.pt: the numpy backend runs S2ONet and O2VNet"):
-        load_generator("v2v", backend="numpy")
+    assert load_generator("v2v", backend="numpy").backend == "numpy"
     with using_backend("numpy"):
         assert load_generator("o2v").backend == "numpy"
         assert not inference.is_update(load_generator("o2v"))
@@ -275,3 +274,46 @@ def test_one_blas_thread_restores_the_count():
     with one_blas_thread():
         assert blas[0]() == 1
     assert blas[0]() == before
+
+
+@pytest.mark.parametrize("kind", ["v2v", "v2v_plain", "delanoy"])
+def test_random_tiny_update_networks_match_torch(tmp_path, kind):
+    from hairsketch.models.config import Delanoy2DConfig, V2VConfig
+    from hairsketch.models.np_v2v import NpDelanoy2D, NpV2V
+    from hairsketch.models.v2vnet import Delanoy2DGenerator, V2VGenerator
+
+    if kind == "delanoy":
+        cfg, tnet, nnet = Delanoy2DConfig.tiny(), Delanoy2DGenerator, NpDelanoy2D
+    else:
+        cfg, tnet, nnet = replace(V2VConfig.tiny(), residual=kind == "v2v"), V2VGenerator, NpV2V
+    model = _randomized(tnet(cfg), 5)
+    save_weights(model, tmp_path / "w.pt")
+    net = nnet(cfg, read_state_dict(tmp_path / "w.pt"))
+    rng = np.random.default_rng(6)
+    field = rng.uniform(-1, 1, (3, cfg.depth, cfg.volume_size, cfg.volume_size)).astype(np.float32)
+    maps = rng.uniform(-1, 1, (3, cfg.image_size, cfg.image_size)).astype(np.float32)
+    with torch.inference_mode():
+        ref = model(torch.from_numpy(field)[None], torch.from_numpy(maps)[None])[0].numpy()
+    out = net(field, maps)
+    assert out.shape == field.shape and np.abs(ref).max() > 0.3 and np.abs(ref - out).max() < TOL
+
+
+def test_shipped_v2vnet_matches_torch_on_a_real_update():
+    from hairsketch.core.frame import box_for_grid
+    from hairsketch.core.raster import voxelize
+    from hairsketch.pipeline import build_single_view, current_maps
+    from hairsketch.strands.growth import GrowthConfig
+
+    with using_backend("numpy"):
+        hair = build_single_view(Sketch.load(SKETCH), growth=GrowthConfig(n_roots=2000)).strands
+    side = Sketch.load(ROOT / "samples" / "sketches" / "side_bob_longer.json")
+    t_v2v, n_v2v = load_generator("v2v", backend="torch"), load_generator("v2v", backend="numpy")
+    assert inference.is_update(n_v2v) and inference.is_update(t_v2v)
+    cfg = t_v2v.config
+    rotated = voxelize(hair.rotated(side.view), box_for_grid((cfg.depth, cfg.volume_size, cfg.volume_size)))
+    ori, _ = current_maps(rotated, IMAGE_SIZE)
+    depth = Bust.default().depth_map(side.view, IMAGE_SIZE, FULL)
+    maps = np.concatenate([ori, depth[None]]).astype(np.float32)
+    assert np.abs(rotated).max() > 0.5
+    a, b = inference.raw_update(t_v2v, rotated, maps), inference.raw_update(n_v2v, rotated, maps)
+    assert np.abs(a - b).max() < TOL

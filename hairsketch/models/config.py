@@ -1,7 +1,8 @@
 """The networks' sizes and the weights error, without torch.
 
 :class:`S2OConfig` (S2ONet, :mod:`hairsketch.models.s2onet`) and :class:`O2VConfig`
-(O2VNet, :mod:`hairsketch.models.o2vnet`) live here so that the numpy inference
+(O2VNet, :mod:`hairsketch.models.o2vnet`), :class:`V2VConfig` and :class:`Delanoy2DConfig`
+(:mod:`hairsketch.models.v2vnet`) live here so that the numpy inference
 (:mod:`hairsketch.models.np_forward`) builds the shipped networks from the same
 presets without importing torch; the network modules re-export them.
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-__all__ = ["O2V_TILE_SOURCE", "O2VConfig", "S2OConfig", "WeightsError"]
+__all__ = ["O2V_TILE_SOURCE", "Delanoy2DConfig", "O2VConfig", "S2OConfig", "V2VConfig", "WeightsError"]
 
 #: O2VNet's tile & connection: the 2D encoder block whose feature is added to the output of
 #: 3D module m (down 1, down 2, up 1, up 2), see :mod:`hairsketch.models.o2vnet`.
@@ -185,5 +186,161 @@ class O2VConfig:
             decoder_strides=(2, 2, 1),
             unet_down=(4, 8),
             unet_up=(4, 4),
+            critic_channels=(4, 8, 8, 8),
+        )
+
+
+def _check_sizes(name: str, cfg, channels: tuple[int, ...]) -> None:
+    if len(cfg.unet_channels) < 1 or len(cfg.unet_blocks) != len(cfg.unet_channels):
+        raise ValueError(f"{name}: unet_blocks must have one entry per unet_channels entry")
+    if (
+        min(channels) < 1
+        or min(cfg.unet_blocks) < 1
+        or not cfg.critic_channels
+        or min(cfg.critic_channels) < 1
+    ):
+        raise ValueError(f"{name}: channel and block counts must be positive")
+    if cfg.image_size < 1 or cfg.volume_size < 1 or cfg.image_size % cfg.volume_size:
+        raise ValueError(
+            f"{name}: image_size {cfg.image_size} must be a multiple of volume_size {cfg.volume_size}"
+        )
+    factor = 2 ** max(2, len(cfg.unet_channels) - 1, len(cfg.critic_channels))
+    if cfg.volume_size % factor or cfg.depth % factor:
+        raise ValueError(f"{name}: volume_size and depth must be multiples of {factor}")
+
+
+def _critic_config(cfg) -> O2VConfig:
+    # Only the critic's fields matter; image_size = volume_size keeps O2VConfig's checks happy.
+    return O2VConfig(
+        image_size=cfg.volume_size,
+        volume_size=cfg.volume_size,
+        depth=cfg.depth,
+        critic_channels=cfg.critic_channels,
+        critic_slope=cfg.critic_slope,
+    )
+
+
+@dataclass(frozen=True)
+class V2VConfig:
+    """Sizes of the V2VNet generator (and of its O2VNet-style critic)."""
+
+    map_channels: int = 3
+    """2D input channels: orientation Lambda* (2) + bust depth D* (1)."""
+    image_size: int = 128
+    """Side of the square 2D maps in pixels."""
+    volume_size: int = 128
+    """H = W of the input and output fields (128 full, 64 half resolution)."""
+    depth: int = 96
+    """D of the input and output fields (96 full, 48 half resolution)."""
+    guide_channels: tuple[int, int, int] = (16, 32, 64)
+    """Output channels of the three 2D guidance residual blocks."""
+    unet_channels: tuple[int, ...] = (16, 32, 64, 128)
+    """Channels of the 3D U-Net levels, full field size first; L + 1 entries, L downsamplings."""
+    unet_blocks: tuple[int, ...] = (1, 2, 2, 2)
+    """Residual3d blocks per U-Net level (encoder and decoder each; the last level is the bottleneck)."""
+    residual: bool = True
+    """Gated update of R(Y) (module docstring); False: a plain tanh head."""
+    gate_bias: float = -2.0
+    """Initial bias of the update gate's logit (with ``residual``)."""
+    critic_channels: tuple[int, ...] = (32, 64, 128, 256)
+    """Output channels of the critic's stride-2 Conv3d layers (as O2VConfig)."""
+    critic_slope: float = 0.2
+    """Negative slope of the critic's LeakyReLU."""
+
+    def __post_init__(self) -> None:
+        if len(self.guide_channels) != 3:
+            raise ValueError("V2VConfig: need 3 guide_channels (3 residual blocks, 2 downsamplings)")
+        _check_sizes("V2VConfig", self, (self.map_channels, *self.guide_channels, *self.unet_channels))
+        if self.image_size % 4:
+            raise ValueError(f"V2VConfig: image_size {self.image_size} must be a multiple of 4")
+
+    def critic_config(self) -> O2VConfig:
+        """The O2VNet critic config for this field size: ``O2VCritic(cfg.critic_config())``."""
+        return _critic_config(self)
+
+    @classmethod
+    def paper(cls) -> V2VConfig:
+        """The paper's sizes: 96 x 128 x 128 field and 128 px maps in, field out."""
+        return cls()
+
+    @classmethod
+    def cpu(cls) -> V2VConfig:
+        """Half-resolution 48 x 64 x 64 field with 128 px maps, narrow channels."""
+        return cls(
+            volume_size=64,
+            depth=48,
+            guide_channels=(8, 16, 32),
+            unet_channels=(8, 16, 32, 32),
+            unet_blocks=(1, 1, 2, 2),
+            critic_channels=(16, 32, 64, 128),
+        )
+
+    @classmethod
+    def tiny(cls) -> V2VConfig:
+        """Very small network: 16 x 16 x 16 field, 32 px maps, for tests."""
+        return cls(
+            image_size=32,
+            volume_size=16,
+            depth=16,
+            guide_channels=(4, 8, 8),
+            unet_channels=(4, 8, 8),
+            unet_blocks=(1, 1, 1),
+            critic_channels=(4, 8, 8, 8),
+        )
+
+
+@dataclass(frozen=True)
+class Delanoy2DConfig:
+    """Sizes of the 2D-only update network (Delanoy et al. 2018) of the V2VNet ablation."""
+
+    map_channels: int = 3
+    """2D input channels: orientation Lambda* (2) + bust depth D* (1)."""
+    image_size: int = 128
+    """Side of the square 2D maps in pixels (average-pooled to volume_size)."""
+    volume_size: int = 128
+    """H = W of the input and output fields."""
+    depth: int = 96
+    """D of the fields; the network sees 3 * depth slice channels."""
+    unet_channels: tuple[int, ...] = (64, 128, 128, 128)
+    """Channels of the 2D U-Net levels, full size first (sized near V2VNet's parameter count)."""
+    unet_blocks: tuple[int, ...] = (1, 2, 2, 2)
+    """Residual2d blocks per U-Net level (encoder and decoder each)."""
+    critic_channels: tuple[int, ...] = (32, 64, 128, 256)
+    """Output channels of the critic's stride-2 Conv3d layers (as O2VConfig)."""
+    critic_slope: float = 0.2
+    """Negative slope of the critic's LeakyReLU."""
+
+    def __post_init__(self) -> None:
+        _check_sizes("Delanoy2DConfig", self, (self.map_channels, *self.unet_channels))
+
+    def critic_config(self) -> O2VConfig:
+        """The O2VNet critic config for this field size."""
+        return _critic_config(self)
+
+    @classmethod
+    def paper(cls) -> Delanoy2DConfig:
+        """The paper's sizes: 96 x 128 x 128 field and 128 px maps."""
+        return cls()
+
+    @classmethod
+    def cpu(cls) -> Delanoy2DConfig:
+        """Half-resolution 48 x 64 x 64 field with 128 px maps."""
+        return cls(
+            volume_size=64,
+            depth=48,
+            unet_channels=(32, 32, 48, 48),
+            unet_blocks=(1, 1, 2, 2),
+            critic_channels=(16, 32, 64, 128),
+        )
+
+    @classmethod
+    def tiny(cls) -> Delanoy2DConfig:
+        """Very small network: 16 x 16 x 16 field, 32 px maps, for tests."""
+        return cls(
+            image_size=32,
+            volume_size=16,
+            depth=16,
+            unet_channels=(16, 16, 16),
+            unet_blocks=(1, 1, 1),
             critic_channels=(4, 8, 8, 8),
         )

@@ -10,13 +10,13 @@ dataset v2. The networks trained on dataset v1 stay for the comparison tables:
 ``s2o_v1`` (the paper's S2ONet; ``s2o.pt`` until then), ``s2o_random``, ``o2v_no_proj``, ``o2v_full``
 and ``o2v_2d`` (docs/MODELS.md).
 
-Backends: a network runs in torch or, for S2ONet and O2VNet, in numpy
-(:mod:`hairsketch.models.np_forward`: the same weights read without torch, outputs
-within 1e-5 of torch's). :func:`load_generator` takes ``backend``, else the
+Backends: a network runs in torch or in numpy (:mod:`hairsketch.models.np_forward`,
+:mod:`hairsketch.models.np_v2v`: the same weights read without torch, outputs within
+1e-5 of torch's). :func:`load_generator` takes ``backend``, else the
 process default (:func:`set_backend`; the environment variable
 ``HAIRSKETCH_BACKEND`` when set, else ``"torch"``): ``"torch"``, ``"numpy"``, or
 ``"auto"``, which is numpy unless torch is imported already (so a process that
-never needs torch never pays its import) and torch for V2VNet. This module
+never needs torch never pays its import). This module
 imports torch only when a torch network is loaded or run.
 """
 
@@ -159,7 +159,7 @@ def _build(network: str, preset: str, variant: str) -> nn.Module:
 
 
 #: The networks the numpy backend runs (:func:`hairsketch.models.np_forward.np_generator`).
-NUMPY_NETWORKS = ("s2o", "o2v")
+NUMPY_NETWORKS = ("s2o", "o2v", "v2v")
 
 
 @lru_cache(maxsize=8)
@@ -186,8 +186,7 @@ def load_generator(name_or_path: str | os.PathLike = "s2o", backend: str | None 
     module in eval mode, or its numpy twin (``model.backend == "numpy"``), as ``backend``
     (one of :data:`BACKENDS`; None: the process default, :func:`backend`) says.
 
-    Raises :class:`WeightsError` naming the file when it is missing or does not fit, or when
-    the numpy backend is asked for a network it does not run (V2VNet).
+    Raises :class:`WeightsError` naming the file when it is missing or does not fit.
     """
     chosen = globals()["backend"]() if backend is None else backend
     if chosen not in BACKENDS:
@@ -223,7 +222,7 @@ def is_update(model) -> bool:
     """Whether ``model`` is an update network (V2VNet or the 2D-only update): its
     forward takes R(Y) (B, 3, D, H, W) and the maps, not the maps alone."""
     if _is_numpy(model):
-        return False  # the numpy backend runs no update network
+        return bool(getattr(model, "update", False))
     from hairsketch.models.v2vnet import Delanoy2DGenerator, V2VGenerator
 
     return isinstance(model, (V2VGenerator, Delanoy2DGenerator))

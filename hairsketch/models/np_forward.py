@@ -1,4 +1,4 @@
-"""S2ONet's and O2VNet's forward passes in numpy, for inference without torch.
+"""S2ONet's and O2VNet's forward passes in numpy, for inference without torch (V2VNet's: np_v2v).
 
 The same networks as :class:`~hairsketch.models.s2onet.S2OGenerator` and
 :class:`~hairsketch.models.o2vnet.O2VGenerator` (their module docstrings give the
@@ -366,7 +366,15 @@ def np_generator(network: str, preset: str, variant: str, state: dict[str, np.nd
     elif network == "o2v":
         cfg = getattr(O2VConfig, preset)()
         net = NpO2V(replace(cfg, unet=False) if variant == "2d" else cfg, state, path)
+    elif network == "v2v":
+        from hairsketch.models.config import Delanoy2DConfig, V2VConfig
+        from hairsketch.models.np_v2v import NpDelanoy2D, NpV2V
+
+        if variant == "2d":
+            net = NpDelanoy2D(getattr(Delanoy2DConfig, preset)(), state, path)
+        else:
+            net = NpV2V(getattr(V2VConfig, preset)(), state, path)
     else:
-        raise WeightsError(f"{path}: the numpy backend runs S2ONet and O2VNet, not {network!r}; use torch")
+        raise WeightsError(f"{path}: the numpy backend has no network {network!r}; use torch")
     net.occupancy = OCCUPIED
     return net
