@@ -317,3 +317,34 @@ def test_shipped_v2vnet_matches_torch_on_a_real_update():
     assert np.abs(rotated).max() > 0.5
     a, b = inference.raw_update(t_v2v, rotated, maps), inference.raw_update(n_v2v, rotated, maps)
     assert np.abs(a - b).max() < TOL
+
+
+def test_reader_gives_only_weights_errors_on_damaged_pickles(tmp_path):
+    src = zipfile.ZipFile(WEIGHTS_DIR / "o2v_v2.pt")
+    pkl_name = next(n for n in src.namelist() if n.endswith("/data.pkl"))
+    pkl = src.read(pkl_name)
+    rng = np.random.default_rng(7)
+    outcomes = set()
+    for trial in range(60):
+        bad = bytearray(pkl)
+        for i in rng.integers(2, len(bad), 1 + trial % 4):
+            bad[i] = int(rng.integers(0, 256))
+        path = tmp_path / f"d{trial}.pt"
+        with zipfile.ZipFile(path, "w") as z:
+            for info in src.infolist():
+                z.writestr(info.filename, bytes(bad) if info.filename == pkl_name else src.read(info))
+        try:
+            read_state_dict(path)
+            outcomes.add("read")
+        except WeightsError as exc:
+            assert str(exc).startswith(f"{path}: ") and "\n" not in str(exc)
+            outcomes.add("refused")
+    assert "refused" in outcomes
+
+
+def test_reader_refuses_an_archive_without_a_pickle(tmp_path):
+    path = tmp_path / "empty.pt"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("archive/byteorder", "little")
+    with pytest.raises(WeightsError, match=r"empty\.pt: not a readable weights file \(no data\.pkl"):
+        read_state_dict(path)

@@ -20,6 +20,7 @@ import collections
 import io
 import os
 import pickle
+import pickletools
 import zipfile
 
 import numpy as np
@@ -42,8 +43,34 @@ _STORAGES = {
 }
 
 
+#: The pickle opcodes a state dict of tensors needs (torch.save's protocol 2, and 4's framing);
+#: checked before unpickling, with every memo index below the opcode count, so that a damaged
+#: file cannot make the unpickler allocate gigabytes (a memo put at index 10^9).
+_OPCODES = frozenset(
+    "PROTO FRAME STOP MARK EMPTY_DICT EMPTY_TUPLE EMPTY_LIST TUPLE TUPLE1 TUPLE2 TUPLE3 LIST DICT "
+    "APPEND APPENDS SETITEM SETITEMS BINPUT LONG_BINPUT MEMOIZE BINGET LONG_BINGET BININT BININT1 "
+    "BININT2 LONG1 BINFLOAT NEWTRUE NEWFALSE NONE BINUNICODE SHORT_BINUNICODE GLOBAL STACK_GLOBAL "
+    "REDUCE BUILD BINPERSID".split()
+)
+
+
+def _check_opcodes(data: bytes) -> None:
+    """Refuse (ValueError, _Refused) a pickle with an opcode outside :data:`_OPCODES` or a
+    memo index past its opcode count; the pickle is parsed, never run."""
+    ops = list(pickletools.genops(data))
+    for op, arg, _ in ops:
+        if op.name not in _OPCODES:
+            raise _Refused(f"the pickle opcode {op.name}")
+        if op.name in ("BINPUT", "LONG_BINPUT", "BINGET", "LONG_BINGET") and not 0 <= arg < len(ops):
+            raise ValueError(f"memo index {arg} in a pickle of {len(ops)} opcodes")
+
+
 class _Refused(Exception):
     """Something in the pickle that a state dict of tensors never holds."""
+
+
+class _NotState(Exception):
+    """The pickle holds something other than a dict of tensors."""
 
 
 class _Storage:
@@ -56,13 +83,13 @@ class _Storage:
 def _rebuild_tensor_v2(storage, offset, size, stride, requires_grad=False, hooks=None, metadata=None):
     """``torch._utils._rebuild_tensor_v2``: a strided view of ``storage`` (1-D array), copied."""
     if not isinstance(storage, np.ndarray):
-        raise _Refused("a tensor without a storage")
+        raise ValueError("a tensor without a storage")
     size, stride = tuple(int(s) for s in size), tuple(int(s) for s in stride)
     if len(size) != len(stride) or min((*size, 0)) < 0 or min((*stride, 0)) < 0 or int(offset) < 0:
-        raise _Refused(f"a tensor of size {size} and stride {stride}")
+        raise ValueError(f"a tensor of size {size} and stride {stride}")
     last = int(offset) + sum((n - 1) * s for n, s in zip(size, stride, strict=True)) if all(size) else 0
     if (all(size) and last >= storage.size) or int(np.prod(size, dtype=np.float64)) > storage.size:
-        raise _Refused(f"a tensor of size {size} beyond its storage ({storage.size} elements)")
+        raise ValueError(f"a tensor of size {size} beyond its storage ({storage.size} elements)")
     item = storage.itemsize
     view = np.lib.stride_tricks.as_strided(
         storage[int(offset) :], size, tuple(s * item for s in stride), writeable=False
@@ -95,9 +122,9 @@ class _Unpickler(pickle.Unpickler):
         try:
             raw = self.archive.read(f"{self.root}/data/{key}")
         except KeyError:
-            raise _Refused(f"storage {key!r} missing from the archive") from None
+            raise ValueError(f"storage {key!r} missing from the archive") from None
         if len(raw) != numel * kind.dtype.itemsize:
-            raise _Refused(f"storage {key!r} has {len(raw)} bytes, not {numel} {kind.dtype} values")
+            raise ValueError(f"storage {key!r} has {len(raw)} bytes, not {numel} {kind.dtype} values")
         return np.frombuffer(raw, kind.dtype.newbyteorder("<"))
 
 
@@ -120,24 +147,29 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, np.ndarray]:
         with zipfile.ZipFile(path) as archive:
             pkl = [n for n in archive.namelist() if n.endswith("/data.pkl") and n.count("/") == 1]
             if len(pkl) != 1:
-                raise _Refused("no data.pkl (not a torch.save archive)")
+                raise ValueError("no data.pkl: not a torch.save archive")
             root = pkl[0].split("/")[0]
             order = _read_opt(archive, f"{root}/byteorder")
             if order not in (None, b"little"):
-                raise _Refused(f"byte order {order!r}")
-            state = _Unpickler(archive.read(pkl[0]), archive, root).load()
+                raise ValueError(f"byte order {order!r}, not little-endian")
+            data = archive.read(pkl[0])
+            _check_opcodes(data)
+            state = _Unpickler(data, archive, root).load()
+        if not isinstance(state, dict) or not all(
+            isinstance(k, str) and isinstance(v, np.ndarray) and v.dtype.kind in "fiub"
+            for k, v in state.items()
+        ):
+            raise _NotState()
+        return {k: v.astype(np.float32) for k, v in state.items()}
+    except _NotState:
+        raise WeightsError(f"{path}: not a state dict of tensors") from None
     except _Refused as exc:
         raise WeightsError(
             f"{path}: not a readable weights file (it holds {exc}, which is never loaded)"
         ) from None
-    except (zipfile.BadZipFile, EOFError, OSError, pickle.UnpicklingError, ValueError, TypeError) as exc:
+    except Exception as exc:  # zip, unpickling and rebuild errors of a damaged or hostile file
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise WeightsError(f"{path}: not a readable weights file ({first})") from None
-    if not isinstance(state, dict) or not all(
-        isinstance(k, str) and isinstance(v, np.ndarray) for k, v in state.items()
-    ):
-        raise WeightsError(f"{path}: not a state dict of tensors")
-    return {k: v.astype(np.float32) for k, v in state.items()}
+        raise WeightsError(f"{path}: not a readable weights file ({first[:200]})") from None
 
 
 def _read_opt(archive: zipfile.ZipFile, name: str) -> bytes | None:
