@@ -224,7 +224,8 @@ def test_cli_build_backend_option(tmp_path, monkeypatch, choice):
     monkeypatch.setattr(inference, "_load", lambda path, mtimes, b: asked.append(b) or real(path, mtimes, b))
     out = tmp_path / "hair.data"
     assert main(["build", str(SKETCH), "-o", str(out), "--roots", "200", "--backend", choice]) == 0
-    assert out.is_file() and set(asked) == {choice} and inference.backend() == "torch"  # restored after
+    assert out.is_file() and set(asked) == {choice}
+    assert inference.default_backend() == "torch"  # restored after the build
 
 
 def test_importing_the_pipeline_imports_no_torch():

@@ -42,7 +42,7 @@ if TYPE_CHECKING:
 __all__ = [
     "BACKENDS",
     "WEIGHTS_DIR",
-    "backend",
+    "default_backend",
     "set_backend",
     "using_backend",
     "load_generator",
@@ -91,7 +91,7 @@ def using_backend(name: str | None):
         _backend[:] = before
 
 
-def backend() -> str:
+def default_backend() -> str:
     """The process default backend: :func:`set_backend`'s, else ``$HAIRSKETCH_BACKEND``, else torch."""
     name = _backend[0] if _backend else os.environ.get(_BACKEND_ENV, "").strip().lower() or "torch"
     if name not in BACKENDS:
@@ -184,11 +184,11 @@ def _load(path: str, mtimes: tuple[float, float], backend: str):
 def load_generator(name_or_path: str | os.PathLike = "s2o", backend: str | None = None):
     """The generator of a weights file (a shipped name such as ``"s2o"``, or a path): a torch
     module in eval mode, or its numpy twin (``model.backend == "numpy"``), as ``backend``
-    (one of :data:`BACKENDS`; None: the process default, :func:`backend`) says.
+    (one of :data:`BACKENDS`; None: the process default, :func:`default_backend`) says.
 
     Raises :class:`WeightsError` naming the file when it is missing or does not fit.
     """
-    chosen = globals()["backend"]() if backend is None else backend
+    chosen = default_backend() if backend is None else backend
     if chosen not in BACKENDS:
         raise ValueError(f"unknown backend {chosen!r} (known: {', '.join(BACKENDS)})")
     path = _path(name_or_path)
