@@ -233,3 +233,21 @@ def test_bad_arrays():
         Bust(m.vertices, m.faces[1:])
     with pytest.raises(BustError, match="exist"):
         Bust(m.vertices, m.faces + len(m.vertices))
+
+
+def test_closed_check_refuses_open_doubled_and_flipped_meshes():
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])  # a tetrahedron, outward
+    Bust(v, f)  # closed: accepted
+    with pytest.raises(BustError, match=r"not watertight \(3 open edges\)"):
+        Bust(v, f[:3])
+    # the same surface twice over: each directed edge twice
+    with pytest.raises(BustError, match="non-manifold or inconsistently wound"):
+        Bust(v, np.concatenate([f, f]))
+    with pytest.raises(BustError, match="non-manifold or inconsistently wound"):
+        Bust(v, np.concatenate([f[:3], f[3:, ::-1]]))
+    # two tetrahedra sharing the edge 0-1: that edge in 4 faces
+    v2 = np.concatenate([v, [[0.5, -1, 0], [0.5, -1, -1]]])
+    g = np.array([[0, 1, 4], [0, 4, 5], [0, 5, 1], [1, 5, 4]])
+    with pytest.raises(BustError, match="non-manifold or inconsistently wound"):
+        Bust(v2, np.concatenate([f, g]))

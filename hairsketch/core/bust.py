@@ -503,12 +503,14 @@ def _eliminate(p, chosen, n, reach):
 def _check_closed(faces: np.ndarray, name: str) -> None:
     """Every edge in exactly two faces, once in each direction (closed, consistent winding)."""
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    key_dir = e[:, 0] * (faces.max() + 1) + e[:, 1]
-    if np.unique(key_dir).size != key_dir.size:
+    key_dir = np.sort(e[:, 0] * (faces.max() + 1) + e[:, 1])  # sorts: np.unique hashes, 30x slower here
+    if np.any(key_dir[1:] == key_dir[:-1]):
         raise BustError(f"{name}: the mesh is non-manifold or inconsistently wound")
     und = np.sort(e, axis=1)
-    _, counts = np.unique(und[:, 0] * (faces.max() + 1) + und[:, 1], return_counts=True)
-    if np.any(counts != 2):
+    key = np.sort(und[:, 0] * (faces.max() + 1) + und[:, 1])
+    # every undirected edge exactly twice: sorted keys in equal pairs, each pair above the last
+    if key.size % 2 or np.any(key[0::2] != key[1::2]) or np.any(key[2::2] == key[1:-1:2]):
+        _, counts = np.unique(key, return_counts=True)
         raise BustError(f"{name}: the mesh is not watertight ({int(np.sum(counts != 2))} open edges)")
 
 
