@@ -5,11 +5,11 @@
 Table 1: ``python -m hairsketch build samples/sketches/front_bob.json -o out.obj --backend B``
 as a whole process (wall clock of the subprocess, warm bust cache: one unmeasured run
 first), best, median and worst of ``--runs`` per backend, the runs of the two
-backends interleaved; with the median of each stage the CLI reports (and the write,
-the rest of its in-process time), and the interpreter's floor (``python -c pass``, ``import numpy``,
-``import hairsketch.pipeline``). Table 2: S2ONet and O2VNet (the shipped weights, on that
-sketch's real inputs) in numpy and in torch in this process: the first call and the best
-and median of ``--runs`` after it.
+backends interleaved; with the median of each stage the CLI reports, the rest of its
+in-process time (rasterizing, the bust's tables, the OBJ write), and the interpreter's
+floor (``python -c pass``, ``import numpy``, ``import hairsketch.pipeline``). Table 2:
+S2ONet and O2VNet (the shipped weights, on that sketch's real inputs) in numpy and in
+torch in this process: the first call and the best and median of ``--runs`` after it.
 """
 
 from __future__ import annotations
@@ -42,13 +42,13 @@ def _run(cmd: list[str], cache: Path) -> tuple[float, str]:
 
 def _stages(out: str) -> dict[str, float]:
     """The CLI's ``N strands in T s (load a s, s2o b s, ...)`` line as {stage: seconds}, with
-    ``in-process`` = T and ``write`` = T minus the stages."""
+    ``in-process`` = T and ``rest`` = T minus the stages (rasterizing, ``Bust.default()``, the write)."""
     m = re.search(r"strands in ([\d.]+) s \((.*)\)", out)
     if not m:
         raise SystemExit(f"no timing line in the build's output: {out[-500:]}")
     stages = {k: float(v) for k, v in re.findall(r"(\w+) ([\d.]+) s", m.group(2))}
     total = float(m.group(1))
-    return {**stages, "write": total - sum(stages.values()), "in-process": total}
+    return {**stages, "rest": total - sum(stages.values()), "in-process": total}
 
 
 def _fmt(values: list[float]) -> str:
