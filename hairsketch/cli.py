@@ -630,7 +630,7 @@ def _eval_models(args):
 
     torch.set_num_threads(2)
     nets = {
-        kind: {label: load_generator(_weights_path(args.weights, name)) for label, name in rows}
+        kind: {label: load_generator(_weights_path(args.weights, name), "torch") for label, name in rows}
         for kind, rows in _ABLATIONS.items()
         if args.only in (None, kind)
     }
@@ -691,8 +691,8 @@ def _eval_v2v(args):
     from hairsketch.training.evaluate import inference_time
 
     torch.set_num_threads(2)
-    o2v = load_generator(_weights_path(args.weights, "o2v_no_proj"))
-    nets = {label: load_generator(_weights_path(args.weights, name)) for label, name in _V2V_ROWS}
+    o2v = load_generator(_weights_path(args.weights, "o2v_no_proj"), "torch")
+    nets = {label: load_generator(_weights_path(args.weights, name), "torch") for label, name in _V2V_ROWS}
     times = {"from scratch": inference_time(o2v), **{k: inference_time(m) for k, m in nets.items()}}
     ev = evaluate_v2v(args.data, nets, o2v, args.limit, args.quiet)
     print(format_v2v_table(ev, times))

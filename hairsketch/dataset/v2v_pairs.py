@@ -186,7 +186,7 @@ def _build_shard(out: Path, j: int, styles: list[dict], config: V2VBuildConfig) 
     source = Dataset(config.source)
     src_config = BuildConfig.from_dict(source.manifest["config"])
     box = box_for(src_config.scale)
-    bust, o2v = Bust.default(), load_generator(config.o2v)
+    bust, o2v = Bust.default(), load_generator(config.o2v, backend="torch")  # training data: torch
     arrays: dict[str, list[np.ndarray]] = {}
     records: list[dict] = []
     for rec in styles:

@@ -188,7 +188,7 @@ def calibrate_weights(path: str | os.PathLike, data: str | os.PathLike) -> float
     from hairsketch.models.inference import load_generator, weights_info
 
     info = weights_info(path)
-    t, table = calibrate_occupancy(load_generator(path), data)
+    t, table = calibrate_occupancy(load_generator(path, backend="torch"), data)  # torch batches
     info["calibration"] = {"occupancy": t, "split": "val", "val_iou": {str(k): v for k, v in table.items()}}
     atomic_write(Path(path).with_suffix(".json"), json.dumps(info, indent=1).encode())
     return t
