@@ -189,6 +189,15 @@ def test_stroke_angle_reads_reversed_and_missing_strokes():
     assert stroke_angle(sketch, -sketch) == pytest.approx(180.0, abs=1e-3)
     assert stroke_angle(sketch, np.zeros_like(sketch)) == pytest.approx(90.0)
     assert np.isnan(stroke_angle(np.zeros_like(sketch), sketch))
+    # only the stroke pixels inside ``where``: the upper half agrees, the lower half is reversed
+    built = sketch.copy()
+    built[1, 8:12, 8] = -1.0
+    upper = np.zeros((16, 16), bool)
+    upper[:8] = True
+    assert stroke_angle(sketch, built) == pytest.approx(90.0, abs=1e-3)
+    assert stroke_angle(sketch, built, upper) == pytest.approx(0.0, abs=1e-3)
+    assert stroke_angle(sketch, built, ~upper) == pytest.approx(180.0, abs=1e-3)
+    assert np.isnan(stroke_angle(sketch, built, np.zeros((16, 16), bool)))
 
 
 def test_eval_pipeline_all_views_command(train_data, tmp_path, capsys):
@@ -216,7 +225,7 @@ def test_eval_pipeline_all_views_command(train_data, tmp_path, capsys):
     row = ev["rows"][0]
     assert row["kind"] in ("traced", "hand", "partial") and 0.0 <= row["back|iou"] <= 1.0
     keys = ("front|bare_scalp", "side|see_through", "back|hem_steps", "curvature_ratio", "tip_lock")
-    for k in (*keys, "stroke|strands", "input|iou_drawn"):
+    for k in (*keys, "stroke|strands", "stroke|strands_drawn", "stroke|outside", "input|iou_drawn"):
         assert k in row
 
 

@@ -241,10 +241,13 @@ def curvature_ratio(grown: Strands, true: Strands, spacing: float = FULL.cell) -
     return mean_curvature(grown, spacing) / t if t > 0 else float("nan")
 
 
-def stroke_angle(sketch_map: np.ndarray, built_map: np.ndarray) -> float:
+def stroke_angle(sketch_map: np.ndarray, built_map: np.ndarray, where: np.ndarray | None = None) -> float:
     """sketch_map, built_map : (2, S, S) -> the mean angle (degrees) between them over the
-    stroke pixels (nonzero in ``sketch_map``); NaN without strokes."""
+    stroke pixels (nonzero in ``sketch_map``), only those in ``where`` (S, S) bool when given;
+    NaN without such pixels."""
     strokes = np.any(np.asarray(sketch_map) != 0, axis=0)
+    if where is not None:
+        strokes &= np.asarray(where, bool)
     return float(angle_deg(sketch_map, built_map, 0)[strokes].mean()) if strokes.any() else float("nan")
 
 
@@ -267,7 +270,9 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     true strands: ``"VIEW|METRIC"`` for VIEW in :data:`VIEWS` and ``input`` (the sketch's view)
     and METRIC in angle, iou, bare_scalp, see_through, hem_steps, hem_steps_true; and
     ``curvature_ratio``, ``tip_lock``, ``tip_lock_true``, ``input|iou_drawn`` (against the
-    sketch's mask) and ``stroke|map``, ``stroke|field``, ``stroke|strands``.
+    sketch's mask) and ``stroke|map``, ``stroke|field``, ``stroke|strands``, ``stroke|strands_drawn``
+    (the strokes inside the drawn outline only) and ``stroke|outside`` (the fraction of stroke
+    pixels outside it).
     ``true_views``: :func:`render_views` of ``true`` (computed when None)."""
     from hairsketch.pipeline import current_maps
 
@@ -294,6 +299,10 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     row["stroke|map"] = stroke_angle(built.sketch_map, built.orientation)
     row["stroke|field"] = stroke_angle(built.sketch_map, current_maps(built.field, IMAGE_SIZE)[0])
     row["stroke|strands"] = stroke_angle(built.sketch_map, mine.orientation)
+    # a hand's strokes overshoot its outline (the build keeps to the outline): those inside it
+    row["stroke|strands_drawn"] = stroke_angle(built.sketch_map, mine.orientation, drawn)
+    strokes = np.any(np.asarray(built.sketch_map) != 0, axis=0)
+    row["stroke|outside"] = float((strokes & ~drawn).sum() / strokes.sum()) if strokes.any() else float("nan")
     cell = box_for_grid(built.field.shape[1:]).cell
     row["tip_lock"] = tip_lock(built.strands, built.view, cell)
     row["tip_lock_true"] = tip_lock(true, built.view, cell)

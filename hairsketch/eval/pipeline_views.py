@@ -118,6 +118,7 @@ _AGREEMENT = [
     ("input IoU (drawn)", None, None),
     ("input angle", "input|angle", "{:.1f}°"),
     ("strokes: map / field / strands", None, None),
+    ("strokes inside the outline: strands (outside share)", None, None),
     ("VIEW angle / IoU", None, None),
 ]
 
@@ -131,6 +132,8 @@ def _cells(m: dict, table) -> list[str]:
             out.append(f"{_f(m['tip_lock'], '{:.3f}')} ({_f(m['tip_lock_true'], '{:.3f}')})")
         elif head == "input IoU (drawn)":
             out.append(f"{_f(m['input|iou'], '{:.3f}')} ({_f(m['input|iou_drawn'], '{:.3f}')})")
+        elif head.startswith("strokes inside"):
+            out.append(f"{_f(m['stroke|strands_drawn'], '{:.1f}°')} ({_f(m['stroke|outside'], '{:.2f}')})")
         elif head.startswith("strokes"):
             out.append(" / ".join(_f(m[f"stroke|{k}"], "{:.1f}°") for k in ("map", "field", "strands")))
         elif head == "VIEW angle / IoU":
