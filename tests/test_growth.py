@@ -10,6 +10,7 @@ from hairsketch.strands.growth import (
     Collider,
     GrowthConfig,
     GrowthError,
+    SecondPassConfig,
     Volume,
     grow_from_points,
     grow_strands,
@@ -247,6 +248,53 @@ def test_second_pass_covers_more_and_roots_on_the_scalp(bust, falling):
     inner = np.ones(both.n_points, bool)
     inner[both.offsets[:-1]] = False
     assert bust.sdf(both.points[inner]).min() >= 0.0
+
+
+def test_direct_second_pass_keeps_candidates_that_reach_the_scalp(bust, falling):
+    """Few roots and guides: candidates that trace back to the scalp by themselves are kept with
+    their nearest root (``direct``), not dropped for want of a guide; every new strand starts on
+    a scalp root and stays out of the bust."""
+    truth, field = falling
+    occ = np.einsum("cdhw,cdhw->dhw", field, field) >= 0.5
+    plain = grow_strands(field, bust, GrowthConfig(n_roots=40, seed=3))
+    cfg = GrowthConfig(n_roots=40, seed=3, second_pass=SecondPassConfig(direct=True))
+    direct = grow_strands(field, bust, cfg)
+
+    def coverage(s):
+        g = voxelize(s, HALF)
+        return ((np.einsum("cdhw,cdhw->dhw", g, g) >= 0.5) & occ).sum() / occ.sum()
+
+    assert len(direct) > len(plain) and coverage(direct) > coverage(plain) + 0.02
+    roots, _ = scalp_start(bust, cfg)
+    d = np.linalg.norm(direct.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1)
+    assert d.max() < 1e-6
+    inner = np.ones(direct.n_points, bool)
+    inner[direct.offsets[:-1]] = False
+    assert bust.sdf(direct.points[inner]).min() >= 0.0
+
+
+def test_direct_join_runs_from_the_root_in_steps_outside_the_bust(bust, falling):
+    from scipy.spatial import cKDTree
+
+    from hairsketch.strands.second_pass import _direct
+
+    _, field = falling
+    cfg = GrowthConfig(n_roots=200, seed=3)
+    roots, normals = scalp_start(bust, cfg)
+    vol = Volume(field, bust)
+    collider = Collider(bust, cfg.bust_offset * HALF.cell)
+    down = np.array([0.0, -1.0, 0.0])
+    near = roots[5] + 3 * HALF.cell * normals[5]  # 3 cells off the scalp, above root 5
+    far = roots[9] + 12 * HALF.cell * normals[9]
+    cand = Strands.from_list([near + np.outer(np.arange(8), down) * 0.5 * HALF.cell, far + 0 * down[None]])
+    got = _direct(vol, collider, cand, roots, cKDTree(roots), 4 * HALF.cell, cfg.step * HALF.cell)
+    assert len(got) == 1  # the far candidate reaches no root
+    s = got.strand(0)
+    root = roots[np.argmin(np.linalg.norm(roots - near, axis=1))]
+    np.testing.assert_allclose(s[0], root, atol=1e-6)
+    np.testing.assert_allclose(s[-8:], cand.strand(0), atol=1e-6)  # the candidate itself, kept
+    assert np.linalg.norm(np.diff(s, axis=0), axis=1).max() <= cfg.step * HALF.cell * 1.01
+    assert bust.sdf(s[1:]).min() >= 0.0
 
 
 def test_growth_follows_a_voxelized_style(bust, falling):

@@ -114,6 +114,9 @@ class SecondPassConfig:
     """The new root is a scalp root within this distance (cells) of the guide's root."""
     connect_k: int = 6
     """How many of the guide's nearest roots the new strands are spread over."""
+    direct: bool = False
+    """A candidate whose root-side end reaches the scalp (within ``connect_radius`` of a root)
+    is kept with that root, without a guide."""
 
 
 @dataclass(frozen=True)

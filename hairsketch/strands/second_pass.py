@@ -35,6 +35,15 @@ good strand, all candidates at once:
    are dropped. Candidates with no guide, a run too short, ``J = 0`` or no
    root near are dropped.
 
+Beyond §4.3 (``direct``): a candidate with no guide whose root-side end,
+grown against the field until it would enter the bust, lies within
+``connect_radius`` of a scalp root is kept as it is, joined to that root by
+a straight run pushed out of the bust. Hair that the first pass's strands
+miss because their streamlines part from it (the front sheet of hair that
+falls over the shoulders while the strands above it go down the back) is
+often reached by tracing back from it to the scalp, and matches no guide
+over a third of its length.
+
 After each round the new strands' cells count as covered, and the next
 round seeds from the cells still uncovered.
 """
@@ -312,18 +321,83 @@ def second_pass(vol, good: Strands, cells, root_id, roots, config, collider) -> 
         if len(cand) == 0:
             continue
         ok, guide, join_i, join_j = _match(vol, guides, cand, sp, cell)
+        got = []
+        if sp.direct:
+            rest = cand.subset(np.flatnonzero(~ok))
+            reach, step = sp.connect_radius * cell, config.step * cell
+            got.append(_direct(vol, collider, rest, roots, tree[1], reach, step))
         idx = np.flatnonzero(ok)
-        if idx.size == 0:
-            continue
-        new, made, guided = _connect(
-            guides, cand.subset(idx), guide[idx], join_i[idx], join_j[idx], tree, sp, cell, r
-        )
+        if idx.size:
+            new, made, guided = _connect(
+                guides, cand.subset(idx), guide[idx], join_i[idx], join_j[idx], tree, sp, cell, r
+            )
+            if len(new):
+                got.append(_settle(vol, collider, new, guided, 1.5 * config.step * cell))
+        new = Strands.concatenate(got) if got else Strands.empty()
         if len(new) == 0:
             continue
-        new = _keep_out(vol, collider, new, guided)
         covered[vol.padded_cells(np.ascontiguousarray(new.points.T))] = True
         out.append(new)
     return Strands.concatenate(out)
+
+
+def _direct(vol, collider, cand: Strands, roots: np.ndarray, tree, radius: float, step: float):
+    """The candidates whose root-side end (their first vertex, grown against the field until
+    the bust or the hair's end) lies within ``radius`` of a scalp root, joined to that root by
+    a straight run of vertices ``step`` apart, all but the root pushed out of the bust (the
+    seed, a valid cell's centre, may lie in it): hair that reaches the scalp by itself needs
+    no guide. returns : Strands, each starting at its root"""
+    if len(cand) == 0:
+        return Strands.empty()
+    first = cand.points[cand.offsets[:-1]].astype(np.float64)
+    dist, nbr = tree.query(first, k=1)
+    keep = np.flatnonzero(dist <= radius)
+    if keep.size == 0:
+        return Strands.empty()
+    pieces, joins = [], []
+    for k in keep:
+        root, body = roots[nbr[k]], cand.strand(k).astype(np.float64)
+        if dist[k] < 1e-9:  # it starts on the root
+            body = body[1:]
+        n = int(np.ceil(dist[k] / step))
+        t = np.arange(1, n)[:, None] / n
+        pieces.append(np.concatenate([root[None], root + t * (body[0] - root), body]))
+        joins.append(np.r_[False, np.ones(n - 1 + len(body), bool)])  # the seed may lie in the bust
+    return _keep_out(vol, collider, Strands.from_list(pieces), np.concatenate(joins))
+
+
+def _subdivide(strands: Strands, flags: np.ndarray, longest: float) -> tuple[Strands, np.ndarray]:
+    """Segments longer than ``longest`` cut into equal pieces no longer than it, and the
+    vertices' ``flags`` (N,) bool, True for the inserted ones. A connection whose join lies a
+    guide vertex or two from the root jumped straight from the root to the candidate (up to
+    ``connect_radius`` plus ``match_radius``): a spike; cut, it bends with the bust."""
+    p = strands.points.astype(np.float64)
+    if len(p) < 2:
+        return strands, flags
+    length = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    pieces = np.ones(len(p), np.int64)
+    long_ = strands.segment_mask & (length > longest)
+    pieces[:-1][long_] = np.ceil(length[long_] / longest).astype(np.int64)
+    if not long_.any():
+        return strands, flags
+    src = np.repeat(np.arange(len(p)), pieces)
+    j = np.arange(len(src)) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+    t = (j / pieces[src])[:, None]
+    out = p[src] + t * (p[np.minimum(src + 1, len(p) - 1)] - p[src])
+    counts = np.add.reduceat(pieces, strands.offsets[:-1])
+    new = Strands(out, np.concatenate([[0], np.cumsum(counts)]))
+    return new, np.where(j == 0, np.asarray(flags, bool)[src], True)
+
+
+def _settle(vol, collider, strands: Strands, guided: np.ndarray, longest: float, rounds: int = 2) -> Strands:
+    """Connected strands with no segment longer than ``longest`` (:func:`_subdivide`) and their
+    ``guided`` vertices (N,) bool out of the bust (:func:`_keep_out`): pushing a displaced
+    vertex out can stretch its segments (by up to a few cells where the guide crossed the
+    head), so twice."""
+    for _ in range(rounds):
+        strands, guided = _subdivide(strands, guided, longest)
+        strands = _keep_out(vol, collider, strands, guided)
+    return strands
 
 
 def _keep_out(vol, collider, strands: Strands, guided: np.ndarray) -> Strands:
