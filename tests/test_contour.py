@@ -88,6 +88,28 @@ def test_steer_gives_visible_cells_the_maps_direction_and_keeps_z():
     np.testing.assert_allclose(behind, [0.0, -0.8, 0.6], atol=1e-5)
 
 
+def test_surface_steer_follows_the_slope_of_the_hairs_front_layer():
+    """The hair's front layer comes one cell toward the camera every two rows (hair falling
+    forward); the map says down: with ``surface`` the visible cells point down and toward the
+    camera at that slope (z / |y| = 1/2), unit; without it they keep the network's z (0)."""
+    raw = np.zeros((3, D, H, W), np.float32)
+    d, h = np.meshgrid(np.arange(D), np.arange(H), indexing="ij")
+    raw[1][(d <= 24 + h // 2)[..., None].repeat(W, 2)] = -1.0  # in front of the box middle: facing
+    mask = np.ones((128, 128), bool)
+    ori = np.zeros((2, 128, 128), np.float32)
+    ori[1] = -1.0
+    no_bust = np.full((H, W), -np.inf)
+    cfg = ContourConfig(fill=1.0, fill_depth=None, surface=True)
+    out = contour_field(raw, 0.5, mask, ori, no_bust, cfg)
+    row, col = 20, W // 2
+    top = 24 + row // 2
+    v = out[:, top, row, col]
+    np.testing.assert_allclose(np.linalg.norm(v), 1.0, atol=1e-5)
+    assert v[1] < 0 and v[2] / -v[1] == pytest.approx(0.5, abs=0.05)
+    flat = contour_field(raw, 0.5, mask, ori, no_bust, ContourConfig(fill=1.0, fill_depth=None))
+    np.testing.assert_allclose(flat[:, top, row, col], [0.0, -1.0, 0.0], atol=1e-6)
+
+
 def test_trim_cuts_strands_where_they_would_show_outside_the_mask():
     mask = np.zeros((128, 128), bool)
     mask[:, :64] = True

@@ -65,6 +65,9 @@ class ContourConfig:
     """Pixels the mask is dilated by before carving and trimming."""
     trim_back: bool = False
     """Trim also the back layer beside the bust (behind the box's middle plane)."""
+    surface: bool = False
+    """Steer also the z: the visible cells' direction follows the slope of the hair's front surface
+    along the map, so strands stay on the shell (else each keeps the network's z)."""
     fill_depth: float | None = 2.0
     """The fill reaches at most this many cells in front of the bust's profile in each row (None: up
     to the box's front)."""
@@ -154,10 +157,34 @@ def contour_field(
         has = inside & (norm > 0.25)
         m = m / np.maximum(norm, 1e-6)
         sel = occupied & facing & has[None]
-        s = np.sqrt(np.maximum(1.0 - out[2] ** 2, 0.0))
-        out[0] = np.where(sel, m[0][None] * s, out[0])
-        out[1] = np.where(sel, m[1][None] * s, out[1])
-    return out
+        if config.surface:
+            z = _surface_z(occupied & facing, m)
+            out[0] = np.where(sel, m[0][None], out[0])
+            out[1] = np.where(sel, m[1][None], out[1])
+            out[2] = np.where(sel, z[None], out[2])
+            out = np.where(sel[None], out / np.sqrt(np.maximum((out**2).sum(0), 1e-12)), out)
+        else:
+            s = np.sqrt(np.maximum(1.0 - out[2] ** 2, 0.0))
+            out[0] = np.where(sel, m[0][None] * s, out[0])
+            out[1] = np.where(sel, m[1][None] * s, out[1])
+    return out.astype(np.float32)
+
+
+def _surface_z(cells: np.ndarray, m: np.ndarray, sigma: float = 1.5, max_slope: float = 2.0) -> np.ndarray:
+    """(H, W) the z that keeps a step along the map's unit (x, y) ``m`` (2, H, W) on the hair's
+    visible surface: the front-most of ``cells`` (D, H, W) bool per column, smoothed, as a depth
+    map F(h, w) in cells (d toward the camera, h down, w along x), so a step ``(m_x, m_y)`` moves
+    ``dF = F_w m_x - F_h m_y`` toward the camera."""
+    from scipy.ndimage import gaussian_filter
+
+    d = np.arange(cells.shape[0], dtype=np.float64)[:, None, None]
+    has = cells.any(axis=0)
+    top = np.where(cells, d, -1.0).max(axis=0)
+    weight = gaussian_filter(has.astype(np.float64), sigma)
+    depth = gaussian_filter(np.where(has, top, 0.0), sigma) / np.maximum(weight, 1e-6)
+    f_h, f_w = np.gradient(depth)
+    z = f_w * m[0] - f_h * m[1]
+    return np.where(has, np.clip(z, -max_slope, max_slope), 0.0)
 
 
 def trim_to_contour(
