@@ -101,6 +101,7 @@ class InputQueue:
         self._samples: collections.deque[Sample] = collections.deque(maxlen=limit)
         self._lock = threading.Lock()
         self._activity = threading.Event()
+        self._wakeup = threading.Event()  # ends wait_activity: input, or wake() (no input)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last: tuple | None = None
@@ -136,6 +137,7 @@ class InputQueue:
         with self._lock:
             self._samples.append(sample)
         self._activity.set()
+        self._wakeup.set()
 
     def push_frame(self, x: float, y: float, buttons: int) -> None:
         """The per-frame fallback: queue the frame's pointer when it changed (no thread only)."""
@@ -157,8 +159,15 @@ class InputQueue:
         return was
 
     def wait_activity(self, timeout: float) -> bool:
-        """Sleep until something changes (or ``timeout`` seconds); True on a change."""
-        return self._activity.wait(timeout)
+        """Sleep until something changes or :meth:`wake` is called (or ``timeout`` seconds); True then."""
+        woke = self._wakeup.wait(timeout)
+        self._wakeup.clear()
+        return woke
+
+    def wake(self) -> None:
+        """End the loop's :meth:`wait_activity` now without counting as input (any thread: the
+        worker's result is taken up at once, not at the loop's next look)."""
+        self._wakeup.set()
 
     def _run(self) -> None:
         last, keys = None, None
@@ -174,6 +183,7 @@ class InputQueue:
             if k != keys:
                 if keys is not None:
                     self._activity.set()
+                    self._wakeup.set()
                 keys = k
             self._stop.wait(1.0 / (self.active_hz if buttons else self.idle_hz))
 

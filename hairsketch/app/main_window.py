@@ -166,6 +166,7 @@ class App(DocumentActions, EditActions, PortraitActions):
         self._laid_out = tuple(config.size)
         self.session = Session()
         self.input = InputQueue.for_display() if config.threaded_input else InputQueue(None)
+        self.worker.on_result = self.input.wake  # a result is taken up at once, not at the next look
         self._make_ui()
         self._start_gl()
         self.input.start()
@@ -409,9 +410,11 @@ class App(DocumentActions, EditActions, PortraitActions):
         if size != self._laid_out and min(size) > 0:
             self._laid_out = size
             layout.relayout(self)
+        # a backdrop the last frame deferred (new hair, shown in the strand view first) is drawn
+        # now, before a worker's result can defer another; the strand view waits a frame for it
+        backdrop = self.sketch_panel.poll()
         for ev in self.worker.poll():
             self._on_worker(ev)
-        self.sketch_panel.poll()
         if self.worker.busy:
             stage = self.worker.stage
             dpg.set_value(self._progress, STAGES.get(stage, 0.05))
@@ -429,7 +432,7 @@ class App(DocumentActions, EditActions, PortraitActions):
             self.strand_panel.poll_mouse(samples, origin)
         if self._pending_view is not None and not dpg.is_mouse_button_down(dpg.mvMouseButton_Left):
             self.set_view(self._pending_view)
-        drew = self.strand_panel.draw()
+        drew = False if backdrop else self.strand_panel.draw()
         self._start_gl()
         if drew:
             fps = self.strand_panel.fps
@@ -471,11 +474,13 @@ class App(DocumentActions, EditActions, PortraitActions):
             n = len(self.session.state.strands)
             verb = "updated to" if ev.op["kind"] == "edit" else "built"
             self.status(f"{verb} {n:,} strands in {ev.elapsed:.1f} s")
-            self._refresh()
+            self._refresh(defer_backdrop=True)  # the strand view first, the sketch backdrop next frame
             self._build_label(busy=False)
 
-    def _refresh(self) -> None:
-        """Make every view show the session's state (after any operation, undo, open ...)."""
+    def _refresh(self, defer_backdrop: bool = False) -> None:
+        """Make every view show the session's state (after any operation, undo, open ...);
+        ``defer_backdrop``: new hair's sketch backdrop is drawn in the next frame
+        (:meth:`SketchPanel.show`), after this one shows the hair in the strand view."""
         st = self.session.state
         a = self.aligning
         if a is not None and (a.view != st.view or self.session is not self._align_in):
@@ -486,7 +491,7 @@ class App(DocumentActions, EditActions, PortraitActions):
             orient = st.orientation
         self.sketch_panel.photo = self._photo(st)
         self.sketch_panel.glyphs = self._photo_glyphs(st)
-        self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection)
+        self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection, defer=defer_backdrop)
         self.sketch_panel.set_warnings(self._sketch_warnings(st))
         self.strand_panel.set_strands(st.strands, st.selection)
         if self.follow_view and self._followed != st.view:

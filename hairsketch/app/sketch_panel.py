@@ -157,6 +157,7 @@ class SketchPanel:
         """A :class:`~hairsketch.app.backdrop.GLBackdrop` once the GL context exists (else CPU)."""
         self._cache: dict = {}
         self._job: list | None = None
+        self._deferred = False  # show(defer=True) left the backdrop of new hair to the next poll
         self._shown_view: View | None = None
         self._tracker = PointerTracker(LEFT)
         self._cursor: tuple | None = None
@@ -225,14 +226,20 @@ class SketchPanel:
         self._job = None
         self.refresh()
 
-    def poll(self) -> None:
-        """Show a backdrop with hair that a thread finished (call once per frame)."""
+    def poll(self) -> bool:
+        """Show a backdrop that :meth:`show` deferred, or one with hair that a thread finished
+        (call once per frame); True when the backdrop was drawn again."""
+        if self._deferred:
+            self.refresh()
+            return True
         job = self._job
         if job is not None and job[1] is not None:
             self._job = None
             self._store(job[0], job[2], job[1])
             if job[0] == (self._shown_view, BACKDROP_SIZE, id(self.strands)):
                 self.refresh()
+                return True
+        return False
 
     @property
     def rendering(self) -> bool:
@@ -240,9 +247,14 @@ class SketchPanel:
         return self._job is not None and self._job[1] is None
 
     @property
+    def deferred(self) -> bool:
+        """Whether the backdrop shown is older than the hair: :meth:`show` left it to the next :meth:`poll`."""
+        return self._deferred
+
+    @property
     def needs_poll(self) -> bool:
-        """Whether :meth:`poll` has a finished backdrop to show."""
-        return self._job is not None and self._job[1] is not None
+        """Whether :meth:`poll` has a backdrop to draw (deferred) or a finished one to show."""
+        return self._deferred or (self._job is not None and self._job[1] is not None)
 
     def wait_backdrop(self, timeout: float = 60.0) -> None:
         """Block until the backdrop thread is done (tests, screenshots), then show it."""
@@ -258,17 +270,24 @@ class SketchPanel:
         orientation: np.ndarray | None = None,
         strands=None,
         selection: np.ndarray | None = None,
+        defer: bool = False,
     ) -> None:
         """Show the session's sketch of ``view`` over the bust and the current hair ``strands``.
 
         orientation : the map to show under the sketch (or None)
         selection : (S,) bool selected strands (the edit tools' wisp), or None
+        defer : new hair whose backdrop is not drawn yet is drawn by the next :meth:`poll`, and the
+            strokes now (a build's result: the strand view shows the hair first, in this frame)
         """
         self.tools.show(sketch, view)
         self.edit.show(strands, selection, view)
         self.orientation = orientation
         self.strands = strands if self.show_hair else None
         self._shown_view = view
+        if defer and self.gl is not None and (view, BACKDROP_SIZE, id(self.strands)) not in self._cache:
+            self._deferred = True
+            self.redraw()
+            return
         self.refresh()
 
     def preview_view(self, view: View) -> None:
@@ -279,6 +298,7 @@ class SketchPanel:
 
     def refresh(self) -> None:
         """Recompose the texture and redraw the strokes from the tools' state."""
+        self._deferred = False
         view = self._shown_view or self.tools.view
         picture = self.bust_picture(view, strands=self.strands)
         if picture is None:  # being drawn on a thread: a quick bust meanwhile

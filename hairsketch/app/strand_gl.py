@@ -106,6 +106,24 @@ def _texture_rows(data: np.ndarray) -> np.ndarray:
     return out.reshape(rows, TEX_WIDTH, 4)
 
 
+_MEMO: dict = {}
+_MEMO_SIZE = 4  # hairs whose upload arrays are kept (the strand view's and the backdrop's, undo's last)
+
+
+def _memo(strands: Strands, name: str, make):
+    """``make()``, computed once per hair and ``name`` for every renderer that uploads it (the strand
+    view and the sketch backdrop share one hair's arrays). The last few hairs are kept alive with
+    their entries, so their ids stay unique; what it returns is shared: never write into it."""
+    entry = _MEMO.get(id(strands))
+    if entry is None or entry[0] is not strands:
+        if len(_MEMO) >= _MEMO_SIZE:
+            _MEMO.pop(next(iter(_MEMO)))
+        entry = _MEMO[id(strands)] = (strands, {})
+    if name not in entry[1]:
+        entry[1][name] = make()
+    return entry[1][name]
+
+
 def strand_textures(
     strands: Strands, occlusion: np.ndarray | None = None, selection: np.ndarray | None = None
 ) -> tuple[np.ndarray, ...]:
@@ -114,20 +132,21 @@ def strand_textures(
     occlusion : (N,) float in [0, 1] per vertex, 1 = unoccluded (all ones when None)
     selection : (S,) bool strands to highlight (none when None)
     returns : points, tangents, per strand (selected flag, width) and per vertex (occlusion, linear rgb
-        colour: ``strands.vertex_colors``, so per-vertex colours show), each (R, TEX_WIDTH, 4) float32
+        colour: ``strands.vertex_colors``, so per-vertex colours show), each (R, TEX_WIDTH, 4) float32;
+        the points and tangents are computed once per hair and shared (:func:`_memo`): read-only
     """
     n = strands.n_points
     occ = np.ones(n) if occlusion is None else np.asarray(occlusion, np.float64).reshape(-1)
     if occ.shape != (n,):
         raise ValueError(f"occlusion needs one value per vertex ({n}), got {occ.shape}")
-    points, tangents = _vertex_rows(strands)
+    points, tangents = _memo(strands, "rows", lambda: tuple(_texture_rows(a) for a in _vertex_rows(strands)))
     per_strand = np.zeros((len(strands), 4), np.float32)
     per_strand[:, 0] = _selection_flags(selection, len(strands))
     per_strand[:, 3] = strands.widths
     shade = np.empty((n, 4), np.float32)
     shade[:, 0] = np.clip(occ, 0.0, 1.0)
     shade[:, 1:] = strands.vertex_colors
-    return tuple(_texture_rows(a) for a in (points, tangents, per_strand, shade))
+    return (points, tangents, *(_texture_rows(a) for a in (per_strand, shade)))
 
 
 def _vertex_rows(strands: Strands) -> tuple[np.ndarray, np.ndarray]:
@@ -227,6 +246,8 @@ class StrandRenderer:
         self._bust_prog = ctx.program(vertex_shader=BUST_VS, fragment_shader=BUST_FS)
         self._strand_vao = None
         self._rows = None
+        self._rows_shared = False
+        self._hair: Strands | None = None  # the hair uploaded (its full index is built on first use)
         self._lod_vao = None
         self.lod_step = 1
         """Every how many strands a level-of-detail frame draws (see :meth:`render`)."""
@@ -303,32 +324,44 @@ class StrandRenderer:
             self._lod_vao.release()
             self._lod_index.release()
         self._textures, self._n_segments, self._strand_vao, self._lod_vao = [], 0, None, None
-        self._rows = None
+        self._rows = self._hair = None
         if strands is None or strands.n_points < 2:
             return
-        index = strip_indices(strands.offsets)
-        if len(index) == 0:
+        counts = strands.counts
+        n_index = int((2 * counts[counts >= 2] + 2).sum())  # len(strip_indices(offsets)), built on first use
+        if n_index == 0:
             return
         data = strand_textures(strands, occlusion, selection)
         names = ("u_points", "u_tangents", "u_strands", "u_shade")
         for unit, (name, a) in enumerate(zip(names, data, strict=True)):
-            tex = self.ctx.texture((a.shape[1], a.shape[0]), 4, a.tobytes(), dtype="f4")
+            tex = self.ctx.texture((a.shape[1], a.shape[0]), 4, memoryview(a), dtype="f4")
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self._strand_prog[name].value = unit
             self._textures.append(tex)
         self._rows = (data[0].reshape(-1, 4), data[1].reshape(-1, 4), strands.offsets)
+        self._rows_shared = True  # the hair's shared arrays (strand_textures): copied before a preview writes
+        self._hair = strands
         self._widths = np.asarray(strands.widths, np.float32)
-        self._index = self.ctx.buffer(index.tobytes())
-        self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
-        self._n_segments = len(index) - 2
+        self._n_segments = n_index - 2
         self.lod_step = max(1, -(-len(strands) // LOD_STRANDS))
         self.lod_vstep = max(1, -(-strands.n_points // (self.lod_step * LOD_POINTS)))
         if self.lod_step > 1 or self.lod_vstep > 1:
-            lod = strip_indices(strands.offsets, self.lod_step, self.lod_vstep)
-            self._lod_index = self.ctx.buffer(lod.tobytes())
+            key = f"lod {self.lod_step} {self.lod_vstep}"
+            lod = _memo(strands, key, lambda: strip_indices(strands.offsets, self.lod_step, self.lod_vstep))
+            self._lod_index = self.ctx.buffer(memoryview(lod))
             self._lod_vao = self.ctx.vertex_array(
                 self._strand_prog, [], self._lod_index, index_element_size=4
             )
+
+    def _full_vao(self):
+        """The vertex array drawing every strand, its index built on the first full frame (a new
+        hair's first frame is a level of detail on a slow renderer, and the backdrop draws only that)."""
+        hair = self._hair
+        if self._strand_vao is None and hair is not None:
+            index = _memo(hair, "index", lambda: strip_indices(hair.offsets))
+            self._index = self.ctx.buffer(memoryview(index))
+            self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
+        return self._strand_vao
 
     def set_selection(self, selection: np.ndarray | None) -> None:
         """Highlight the (S,) bool ``selection`` of the strands shown (None: none); one small upload."""
@@ -352,6 +385,9 @@ class StrandRenderer:
         points, tangents, offsets = self._rows
         if not np.array_equal(offsets, strands.offsets):
             raise ValueError("update_points needs the same strands (offsets) as were uploaded")
+        if self._rows_shared:  # the uploaded hair's arrays are shared (strand_textures): a copy of our own
+            points, tangents = points.copy(), tangents.copy()
+            self._rows, self._rows_shared = (points, tangents, offsets), False
         idx = np.arange(len(strands)) if changed is None else np.flatnonzero(changed)
         if len(idx) == 0:
             return
@@ -449,7 +485,7 @@ class StrandRenderer:
             p["u_highlight"].value = tuple(float(x) for x in st.highlight)
             for unit, tex in enumerate(self._textures):
                 tex.use(unit)
-            (self._lod_vao if lod else self._strand_vao).render(moderngl.TRIANGLE_STRIP)
+            (self._lod_vao if lod else self._full_vao()).render(moderngl.TRIANGLE_STRIP)
         if target is self._msaa and target is not self._resolved:
             ctx.copy_framebuffer(self._resolved, target)
         self._last = self._resolved if target is self._msaa else target

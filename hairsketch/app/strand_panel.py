@@ -143,7 +143,6 @@ class StrandPanel:
         self._dirty = True
         self._fast_next = strands is not None
         if strands is not None and occ is None and len(strands):
-            self.control.bounds = strands.bounds()
             t = threading.Thread(target=self._shade, args=(strands,), daemon=True)
             t.start()
             self._pending = t
@@ -247,6 +246,8 @@ class StrandPanel:
             self._dirty = True
 
     def key(self, name: str) -> None:
+        if name == "f" and self.strands is not None and len(self.strands):
+            self.control.bounds = self.strands.bounds()  # on demand: not on the path that shows new hair
         self.control.key(name)
         self._dirty = True
 

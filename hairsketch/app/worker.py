@@ -135,6 +135,9 @@ class Worker:
         self.kind: str | None = None
         self.stage = ""
         self.started = 0.0
+        self.on_result = None
+        """Called (on the worker's thread, no arguments) when a result is queued: the window's loop
+        wakes to take it up at once."""
 
     @property
     def busy(self) -> bool:
@@ -256,3 +259,5 @@ class Worker:
         with self._lock:
             self._results += 1
         self._events.put(ev)
+        if self.on_result is not None:
+            self.on_result()
