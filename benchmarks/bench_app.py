@@ -50,9 +50,11 @@ def _cpu_share(fn) -> tuple[float, float]:
     return (time.process_time() - c) / wall, wall
 
 
-def bench_app(roots: int, idle_s: float) -> None:
+def bench_app(roots: int, idle_s: float, runs: int = 3) -> None:
     from hairsketch.app import strand_panel
+    from hairsketch.app.input_queue import Sample
     from hairsketch.app.xvfb import headless_app
+    from hairsketch.core.frame import View
     from hairsketch.session.session import Session
 
     t = time.perf_counter()
@@ -80,22 +82,28 @@ def bench_app(roots: int, idle_s: float) -> None:
                 app.session.record(op)
             app._refresh()
             t, c = time.perf_counter(), time.process_time()
+            app.input.push(Sample(t, 5.0, 5.0, 0))  # as the click on Build: input the window lingers on
             app.build()
-            while app.worker.busy or app.worker.has_events:
+            while app.worker.busy or app.worker.has_events or app.shown_at is None or app.shown_at[0] < t:
                 before = len(app.messages)
-                app.run(max_seconds=0.05)
+                app.run(max_seconds=0.02)
                 for kind, text in app.messages[before:]:
                     if kind == "error":
                         raise SystemExit(f"the build failed in the app: {text}")
-            shown = time.perf_counter() - t
-            cpu["app"] = time.process_time() - c  # every thread of the process, until shown
+            # "shown": the end of the window frame that took up the result and drew the new hair in
+            # the strand view (App.shown_at), from the Build click; CPU: every thread of the process
+            shown, cpu["app"] = app.shown_at[0] - t, app.shown_at[1] - c
+            while app.sketch_panel.deferred or app.sketch_panel.needs_poll:
+                app.run(max_seconds=0.02)
+            at = app.backdrop_at
+            lag["backdrop"].append(at[0] - app.shown_at[0] if at and at[0] > app.shown_at[0] else 0.0)
             panel = app.strand_panel
-            while panel.last_fast or panel.needs_draw:  # the full hair follows on the next frame
+            while panel.last_fast or panel.needs_draw or panel.shading:  # then the full, shaded hair
                 app.run(max_seconds=0.02)
             full = time.perf_counter() - t
             return shown, full
 
-        cpu = {}
+        cpu, lag = {}, {"backdrop": [], "view": []}
         first_shown, first_full = in_app([sketch_front])
         first_worker = app.worker_elapsed
         upd_shown, upd_full = in_app([view_side, sketch_side])
@@ -119,51 +127,62 @@ def bench_app(roots: int, idle_s: float) -> None:
             plain_edit.append(time.perf_counter() - t)
             plain_cpu["edit"].append(time.process_time() - c)
 
-        for _ in range(2):
+        # the app's warm build and update and the plain calls alternate, back to back (the machine is
+        # shared); medians of ``runs`` each, the plain calls once more at the end
+        warm = {"build": [], "update": []}  # (worker, shown, full, cpu until shown) per run
+        for _ in range(runs):
             plain()
-        app.new()
-        warm_shown, warm_full = in_app([sketch_front])
-        warm_worker, warm_cpu = app.worker_elapsed, cpu["app"]
-        upd2_shown, upd2_full = in_app([view_side, sketch_side])
-        upd2_worker, upd2_cpu = app.worker_elapsed, cpu["app"]
-        # the plain calls once more, right after the app's (the machine is shared: back to back)
+            app.new()
+            for name, kind_ops in (("build", [sketch_front]), ("update", [view_side, sketch_side])):
+                shown, full = in_app(kind_ops)
+                warm[name].append((app.worker_elapsed, shown, full, cpu["app"]))
         plain()
-        pb, pe = min(plain_build), min(plain_edit)
-        cb, ce = min(plain_cpu["build"]), min(plain_cpu["edit"])
+        med = {k: [statistics.median(r[i] for r in v) for i in range(4)] for k, v in warm.items()}
+        pb, pe = statistics.median(plain_build), statistics.median(plain_edit)
+        cb, ce = statistics.median(plain_cpu["build"]), statistics.median(plain_cpu["edit"])
 
-        def times(worker, shown, full):
+        def times(worker, shown, full, *_):
             return f"{worker:.2f} s worker, {shown:.2f} s shown, {full:.2f} s full frame"
 
         rows += [
             (f"first build in the app ({roots} roots)", times(first_worker, first_shown, first_full)),
             ("first update in the app", times(upd_worker, upd_shown, upd_full)),
-            ("build, plain process (warm, best of 3)", f"{pb:.2f} s"),
-            ("update, plain process (warm, best of 3)", f"{pe:.2f} s"),
-            ("build in the app again (warm)", times(warm_worker, warm_shown, warm_full)),
-            ("update in the app again (warm)", times(upd2_worker, upd2_shown, upd2_full)),
+            (f"build, plain process (warm, median of {runs + 1})", f"{pb:.2f} s, CPU {cb:.2f} s"),
+            (f"update, plain process (warm, median of {runs + 1})", f"{pe:.2f} s, CPU {ce:.2f} s"),
+            (f"build in the app again (warm, median of {runs})", times(*med["build"])),
+            (f"update in the app again (warm, median of {runs})", times(*med["update"])),
+        ]
+        for name, plain_s, plain_c in (("build", pb, cb), ("update", pe, ce)):
+            worker, shown, full, used = med[name]
+            rows += [
+                (
+                    f"app / plain, {name} (worker, shown, full)",
+                    f"{worker / plain_s:.2f}x, {shown / plain_s:.2f}x, {full / plain_s:.2f}x",
+                ),
+                (
+                    f"process CPU until shown, app / plain: {name}",
+                    f"{used:.2f} s / {plain_c:.2f} s = {used / plain_c:.2f}x",
+                ),
+            ]
+
+        for yaw in (30.0, 60.0, 0.0):  # a view change in the window: its backdrop in the same frame
+            t = time.perf_counter()
+            app.set_view(View(yaw))
+            app.frame()
+            lag["view"].append(time.perf_counter() - t)
+        rows += [
             (
-                "app / plain, build (worker, shown, full)",
-                f"{warm_worker / pb:.2f}x, {warm_shown / pb:.2f}x, {warm_full / pb:.2f}x",
+                "sketch backdrop after the strand view shows new hair",
+                f"median {statistics.median(lag['backdrop']):.3f} s, max {max(lag['backdrop']):.3f} s",
             ),
             (
-                "app / plain, update (worker, shown, full)",
-                f"{upd2_worker / pe:.2f}x, {upd2_shown / pe:.2f}x, {upd2_full / pe:.2f}x",
-            ),
-            (
-                "process CPU until shown, app / plain: build",
-                f"{warm_cpu:.2f} s / {cb:.2f} s = {warm_cpu / cb:.2f}x",
-            ),
-            (
-                "process CPU until shown, app / plain: update",
-                f"{upd2_cpu:.2f} s / {ce:.2f} s = {upd2_cpu / ce:.2f}x",
+                "sketch backdrop after a view change (its frame)",
+                f"median {statistics.median(lag['view']):.3f} s, max {max(lag['view']):.3f} s",
             ),
         ]
-
         gl = app.sketch_panel.gl
         times = []
         for yaw in (0.0, 30.0, 60.0, 90.0):
-            from hairsketch.core.frame import View
-
             t = time.perf_counter()
             gl.picture(View(yaw), strands)
             times.append(time.perf_counter() - t)
@@ -279,11 +298,12 @@ def main() -> None:
     parser.add_argument("--part", choices=("all", "app", "first"), default="all")
     parser.add_argument("--roots", type=int, default=10000)
     parser.add_argument("--idle", type=float, default=5.0, help="seconds of idle measured")
+    parser.add_argument("--runs", type=int, default=3, help="warm builds and updates in the app (median)")
     args = parser.parse_args()
     if args.part in ("all", "first"):
         bench_first(args.roots)
     if args.part in ("all", "app"):
-        bench_app(args.roots, args.idle)
+        bench_app(args.roots, args.idle, max(1, args.runs))
 
 
 if __name__ == "__main__":

@@ -435,3 +435,43 @@ def test_a_frame_drawn_at_a_scale_reads_back_at_its_own_size(gl):
     assert runs(cols(is_red(small))) == 8 == runs(cols(is_red(full)))  # the same strands, half the size
     # the strands sit where the full frame has them (to a pixel of the half-size grid)
     assert abs(cols(is_red(small)).mean() * 2 - cols(is_red(full)).mean()) < 2.5
+
+
+def test_vertex_rows_match_the_strands_tangents_and_arclength(gl):
+    """The upload's one-pass rows equal ``Strands.tangents`` and arclength / length, short strands too."""
+    strand_gl, _ = gl
+    rng = np.random.default_rng(3)
+    lines = [np.cumsum(rng.normal(size=(n, 3)), axis=0) for n in (1, 5, 2, 1, 9, 3)]
+    s = Strands.from_list(lines)
+    points, tangents = strand_gl._vertex_rows(s)
+    lengths = np.repeat(s.lengths, s.counts)
+    u = np.where(lengths > 0, s.arclength / np.where(lengths > 0, lengths, 1.0), 0.0)
+    assert np.allclose(tangents[:, :3], s.tangents, atol=1e-6)
+    assert np.array_equal(tangents[:, 3], s.strand_index)
+    assert np.allclose(points[:, 3], u, atol=1e-6) and np.array_equal(points[:, :3], s.points)
+    assert not tangents[s.offsets[0], :3].any()  # a single vertex has no direction
+    padded, _ = strand_gl._vertex_rows(s, padded=True)
+    assert padded.shape == (1, strand_gl.TEX_WIDTH, 4) and np.array_equal(padded[0, : s.n_points], points)
+
+
+def test_two_renderers_share_one_hairs_arrays_and_a_preview_keeps_them(gl, monkeypatch):
+    """The strand view and the backdrop upload one hair from arrays computed once; a deform preview
+    writes into a copy of its own, so the other renderer (and a later upload) keeps the hair."""
+    strand_gl, ctx = gl
+    monkeypatch.setattr(strand_gl, "LOD_STRANDS", 2)  # a level of detail: every 3rd strand
+    hair = vertical_strands(6)
+    a = strand_gl.StrandRenderer(ctx, SIZE, samples=0)
+    b = strand_gl.StrandRenderer(ctx, SIZE, samples=0)
+    a.set_strands(hair)
+    b.set_strands(hair)
+    assert np.shares_memory(a._rows[0], b._rows[0])  # computed once
+    shared = a._rows[0].copy()
+    a.update_points(hair.with_points(hair.points + np.float32(0.05)))
+    assert np.array_equal(b._rows[0], shared) and not np.array_equal(a._rows[0], shared)
+    assert np.array_equal(strand_gl.strand_textures(hair)[0].reshape(-1, 4), shared)
+    b.render(OrbitCamera(), antialias=False, lod=True)  # a level of detail only: no full index yet
+    assert b._strand_vao is None
+    b.render(OrbitCamera())
+    assert b._strand_vao is not None and is_red(b.read()).any()
+    a.release()
+    b.release()

@@ -156,6 +156,12 @@ class App(DocumentActions, EditActions, PortraitActions):
         self.pacer = FramePacer()
         self.worker_elapsed = 0.0
         """Seconds the last finished build or update took on the worker."""
+        self.shown_at: tuple[float, float] | None = None
+        """(perf_counter, process_time) at the end of the frame that last showed a build's hair in
+        the strand view (benchmarks: "until shown")."""
+        self.backdrop_at: tuple[float, float] | None = None
+        """The same at the end of the frame that last drew a deferred sketch backdrop (new hair's)."""
+        self._took_up = self._drew_backdrop = False
         self._followed: View | None = None
         self._orphans: list = []
         self._asks: list = []
@@ -399,6 +405,11 @@ class App(DocumentActions, EditActions, PortraitActions):
         """
         self.tick()
         dpg.render_dearpygui_frame()
+        if self._took_up or self._drew_backdrop:
+            stamp = (time.perf_counter(), time.process_time())
+            self.shown_at = stamp if self._took_up else self.shown_at
+            self.backdrop_at = stamp if self._drew_backdrop else self.backdrop_at
+            self._took_up = self._drew_backdrop = False
         for job in dpg.get_callback_queue() or ():
             try:
                 dpg.run_callbacks([job])
@@ -413,6 +424,7 @@ class App(DocumentActions, EditActions, PortraitActions):
         # a backdrop the last frame deferred (new hair, shown in the strand view first) is drawn
         # now, before a worker's result can defer another; the strand view waits a frame for it
         backdrop = self.sketch_panel.poll()
+        self._drew_backdrop = backdrop
         for ev in self.worker.poll():
             self._on_worker(ev)
         if self.worker.busy:
@@ -475,6 +487,7 @@ class App(DocumentActions, EditActions, PortraitActions):
             verb = "updated to" if ev.op["kind"] == "edit" else "built"
             self.status(f"{verb} {n:,} strands in {ev.elapsed:.1f} s")
             self._refresh(defer_backdrop=True)  # the strand view first, the sketch backdrop next frame
+            self._took_up = True
             self._build_label(busy=False)
 
     def _refresh(self, defer_backdrop: bool = False) -> None:

@@ -248,7 +248,7 @@ class SketchPanel:
 
     @property
     def deferred(self) -> bool:
-        """Whether the backdrop shown is older than the hair: :meth:`show` left it to the next :meth:`poll`."""
+        """Whether the backdrop shown is older than the hair (:meth:`show` left it to the next poll)."""
         return self._deferred
 
     @property

@@ -139,7 +139,7 @@ def strand_textures(
     occ = np.ones(n) if occlusion is None else np.asarray(occlusion, np.float64).reshape(-1)
     if occ.shape != (n,):
         raise ValueError(f"occlusion needs one value per vertex ({n}), got {occ.shape}")
-    points, tangents = _memo(strands, "rows", lambda: tuple(_texture_rows(a) for a in _vertex_rows(strands)))
+    points, tangents = _memo(strands, "rows", lambda: _vertex_rows(strands, padded=True))
     per_strand = np.zeros((len(strands), 4), np.float32)
     per_strand[:, 0] = _selection_flags(selection, len(strands))
     per_strand[:, 3] = strands.widths
@@ -149,12 +149,34 @@ def strand_textures(
     return (points, tangents, *(_texture_rows(a) for a in (per_strand, shade)))
 
 
-def _vertex_rows(strands: Strands) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 4) float32 points (xyz, arclength / length) and tangents (xyz, strand index as float)."""
-    lengths = np.repeat(strands.lengths, strands.counts)
-    u = np.where(lengths > 0, strands.arclength / np.where(lengths > 0, lengths, 1.0), 0.0)
-    points = np.column_stack([strands.points, u]).astype(np.float32)
-    tangents = np.column_stack([strands.tangents, strands.strand_index]).astype(np.float32)
+def _vertex_rows(strands: Strands, padded: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 4) float32 points (xyz, arclength / length) and tangents (xyz: the unit root-to-tip central
+    difference, as ``Strands.tangents``; the strand index as float); ``padded``: zero rows up to whole
+    texture rows, shaped (R, TEX_WIDTH, 4) as :func:`_texture_rows` gives.
+
+    One float32 pass over the segments (no gathers): a new hair's first frame waits for it.
+    """
+    p = np.asarray(strands.points, np.float32).reshape(-1, 3)
+    n, offsets, counts = len(p), strands.offsets, strands.counts
+    size = max(1, -(-n // TEX_WIDTH)) * TEX_WIDTH if padded else n
+    points, tangents = np.zeros((size, 4), np.float32), np.zeros((size, 4), np.float32)
+    d = np.diff(p, axis=0)  # (N - 1, 3) segments; those joining two strands are zeroed
+    joins = offsets[1:-1] - 1
+    d[joins[(joins >= 0) & (joins < n - 1)]] = 0.0
+    t = tangents[:n, :3]
+    t[:-1] += d
+    t[1:] += d  # p[i + 1] - p[i - 1] inside a strand, the one neighbour at its ends
+    norm = np.sqrt(np.einsum("ij,ij->i", t, t))
+    t /= np.where(norm > 0, norm, 1.0)[:, None]
+    tangents[:n, 3] = strands.strand_index
+    cs = np.zeros(n)
+    np.cumsum(np.sqrt(np.einsum("ij,ij->i", d, d)), out=cs[1:])  # float64 arclength from the first root
+    first = np.repeat(cs[offsets[:-1]], counts)
+    length = np.repeat(cs[np.maximum(offsets[1:] - 1, 0)] - cs[offsets[:-1]], counts) if n else cs
+    points[:n, :3] = p
+    points[:n, 3] = np.where(length > 0, (cs - first) / np.where(length > 0, length, 1.0), 0.0)
+    if padded:
+        return points.reshape(-1, TEX_WIDTH, 4), tangents.reshape(-1, TEX_WIDTH, 4)
     return points, tangents
 
 
