@@ -1043,6 +1043,74 @@ def test_backdrop_shows_the_built_hair_at_once_from_the_gpu(app, fake_build):
     assert (np.abs(side - after).max(axis=2) > 30).sum() > 2000
 
 
+def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next_frame(
+    app, fake_build, monkeypatch
+):
+    """A build's result: the frame that takes it up shows the hair in the strand view and leaves
+    the sketch backdrop to the next frame, which draws it with GL (no CPU strand render anywhere)
+    and no strand frame; a view change draws its backdrop at once."""
+    import dearpygui.dearpygui as dpg
+
+    from hairsketch.app import sketch_panel as sp
+
+    def no_cpu_render(*args, **kwargs):
+        raise AssertionError("a CPU render of the backdrop")
+
+    monkeypatch.setattr(sp, "render", no_cpu_render)
+    gl, panel = app.sketch_panel.gl, app.strand_panel
+    pictures = []
+    real = gl.picture
+
+    def picture(view, strands=None):
+        pictures.append((view, strands))
+        return real(view, strands)
+
+    monkeypatch.setattr(gl, "picture", picture)
+    _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
+    for _ in range(2):
+        app.frame()
+    before = np.array(dpg.get_value(app.sketch_panel.texture)).reshape(512, 512, 4)
+    pictures.clear()
+    app.build()
+    app.worker.wait(30)
+    frames = panel.frames
+    app.frame()  # takes up the result
+    hair = app.session.state.strands
+    assert hair is not None and panel.strands is hair and panel.frames == frames + 1
+    assert app.sketch_panel.deferred and app.changed  # the loop draws the next frame at once
+    assert not any(s is hair for _, s in pictures)
+    assert app.shown_at is not None
+    app.frame()  # the backdrop of the new hair, and no strand frame in the same frame
+    assert [(v, s is hair) for v, s in pictures] == [(View(), True)]
+    assert not app.sketch_panel.deferred and panel.frames == frames + 1
+    assert app.backdrop_at[0] > app.shown_at[0]
+    after = np.array(dpg.get_value(app.sketch_panel.texture)).reshape(512, 512, 4)
+    changed = np.abs(after - before).max(axis=2) > 0.1
+    k = 512 / app.sketch_panel.size  # panel pixels -> texture pixels
+    assert changed[int(150 * k) : int(250 * k), int(200 * k) : int(300 * k)].mean() > 0.1  # the hair
+    assert not changed[: int(60 * k), : int(60 * k)].any()  # and nothing far from it
+    app.frame()
+    assert panel.frames == frames + 2  # the strand view's full frame follows
+    pictures.clear()
+    app.set_view(View(60.0))  # a view change: the backdrop in the same call, hair and all
+    assert [(v, s is hair) for v, s in pictures] == [(View(60.0), True)]
+    assert not app.sketch_panel.deferred
+
+
+def test_a_result_wakes_the_loop_without_counting_as_input(fake_build):
+    from hairsketch.app.input_queue import InputQueue
+
+    q = InputQueue(None)
+    w = Worker()
+    w.on_result = q.wake
+    w.start("build", _sketched_state().state)
+    assert q.wait_activity(60.0) and w.has_result  # woken by the result (the first start imports torch)
+    assert not q.take_activity()  # not input: the window does not linger on it
+    _wait_events(w, "done")
+
+
 def test_worker_pins_torch_threads(monkeypatch, fake_build):
     torch = pytest.importorskip("torch")
     from hairsketch.app.worker import worker_threads
