@@ -1066,6 +1066,13 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
         return real(view, strands)
 
     monkeypatch.setattr(gl, "picture", picture)
+    prepared, prepare = [], app.worker.prepare
+
+    def on_worker(kind, outputs):  # the new hair's upload arrays, computed on the worker's thread
+        prepared.append((kind, threading.current_thread() is threading.main_thread()))
+        prepare(kind, outputs)
+
+    monkeypatch.setattr(app.worker, "prepare", on_worker)
     _lasso(app, LASSO)
     app.set_tool("stroke")
     _stroke(app, [(250, 100), (245, 180), (240, 280)])
@@ -1081,7 +1088,7 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
     assert hair is not None and panel.strands is hair and panel.frames == frames + 1
     assert app.sketch_panel.deferred and app.changed  # the loop draws the next frame at once
     assert not any(s is hair for _, s in pictures)
-    assert app.shown_at is not None
+    assert app.shown_at is not None and prepared == [("build", False)]
     app.frame()  # the backdrop of the new hair, and no strand frame in the same frame
     assert [(v, s is hair) for v, s in pictures] == [(View(), True)]
     assert not app.sketch_panel.deferred and panel.frames == frames + 1
@@ -1099,16 +1106,25 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
     assert not app.sketch_panel.deferred
 
 
-def test_a_result_wakes_the_loop_without_counting_as_input(fake_build):
+def test_a_result_is_prepared_on_the_worker_and_wakes_the_loop_without_counting_as_input(fake_build):
     from hairsketch.app.input_queue import InputQueue
 
     q = InputQueue(None)
     w = Worker()
     w.on_result = q.wake
+    seen = []
+
+    def prepare(kind, outputs):  # runs before the result is queued; what it raises is dropped
+        seen.append((kind, len(outputs["offsets"]) - 1, w.has_result))
+        raise RuntimeError("ignored")
+
+    w.prepare = prepare
     w.start("build", _sketched_state().state)
     assert q.wait_activity(60.0) and w.has_result  # woken by the result (the first start imports torch)
     assert not q.take_activity()  # not input: the window does not linger on it
-    _wait_events(w, "done")
+    done = [e for e in _wait_events(w, "done") if e.type == "done"]
+    assert len(seen) == 1 and seen[0][0] == "build" and seen[0][1] > 0 and not seen[0][2]
+    assert len(done[0].op["outputs"]["offsets"]) - 1 == seen[0][1]  # the result kept
 
 
 def test_worker_pins_torch_threads(monkeypatch, fake_build):

@@ -116,6 +116,16 @@ class AppConfig:
     """Sample the pointer between frames on a thread of its own (X11; else once per frame)."""
 
 
+def _prepare_hair(kind: str, outputs) -> None:
+    """On the worker's thread: the GL upload arrays of a build's or an update's new hair
+    (:func:`~hairsketch.app.strand_gl.prepare_upload`), so the frame that shows it only uploads."""
+    if kind in ("build", "edit") and isinstance(outputs, dict) and "points" in outputs:
+        from hairsketch.app.strand_gl import prepare_upload
+        from hairsketch.strands.strands import Strands
+
+        prepare_upload(Strands(outputs["points"], outputs["offsets"]))  # the arrays the session's hair wraps
+
+
 def _updates(state) -> bool:
     """Whether Build means Update (the V2VNet edit) in ``state``: there is hair, and either
     the view turned since it was made or it has been edited already (a plain build would
@@ -173,6 +183,7 @@ class App(DocumentActions, EditActions, PortraitActions):
         self.session = Session()
         self.input = InputQueue.for_display() if config.threaded_input else InputQueue(None)
         self.worker.on_result = self.input.wake  # a result is taken up at once, not at the next look
+        self.worker.prepare = _prepare_hair
         self._make_ui()
         self._start_gl()
         self.input.start()

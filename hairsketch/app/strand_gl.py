@@ -13,6 +13,7 @@ are, and apply a 1 / 2.2 gamma).
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import moderngl
@@ -27,6 +28,8 @@ __all__ = [
     "StrandRenderer",
     "bust_occlusion",
     "create_context",
+    "lod_steps",
+    "prepare_upload",
     "software_gl",
     "strip_indices",
 ]
@@ -108,20 +111,46 @@ def _texture_rows(data: np.ndarray) -> np.ndarray:
 
 _MEMO: dict = {}
 _MEMO_SIZE = 4  # hairs whose upload arrays are kept (the strand view's and the backdrop's, undo's last)
+_MEMO_LOCK = threading.Lock()  # the worker prepares a hair's arrays (prepare_upload) as the UI reads
 
 
 def _memo(strands: Strands, name: str, make):
     """``make()``, computed once per hair and ``name`` for every renderer that uploads it (the strand
-    view and the sketch backdrop share one hair's arrays). The last few hairs are kept alive with
-    their entries, so their ids stay unique; what it returns is shared: never write into it."""
-    entry = _MEMO.get(id(strands))
-    if entry is None or entry[0] is not strands:
-        if len(_MEMO) >= _MEMO_SIZE:
-            _MEMO.pop(next(iter(_MEMO)))
-        entry = _MEMO[id(strands)] = (strands, {})
-    if name not in entry[1]:
-        entry[1][name] = make()
-    return entry[1][name]
+    view and the sketch backdrop share one hair's arrays, which the worker may have computed already,
+    :func:`prepare_upload`). A hair is the memory of its points and offsets (a session's Strands
+    wraps views of the operation's own read-only arrays), the last few kept alive with their
+    entries, so no other array can have their addresses; what it returns is shared: never write
+    into it."""
+    p, o = strands.points, strands.offsets
+    key = (p.ctypes.data, p.shape, p.strides, o.ctypes.data, o.shape, o.strides)
+    with _MEMO_LOCK:
+        entry = _MEMO.get(key)
+        if entry is None:
+            if len(_MEMO) >= _MEMO_SIZE:
+                _MEMO.pop(next(iter(_MEMO)))
+            entry = _MEMO[key] = (p, o, {})  # holds the memory: the addresses stay this hair's
+        if name in entry[2]:
+            return entry[2][name]
+    out = make()
+    with _MEMO_LOCK:
+        return entry[2].setdefault(name, out)
+
+
+def lod_steps(strands: Strands) -> tuple[int, int]:
+    """(every how many strands, every how many of their vertices) a level-of-detail frame draws:
+    about LOD_STRANDS strands and LOD_POINTS vertices in all."""
+    step = max(1, -(-len(strands) // LOD_STRANDS))
+    return step, max(1, -(-strands.n_points // (step * LOD_POINTS)))
+
+
+def prepare_upload(strands: Strands) -> None:
+    """Compute what uploading ``strands`` needs before a renderer does (pure numpy, any thread: the
+    worker does it for a build's hair, so the frame that shows it only uploads): the points and
+    tangents rows and the level of detail's strip index."""
+    _memo(strands, "rows", lambda: _vertex_rows(strands, padded=True))
+    step, vstep = lod_steps(strands)
+    if step > 1 or vstep > 1:
+        _memo(strands, f"lod {step} {vstep}", lambda: strip_indices(strands.offsets, step, vstep))
 
 
 def strand_textures(
@@ -365,8 +394,7 @@ class StrandRenderer:
         self._hair = strands
         self._widths = np.asarray(strands.widths, np.float32)
         self._n_segments = n_index - 2
-        self.lod_step = max(1, -(-len(strands) // LOD_STRANDS))
-        self.lod_vstep = max(1, -(-strands.n_points // (self.lod_step * LOD_POINTS)))
+        self.lod_step, self.lod_vstep = lod_steps(strands)
         if self.lod_step > 1 or self.lod_vstep > 1:
             key = f"lod {self.lod_step} {self.lod_vstep}"
             lod = _memo(strands, key, lambda: strip_indices(strands.offsets, self.lod_step, self.lod_vstep))

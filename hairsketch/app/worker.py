@@ -135,6 +135,10 @@ class Worker:
         self.kind: str | None = None
         self.stage = ""
         self.started = 0.0
+        self.prepare = None
+        """Called on the worker's thread with ``(kind, outputs)`` of a finished computation before its
+        result is queued (the window computes the new hair's upload arrays there); what it raises is
+        ignored (the result is not lost, the UI thread does that work itself then)."""
         self.on_result = None
         """Called (on the worker's thread, no arguments) when a result is queued: the window's loop
         wakes to take it up at once."""
@@ -245,6 +249,11 @@ class Worker:
                 timings[current["name"]] = now - current["t"]
             if cancel.is_set():
                 raise Cancelled(kind)
+            if self.prepare is not None:
+                try:
+                    self.prepare(kind, outputs)
+                except Exception:  # noqa: BLE001 (an optimization: the UI thread does it then)
+                    pass
             if op is not None:
                 op["outputs"] = outputs
             self._result(WorkerEvent("done", kind, op=op, timings=timings, elapsed=now - t0, result=outputs))
