@@ -416,6 +416,7 @@ class App(DocumentActions, EditActions, PortraitActions):
         """
         self.tick()
         dpg.render_dearpygui_frame()
+        self.strand_panel.start_shading()  # new hair's shading, once the frame showing it is drawn
         if self._took_up or self._drew_backdrop:
             stamp = (time.perf_counter(), time.process_time())
             self.shown_at = stamp if self._took_up else self.shown_at

@@ -2,7 +2,9 @@
 
 The backdrop (bust and hair drawn by the strand view's GPU renderer once its
 GL context exists, :class:`~hairsketch.app.backdrop.GLBackdrop`, in a
-fraction of a second on the UI thread; before that, or without GL, by the
+fraction of a second on the UI thread (a build's new hair: in the frame after
+the one that shows it in the strand view, ``show(defer=True)``, so the hair
+shows first; a view change: at once); before that, or without GL, by the
 CPU renderer, the hair on a thread; optional orientation map of the last build, the mask in
 translucent red with a solid outline) is one RGBA texture composited with
 numpy; strokes are drawn as blue polylines with arrowheads at their tips.

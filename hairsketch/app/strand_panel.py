@@ -11,7 +11,8 @@ bust) at half the size (``FAST_SCALE``), shown stretched from a texture of
 their own; the full hair is drawn when the drag ends. New hair shows the
 same way first (a fast frame), and in full on the next frame.
 The hair's fake self-shadowing (:func:`bust_occlusion`, a CPU pass over all
-vertices) runs on a thread: the hair appears unshaded at once and shaded
+vertices) runs on a thread, started once the frame that shows new hair is drawn
+(:meth:`StrandPanel.start_shading`): the hair appears unshaded at once and shaded
 a moment later.
 """
 
@@ -64,6 +65,7 @@ class StrandPanel:
         self._tracker = PointerTracker(LEFT | RIGHT | MIDDLE)
         self._occlusion: dict = {}
         self._pending: threading.Thread | None = None
+        self._queued: threading.Thread | None = None  # the shading of new hair, not started yet
         self.renderer = None
         self._samples = samples
         self.group = dpg.add_group(parent=parent)
@@ -142,8 +144,15 @@ class StrandPanel:
         self.renderer.set_strands(strands, interim if occ is None else occ[1], selection)
         self._dirty = True
         self._fast_next = strands is not None
-        if strands is not None and occ is None and len(strands):
-            t = threading.Thread(target=self._shade, args=(strands,), daemon=True)
+        self._queued = None
+        if strands is not None and occ is None and len(strands):  # starts once its first frame is drawn
+            self._queued = threading.Thread(target=self._shade, args=(strands,), daemon=True)
+
+    def start_shading(self) -> None:
+        """Start the shading thread of the hair :meth:`set_strands` gave (the window calls it after
+        each window frame: the frame that shows new hair does not share the CPU with it)."""
+        t, self._queued = self._queued, None
+        if t is not None:
             t.start()
             self._pending = t
 
@@ -186,8 +195,8 @@ class StrandPanel:
 
     @property
     def shading(self) -> bool:
-        """Whether the shading thread is still running."""
-        return self._pending is not None and self._pending.is_alive()
+        """Whether the shading thread is waiting to start or still running."""
+        return self._queued is not None or (self._pending is not None and self._pending.is_alive())
 
     @property
     def needs_draw(self) -> bool:
@@ -197,7 +206,8 @@ class StrandPanel:
         return self._dirty or (self._pending is not None and not self._pending.is_alive())
 
     def wait_shading(self, timeout: float = 30.0) -> None:
-        """Block until the shading thread is done (tests and screenshots)."""
+        """Block until the shading thread is done, starting it first (tests and screenshots)."""
+        self.start_shading()
         if self._pending is not None:
             self._pending.join(timeout)
 

@@ -10,6 +10,10 @@ began), ``"done"`` (with the finished operation, which the UI records with
 same way (work that is not an operation, e.g. finding the face in a photo
 before its alignment is accepted); its ``"done"`` event has ``result``.
 
+Before a result is queued, :attr:`Worker.prepare` (when set) runs on the worker's thread with
+the outputs (the window computes the new hair's GL upload arrays there), and
+:attr:`Worker.on_result` then wakes the window's loop, which takes the result up at once.
+
 Cancellation is cooperative: :meth:`Worker.cancel` sets a flag that the
 progress callback checks between stages, raising :class:`Cancelled`; a
 result that arrives after a cancel is dropped too. States are immutable,
