@@ -1073,6 +1073,13 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
         prepare(kind, outputs)
 
     monkeypatch.setattr(app.worker, "prepare", on_worker)
+    gate, shade = threading.Event(), panel._shade
+
+    def held_shade(strands):  # the shading thread, held until the test lets it go
+        gate.wait(10)
+        shade(strands)
+
+    monkeypatch.setattr(panel, "_shade", held_shade)
     _lasso(app, LASSO)
     app.set_tool("stroke")
     _stroke(app, [(250, 100), (245, 180), (240, 280)])
@@ -1089,6 +1096,7 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
     assert app.sketch_panel.deferred and app.changed  # the loop draws the next frame at once
     assert not any(s is hair for _, s in pictures)
     assert app.shown_at is not None and prepared == [("build", False)]
+    assert panel._queued is not None  # its shading waits until both panels show the hair
     app.frame()  # the backdrop of the new hair, and no strand frame in the same frame
     assert [(v, s is hair) for v, s in pictures] == [(View(), True)]
     assert not app.sketch_panel.deferred and panel.frames == frames + 1
@@ -1098,8 +1106,13 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
     k = 512 / app.sketch_panel.size  # panel pixels -> texture pixels
     assert changed[int(150 * k) : int(250 * k), int(200 * k) : int(300 * k)].mean() > 0.1  # the hair
     assert not changed[: int(60 * k), : int(60 * k)].any()  # and nothing far from it
+    assert panel._queued is None and panel.shading  # the shading started after that frame
     app.frame()
-    assert panel.frames == frames + 2  # the strand view's full frame follows
+    assert panel.frames == frames + 1  # the full frame waits for the shading (one full frame, shaded)
+    gate.set()
+    panel.wait_shading()
+    app.frame()
+    assert panel.frames == frames + 2 and not panel.last_fast  # the full, shaded frame follows
     pictures.clear()
     app.set_view(View(60.0))  # a view change: the backdrop in the same call, hair and all
     assert [(v, s is hair) for v, s in pictures] == [(View(60.0), True)]

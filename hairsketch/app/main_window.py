@@ -416,7 +416,8 @@ class App(DocumentActions, EditActions, PortraitActions):
         """
         self.tick()
         dpg.render_dearpygui_frame()
-        self.strand_panel.start_shading()  # new hair's shading, once the frame showing it is drawn
+        if not self.sketch_panel.deferred:  # new hair's shading, once it is shown in both panels
+            self.strand_panel.start_shading()
         if self._took_up or self._drew_backdrop:
             stamp = (time.perf_counter(), time.process_time())
             self.shown_at = stamp if self._took_up else self.shown_at

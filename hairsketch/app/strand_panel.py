@@ -11,9 +11,9 @@ bust) at half the size (``FAST_SCALE``), shown stretched from a texture of
 their own; the full hair is drawn when the drag ends. New hair shows the
 same way first (a fast frame), and in full on the next frame.
 The hair's fake self-shadowing (:func:`bust_occlusion`, a CPU pass over all
-vertices) runs on a thread, started once the frame that shows new hair is drawn
-(:meth:`StrandPanel.start_shading`): the hair appears unshaded at once and shaded
-a moment later.
+vertices) runs on a thread, started once the frames that show new hair are drawn
+(:meth:`StrandPanel.start_shading`): the hair appears unshaded at once (a fast frame when
+full frames are slow) and shaded a moment later; the full frame after a fast one waits for it.
 """
 
 from __future__ import annotations
@@ -202,8 +202,14 @@ class StrandPanel:
     def needs_draw(self) -> bool:
         """Whether :meth:`draw` has a new frame to draw (a change, or finished shading)."""
         if self._smooth_pending and not self.control.dragging:
-            return True
+            return not self._wait_shade
         return self._dirty or (self._pending is not None and not self._pending.is_alive())
+
+    @property
+    def _wait_shade(self) -> bool:
+        """The full frame after new hair's fast one waits for its shading (one full frame, shaded,
+        rather than one before and one after: each is the slow kind)."""
+        return self.shading and not self._dirty
 
     def wait_shading(self, timeout: float = 30.0) -> None:
         """Block until the shading thread is done, starting it first (tests and screenshots)."""
@@ -271,7 +277,7 @@ class StrandPanel:
             if cached is not None:
                 self.renderer.set_strands(self.strands, cached[1], self.selection)
                 self._dirty = True
-        if self._smooth_pending and not self.control.dragging:
+        if self._smooth_pending and not self.control.dragging and not self._wait_shade:
             self._dirty, self._smooth_pending = True, False  # the drag ended: the full hair
         if not (self._dirty or force):
             return False
