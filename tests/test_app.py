@@ -1119,6 +1119,28 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
     assert not app.sketch_panel.deferred
 
 
+def test_a_build_start_is_one_frame_and_the_click_does_not_linger_into_the_build(app, fake_build):
+    from hairsketch.app.input_queue import Sample
+
+    _lasso(app, LASSO)
+    app.set_tool("stroke")
+    _stroke(app, [(250, 100), (245, 180), (240, 280)])
+    for _ in range(3):
+        app.frame()
+    assert not app.changed
+    fake_build["event"] = held = threading.Event()  # the build waits in its first stage
+    try:
+        app.input.push(Sample(time.perf_counter(), 5.0, 5.0, 0))  # the click
+        app.build()
+        assert app.changed and app.worker.busy  # a frame shows "Building..." and the progress bar
+        assert app.run(max_seconds=0.3) == 1  # that one: no linger into the build (nor a progress frame)
+        assert not app.changed
+    finally:
+        held.set()
+    app.worker.wait(30)
+    assert app.changed  # the result
+
+
 def test_a_result_is_prepared_on_the_worker_and_wakes_the_loop_without_counting_as_input(fake_build):
     from hairsketch.app.input_queue import InputQueue
 

@@ -129,17 +129,13 @@ def test_frame_pacer_draws_only_when_something_happens():
     assert not p.due(2.1)
     assert p.due(9.0)  # the heartbeat
     p.drew(9.0)
-    assert p.due(10.0, activity=True)  # a click on Build: its frame, then only a short linger
+    assert p.due(10.0, activity=True)  # a click on Build: its frame, and no linger into the build
     p.drew(10.0)
-    assert p.due(10.05, busy=True)
-    p.drew(10.05)
-    assert not p.due(10.2, busy=True) and p.due(11.0, busy=True)
-    p.drew(11.0)
-    assert p.due(12.0, activity=True, busy=True)  # input during a build: drawn, a short linger
+    assert not p.due(10.05, busy=True) and p.due(10.3, busy=True)  # the progress bar's frames only
+    p.drew(10.3)
+    assert p.due(12.0, activity=True, busy=True)  # input during a build: its frame, no linger
     p.drew(12.0)
-    assert p.due(12.05, busy=True)
-    p.drew(12.05)
-    assert not p.due(12.2, busy=True)
+    assert not p.due(12.05, busy=True)
     assert p.due(13.0, activity=True)  # idle again: the whole linger
     p.drew(13.0)
     assert p.due(13.4) and not p.due(13.6)

@@ -172,6 +172,7 @@ class App(DocumentActions, EditActions, PortraitActions):
         self.backdrop_at: tuple[float, float] | None = None
         """The same at the end of the frame that last drew a deferred sketch backdrop (new hair's)."""
         self._took_up = self._drew_backdrop = False
+        self._started = False  # a build just started: one frame shows its button and progress bar
         self._followed: View | None = None
         self._orphans: list = []
         self._asks: list = []
@@ -338,6 +339,7 @@ class App(DocumentActions, EditActions, PortraitActions):
             return
         self._build_from = self.session.state
         self.worker.start(kind, self.session.state, params)
+        self._started = True
         dpg.configure_item(self._build_button, label="Building...")
         dpg.set_value(self._progress, 0.05)
         dpg.configure_item(self._progress, overlay="starting")
@@ -414,6 +416,7 @@ class App(DocumentActions, EditActions, PortraitActions):
         management), where the GL context is current; one that fails shows
         its error instead of ending the loop.
         """
+        self._started = False
         self.tick()
         dpg.render_dearpygui_frame()
         if not self.sketch_panel.deferred:  # new hair's shading, once it is shown in both panels
@@ -589,9 +592,10 @@ class App(DocumentActions, EditActions, PortraitActions):
     @property
     def changed(self) -> bool:
         """Something waits to be shown: a worker's result (its stage events wait for the next
-        progress frame), a view to commit, a panel to redraw."""
+        progress frame), a build just started, a view to commit, a panel to redraw."""
         return (
             self.worker.has_result
+            or self._started
             or self._pending_view is not None
             or self.strand_panel.needs_draw
             or self.sketch_panel.needs_poll

@@ -63,6 +63,7 @@ class PortraitActions:
         self.end_alignment()
         self._build_from = self.session.state
         self.worker.call("locate", work)
+        self._started = True  # one frame shows the progress bar (the loop does not linger into the work)
         dpg.set_value(self._progress, 0.05)
         dpg.configure_item(self._progress, overlay="finding the face")
         self.status("finding the face...")

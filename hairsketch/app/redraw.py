@@ -5,9 +5,9 @@ loop drawing them back to back takes a whole core from the build. The main
 loop asks a :class:`FramePacer` before each frame: frames are drawn while
 there is input (the pointer, a button or a key changed: the
 :class:`~hairsketch.app.input_queue.InputQueue` thread notices without a
-frame) and for ``linger`` seconds after it (hover effects, menus; ``busy_linger`` while a
-build runs: a click on Build lingers into the build, and each window frame on a software
-renderer takes CPU from it), once when a
+frame) and for ``linger`` seconds after it (hover effects, menus; ``busy_linger``, none by
+default, while a build runs: the click on Build would linger into the build, and each window
+frame on a software renderer takes CPU from it), once when a
 panel or the worker has something new to show (a build's stage events do not
 keep the window drawing), at ``busy_hz`` while a build runs (the
 progress bar), and otherwise once every ``heartbeat`` seconds (a resize or
@@ -24,7 +24,7 @@ class FramePacer:
     """Decides whether the loop draws a frame now (see the module doc); times in seconds."""
 
     def __init__(
-        self, linger: float = 0.5, busy_hz: float = 1.0, heartbeat: float = 5.0, busy_linger: float = 0.1
+        self, linger: float = 0.5, busy_hz: float = 1.0, heartbeat: float = 5.0, busy_linger: float = 0.0
     ):
         self.linger, self.busy_hz, self.heartbeat = float(linger), float(busy_hz), float(heartbeat)
         self.busy_linger = float(busy_linger)
