@@ -70,20 +70,31 @@ TARGET_RGBA = (80, 220, 255, 255)
 _MASKS: dict = {}
 
 
-def _mask_layers(sketch: Sketch) -> tuple[np.ndarray, np.ndarray]:
-    """(OVERLAY_GRID, OVERLAY_GRID) bool mask and its outline, kept for the last few masks
-    (the mask is filled once per change, not once per backdrop)."""
-    key = (tuple(sketch.image_size), tuple(np.asarray(p, np.float64).tobytes() for p in sketch.mask))
+def _mask_layers(sketch: Sketch, size: int, tint: float) -> tuple[np.ndarray, np.ndarray]:
+    """The red mask over a (size, size) picture as one multiply-add, ``rgb * scale + offset`` in
+    [0, 1]: scale (size, size, 1) and offset (size, size, 3) float32, the mask tinted by ``tint``
+    with a solid outline (OVERLAY_GRID cells); kept for the last few masks (the mask is filled once
+    per change, not once per backdrop)."""
+    key = (
+        tuple(sketch.image_size),
+        tuple(np.asarray(p, np.float64).tobytes() for p in sketch.mask),
+        int(size),
+        float(tint),
+    )
     hit = _MASKS.get(key)
     if hit is not None:
         return hit
     g = OVERLAY_GRID / sketch.image_size[0]
     m = fill_polygons([p * g for p in sketch.mask], (OVERLAY_GRID, OVERLAY_GRID))
     edge = m & ~(np.roll(m, 1, 0) & np.roll(m, -1, 0) & np.roll(m, 1, 1) & np.roll(m, -1, 1))
+    k = size // OVERLAY_GRID
+    m, edge = (a.repeat(k, 0).repeat(k, 1)[..., None] for a in (m, edge))
+    scale = np.where(edge, 0.0, np.where(m, 1.0 - tint, 1.0)) / 255.0
+    offset = np.where(edge, MASK_RGB, np.where(m, tint * MASK_RGB, 0.0)) / 255.0
     if len(_MASKS) > 8:
         _MASKS.pop(next(iter(_MASKS)))
-    _MASKS[key] = (m, edge)
-    return m, edge
+    _MASKS[key] = (scale.astype(np.float32), offset.astype(np.float32))
+    return _MASKS[key]
 
 
 def compose_backdrop(
@@ -96,22 +107,21 @@ def compose_backdrop(
     orientation : (2, h, w) float or None, drawn where it is non-zero
     """
     s = bust_rgb.shape[0]
-    rgb = bust_rgb.astype(np.float32)
+    rgb = bust_rgb
     if orientation is not None:
         o = orientation_to_rgb(orientation).astype(np.float32)
         k = s // o.shape[0]
         o = o.repeat(k, 0).repeat(k, 1)
         on = np.any(o > 0, axis=2, keepdims=True)
-        rgb = np.where(on, 0.15 * rgb + 0.85 * o, rgb)
+        rgb = np.where(on, 0.15 * rgb.astype(np.float32) + 0.85 * o, rgb.astype(np.float32))
+    out = np.empty((s, s, 4), np.float32)
+    out[..., 3] = 1.0
     if sketch is not None and sketch.mask:
-        m, edge = _mask_layers(sketch)
-        k = s // OVERLAY_GRID
-        m, edge = (a.repeat(k, 0).repeat(k, 1)[..., None] for a in (m, edge))
-        tint = 0.32 if orientation is None and not light else 0.12
-        rgb = np.where(m, (1 - tint) * rgb + tint * MASK_RGB, rgb)
-        rgb = np.where(edge, MASK_RGB, rgb)
-    out = np.ones((s, s, 4), np.float32)
-    out[..., :3] = rgb / 255.0
+        scale, offset = _mask_layers(sketch, s, 0.32 if orientation is None and not light else 0.12)
+        np.multiply(rgb, scale, out=out[..., :3])
+        out[..., :3] += offset
+    else:
+        np.multiply(rgb, np.float32(1.0 / 255.0), out=out[..., :3])
     return out
 
 
