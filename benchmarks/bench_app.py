@@ -138,6 +138,7 @@ def bench_app(roots: int, idle_s: float, runs: int = 3) -> None:
                 warm[name].append((app.worker_elapsed, shown, full, cpu["app"]))
         plain()
         med = {k: [statistics.median(r[i] for r in v) for i in range(4)] for k, v in warm.items()}
+        best = {k: [min(r[i] for r in v) for i in range(4)] for k, v in warm.items()}
         pb, pe = statistics.median(plain_build), statistics.median(plain_edit)
         cb, ce = statistics.median(plain_cpu["build"]), statistics.median(plain_cpu["edit"])
 
@@ -152,8 +153,14 @@ def bench_app(roots: int, idle_s: float, runs: int = 3) -> None:
             (f"build in the app again (warm, median of {runs})", times(*med["build"])),
             (f"update in the app again (warm, median of {runs})", times(*med["update"])),
         ]
+        plain_best = {
+            "build": (min(plain_build), min(plain_cpu["build"])),
+            "update": (min(plain_edit), min(plain_cpu["edit"])),
+        }
         for name, plain_s, plain_c in (("build", pb, cb), ("update", pe, ce)):
             worker, shown, full, used = med[name]
+            bw, bs, bf, bc = best[name]
+            ps, pc = plain_best[name]
             rows += [
                 (
                     f"app / plain, {name} (worker, shown, full)",
@@ -162,6 +169,10 @@ def bench_app(roots: int, idle_s: float, runs: int = 3) -> None:
                 (
                     f"process CPU until shown, app / plain: {name}",
                     f"{used:.2f} s / {plain_c:.2f} s = {used / plain_c:.2f}x",
+                ),
+                (
+                    f"  best runs, app / plain: {name} (worker, shown; CPU)",
+                    f"{bw / ps:.2f}x, {bs / ps:.2f}x; {bc / pc:.2f}x",
                 ),
             ]
 
