@@ -1096,7 +1096,8 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
     assert app.sketch_panel.deferred and app.changed  # the loop draws the next frame at once
     assert not any(s is hair for _, s in pictures)
     assert app.shown_at is not None and prepared == [("build", False)]
-    assert panel._queued is not None  # its shading waits until both panels show the hair
+    assert panel._queued is not None  # its shading waits until both panels show the hair,
+    assert app._held is app.session._journal and not app._held._go.is_set()  # and so does its record
     app.frame()  # the backdrop of the new hair, and no strand frame in the same frame
     assert [(v, s is hair) for v, s in pictures] == [(View(), True)]
     assert not app.sketch_panel.deferred and panel.frames == frames + 1
@@ -1107,6 +1108,8 @@ def test_new_hair_shows_in_the_strand_view_first_and_its_gl_backdrop_in_the_next
     assert changed[int(150 * k) : int(250 * k), int(200 * k) : int(300 * k)].mean() > 0.1  # the hair
     assert not changed[: int(60 * k), : int(60 * k)].any()  # and nothing far from it
     assert panel._queued is None and panel.shading  # the shading started after that frame
+    assert app._held is None and app.session._journal._go.is_set()  # the record is written
+    app.session.flush_journal()
     app.frame()
     assert panel.frames == frames + 1  # the full frame waits for the shading (one full frame, shaded)
     gate.set()

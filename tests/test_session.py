@@ -219,3 +219,36 @@ def test_a_failed_write_behind_is_raised_by_the_next_step_and_keeps_the_journal_
     s.close()
     doc = Session.recover(tmp_path / "auto.journal")
     assert len(doc) == 1 and doc.state.view == View(10.0)  # the partial record was taken back
+
+
+def test_a_held_journal_writes_on_release_on_flush_or_after_hold_max(tmp_path, monkeypatch):
+    """The app holds the writer while it shows a new hair: records wait, then are written in order."""
+    import time
+
+    from hairsketch.session import journal as J
+
+    path = tmp_path / "a.journal"
+    s = Session(journal=path)
+    s._journal.write_behind()
+    s.do("view", View(10.0).to_dict())
+    s.flush_journal()
+    size = path.stat().st_size
+    s._journal.hold()
+    s.do("view", View(20.0).to_dict())
+    time.sleep(0.3)
+    assert s._journal.pending == 1 and path.stat().st_size == size  # held (HOLD_MAX_S is 2 s)
+    s._journal.release()
+    s.flush_journal()
+    assert s._journal.pending == 0 and Session.recover(path).state.view == View(20.0)
+    s._journal.hold()
+    s.do("view", View(30.0).to_dict())
+    s.flush_journal()  # a flush does not wait for a release
+    assert Session.recover(path).state.view == View(30.0)
+    monkeypatch.setattr(J, "HOLD_MAX_S", 0.1)
+    s._journal.hold()  # never released: written after HOLD_MAX_S all the same
+    s.do("view", View(40.0).to_dict())
+    end = time.perf_counter() + 20
+    while s._journal.pending and time.perf_counter() < end:
+        time.sleep(0.02)
+    assert s._journal.pending == 0 and Session.recover(path).state.view == View(40.0)
+    s.close()

@@ -173,6 +173,7 @@ class App(DocumentActions, EditActions, PortraitActions):
         """The same at the end of the frame that last drew a deferred sketch backdrop (new hair's)."""
         self._took_up = self._drew_backdrop = False
         self._started = False  # a build just started: one frame shows its button and progress bar
+        self._held = None  # the journal held while a build's result is shown (Journal.hold)
         self._followed: View | None = None
         self._orphans: list = []
         self._asks: list = []
@@ -419,8 +420,11 @@ class App(DocumentActions, EditActions, PortraitActions):
         self._started = False
         self.tick()
         dpg.render_dearpygui_frame()
-        if not self.sketch_panel.deferred:  # new hair's shading, once it is shown in both panels
-            self.strand_panel.start_shading()
+        if not self.sketch_panel.deferred:  # once new hair is shown in both panels: its shading,
+            self.strand_panel.start_shading()  # and the journal's record of it (held till then)
+            if self._held is not None:
+                self._held.release()
+                self._held = None
         if self._took_up or self._drew_backdrop:
             stamp = (time.perf_counter(), time.process_time())
             self.shown_at = stamp if self._took_up else self.shown_at
@@ -498,6 +502,9 @@ class App(DocumentActions, EditActions, PortraitActions):
             self._refresh()
         else:
             self.worker_elapsed = ev.elapsed
+            self._held = self.session._journal  # written once both panels show the hair (frame)
+            if self._held is not None:
+                self._held.hold()
             self.session.record(ev.op)
             n = len(self.session.state.strands)
             verb = "updated to" if ev.op["kind"] == "edit" else "built"

@@ -11,7 +11,9 @@ written and fsynced on a thread of the journal's own, in order, and ``append`` r
 at once. Records stay whole either way (a crash mid-write leaves a torn tail, which
 recovery ignores); a crash loses only the steps still queued, a fraction of a second's.
 :meth:`Journal.flush` waits for them, :meth:`Journal.close` writes them all first, and a
-failed write is raised by the next call.
+failed write is raised by the next call. :meth:`Journal.hold` keeps the writer waiting a
+moment (at most ``HOLD_MAX_S``; the app holds it while it shows a new hair, whose record's
+encoding would share the CPU with those frames) until :meth:`Journal.release`.
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ from hairsketch.session.fileformat import (
 )
 
 __all__ = ["JOURNAL_MAGIC", "JOURNAL_FORMAT", "JOURNAL_VERSION", "Journal", "recover_journal"]
+
+HOLD_MAX_S = 2.0  # the longest Journal.hold keeps a record from the disk
 
 JOURNAL_MAGIC = b"HAIRJRNL"
 JOURNAL_FORMAT = "hairsketch.journal"
@@ -89,6 +93,8 @@ class Journal:
         self._queue: queue.Queue | None = None  # records waiting for the writer thread (write_behind)
         self._writer: threading.Thread | None = None
         self._failure: SessionFileError | None = None
+        self._go = threading.Event()  # clear while held (hold): the writer waits, at most HOLD_MAX_S
+        self._go.set()
 
     @classmethod
     def create(cls, path, meta: dict, *, overwrite: bool = False, level: int = ZLIB_LEVEL) -> Journal:
@@ -169,8 +175,20 @@ class Journal:
             self._writer = threading.Thread(target=self._drain, name="hairsketch-journal", daemon=True)
             self._writer.start()
 
+    def hold(self) -> None:
+        """Keep the writer thread from writing the records handed over from now on until
+        :meth:`release`, :meth:`flush` or :meth:`close`, or HOLD_MAX_S seconds at most (a crash in
+        that time loses them, as it loses any record still queued); a no-op without write_behind."""
+        if self._writer is not None:
+            self._go.clear()
+
+    def release(self) -> None:
+        """Let the writer go on (see :meth:`hold`)."""
+        self._go.set()
+
     def flush(self) -> None:
         """Wait until every record handed over is on disk; raises the SessionFileError of a failed write."""
+        self._go.set()
         if self._queue is not None:
             self._queue.join()
         if self._failure is not None:
@@ -185,6 +203,7 @@ class Journal:
         """Write what is queued, then close the file (a failed write is not raised here: it was or
         will be seen by ``flush``)."""
         if self._writer is not None:
+            self._go.set()
             self._queue.put(None)
             self._writer.join()
             self._writer = None
@@ -200,6 +219,8 @@ class Journal:
     def _drain(self) -> None:
         while True:
             encode = self._queue.get()
+            if not self._go.wait(HOLD_MAX_S):
+                self._go.set()  # held too long: write (a hold never keeps records back for good)
             try:
                 if encode is None:
                     return
