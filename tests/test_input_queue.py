@@ -128,3 +128,14 @@ def test_frame_pacer_draws_only_when_something_happens():
     p.drew(2.0)
     assert not p.due(2.1)
     assert p.due(9.0)  # the heartbeat
+    p.drew(9.0)
+    assert p.due(10.0, activity=True)  # a click on Build: its frame, and no linger into the build
+    p.drew(10.0)
+    assert not p.due(10.05, busy=True) and p.due(10.3, busy=True)  # the progress bar's frames only
+    p.drew(10.3)
+    assert p.due(12.0, activity=True, busy=True)  # input during a build: its frame, no linger
+    p.drew(12.0)
+    assert not p.due(12.05, busy=True)
+    assert p.due(13.0, activity=True)  # idle again: the whole linger
+    p.drew(13.0)
+    assert p.due(13.4) and not p.due(13.6)

@@ -116,6 +116,16 @@ class AppConfig:
     """Sample the pointer between frames on a thread of its own (X11; else once per frame)."""
 
 
+def _prepare_hair(kind: str, outputs) -> None:
+    """On the worker's thread: the GL upload arrays of a build's or an update's new hair
+    (:func:`~hairsketch.app.strand_gl.prepare_upload`), so the frame that shows it only uploads."""
+    if kind in ("build", "edit") and isinstance(outputs, dict) and "points" in outputs:
+        from hairsketch.app.strand_gl import prepare_upload
+        from hairsketch.strands.strands import Strands
+
+        prepare_upload(Strands(outputs["points"], outputs["offsets"]))  # the arrays the session's hair wraps
+
+
 def _updates(state) -> bool:
     """Whether Build means Update (the V2VNet edit) in ``state``: there is hair, and either
     the view turned since it was made or it has been edited already (a plain build would
@@ -156,6 +166,14 @@ class App(DocumentActions, EditActions, PortraitActions):
         self.pacer = FramePacer()
         self.worker_elapsed = 0.0
         """Seconds the last finished build or update took on the worker."""
+        self.shown_at: tuple[float, float] | None = None
+        """(perf_counter, process_time) at the end of the frame that last showed a build's hair in
+        the strand view (benchmarks: "until shown")."""
+        self.backdrop_at: tuple[float, float] | None = None
+        """The same at the end of the frame that last drew a deferred sketch backdrop (new hair's)."""
+        self._took_up = self._drew_backdrop = False
+        self._started = False  # a build just started: one frame shows its button and progress bar
+        self._held = None  # the journal held while a build's result is shown (Journal.hold)
         self._followed: View | None = None
         self._orphans: list = []
         self._asks: list = []
@@ -166,6 +184,8 @@ class App(DocumentActions, EditActions, PortraitActions):
         self._laid_out = tuple(config.size)
         self.session = Session()
         self.input = InputQueue.for_display() if config.threaded_input else InputQueue(None)
+        self.worker.on_result = self.input.wake  # a result is taken up at once, not at the next look
+        self.worker.prepare = _prepare_hair
         self._make_ui()
         self._start_gl()
         self.input.start()
@@ -320,6 +340,7 @@ class App(DocumentActions, EditActions, PortraitActions):
             return
         self._build_from = self.session.state
         self.worker.start(kind, self.session.state, params)
+        self._started = True
         dpg.configure_item(self._build_button, label="Building...")
         dpg.set_value(self._progress, 0.05)
         dpg.configure_item(self._progress, overlay="starting")
@@ -396,8 +417,19 @@ class App(DocumentActions, EditActions, PortraitActions):
         management), where the GL context is current; one that fails shows
         its error instead of ending the loop.
         """
+        self._started = False
         self.tick()
         dpg.render_dearpygui_frame()
+        if not self.sketch_panel.deferred:  # once new hair is shown in both panels: its shading,
+            self.strand_panel.start_shading()  # and the journal's record of it (held till then)
+            if self._held is not None:
+                self._held.release()
+                self._held = None
+        if self._took_up or self._drew_backdrop:
+            stamp = (time.perf_counter(), time.process_time())
+            self.shown_at = stamp if self._took_up else self.shown_at
+            self.backdrop_at = stamp if self._drew_backdrop else self.backdrop_at
+            self._took_up = self._drew_backdrop = False
         for job in dpg.get_callback_queue() or ():
             try:
                 dpg.run_callbacks([job])
@@ -409,9 +441,12 @@ class App(DocumentActions, EditActions, PortraitActions):
         if size != self._laid_out and min(size) > 0:
             self._laid_out = size
             layout.relayout(self)
+        # a backdrop the last frame deferred (new hair, shown in the strand view first) is drawn
+        # now, before a worker's result can defer another; the strand view waits a frame for it
+        backdrop = self.sketch_panel.poll()
+        self._drew_backdrop = backdrop
         for ev in self.worker.poll():
             self._on_worker(ev)
-        self.sketch_panel.poll()
         if self.worker.busy:
             stage = self.worker.stage
             dpg.set_value(self._progress, STAGES.get(stage, 0.05))
@@ -429,7 +464,7 @@ class App(DocumentActions, EditActions, PortraitActions):
             self.strand_panel.poll_mouse(samples, origin)
         if self._pending_view is not None and not dpg.is_mouse_button_down(dpg.mvMouseButton_Left):
             self.set_view(self._pending_view)
-        drew = self.strand_panel.draw()
+        drew = False if backdrop else self.strand_panel.draw()
         self._start_gl()
         if drew:
             fps = self.strand_panel.fps
@@ -467,15 +502,21 @@ class App(DocumentActions, EditActions, PortraitActions):
             self._refresh()
         else:
             self.worker_elapsed = ev.elapsed
+            self._held = self.session._journal  # written once both panels show the hair (frame)
+            if self._held is not None:
+                self._held.hold()
             self.session.record(ev.op)
             n = len(self.session.state.strands)
             verb = "updated to" if ev.op["kind"] == "edit" else "built"
             self.status(f"{verb} {n:,} strands in {ev.elapsed:.1f} s")
-            self._refresh()
+            self._refresh(defer_backdrop=True)  # the strand view first, the sketch backdrop next frame
+            self._took_up = True
             self._build_label(busy=False)
 
-    def _refresh(self) -> None:
-        """Make every view show the session's state (after any operation, undo, open ...)."""
+    def _refresh(self, defer_backdrop: bool = False) -> None:
+        """Make every view show the session's state (after any operation, undo, open ...);
+        ``defer_backdrop``: new hair's sketch backdrop is drawn in the next frame
+        (:meth:`SketchPanel.show`), after this one shows the hair in the strand view."""
         st = self.session.state
         a = self.aligning
         if a is not None and (a.view != st.view or self.session is not self._align_in):
@@ -486,7 +527,7 @@ class App(DocumentActions, EditActions, PortraitActions):
             orient = st.orientation
         self.sketch_panel.photo = self._photo(st)
         self.sketch_panel.glyphs = self._photo_glyphs(st)
-        self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection)
+        self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection, defer=defer_backdrop)
         self.sketch_panel.set_warnings(self._sketch_warnings(st))
         self.strand_panel.set_strands(st.strands, st.selection)
         if self.follow_view and self._followed != st.view:
@@ -558,9 +599,10 @@ class App(DocumentActions, EditActions, PortraitActions):
     @property
     def changed(self) -> bool:
         """Something waits to be shown: a worker's result (its stage events wait for the next
-        progress frame), a view to commit, a panel to redraw."""
+        progress frame), a build just started, a view to commit, a panel to redraw."""
         return (
             self.worker.has_result
+            or self._started
             or self._pending_view is not None
             or self.strand_panel.needs_draw
             or self.sketch_panel.needs_poll

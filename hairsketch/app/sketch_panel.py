@@ -2,7 +2,9 @@
 
 The backdrop (bust and hair drawn by the strand view's GPU renderer once its
 GL context exists, :class:`~hairsketch.app.backdrop.GLBackdrop`, in a
-fraction of a second on the UI thread; before that, or without GL, by the
+fraction of a second on the UI thread (a build's new hair: in the frame after
+the one that shows it in the strand view, ``show(defer=True)``, so the hair
+shows first; a view change: at once); before that, or without GL, by the
 CPU renderer, the hair on a thread; optional orientation map of the last build, the mask in
 translucent red with a solid outline) is one RGBA texture composited with
 numpy; strokes are drawn as blue polylines with arrowheads at their tips.
@@ -68,20 +70,31 @@ TARGET_RGBA = (80, 220, 255, 255)
 _MASKS: dict = {}
 
 
-def _mask_layers(sketch: Sketch) -> tuple[np.ndarray, np.ndarray]:
-    """(OVERLAY_GRID, OVERLAY_GRID) bool mask and its outline, kept for the last few masks
-    (the mask is filled once per change, not once per backdrop)."""
-    key = (tuple(sketch.image_size), tuple(np.asarray(p, np.float64).tobytes() for p in sketch.mask))
+def _mask_layers(sketch: Sketch, size: int, tint: float) -> tuple[np.ndarray, np.ndarray]:
+    """The red mask over a (size, size) picture as one multiply-add, ``rgb * scale + offset`` in
+    [0, 1]: scale (size, size, 1) and offset (size, size, 3) float32, the mask tinted by ``tint``
+    with a solid outline (OVERLAY_GRID cells); kept for the last few masks (the mask is filled once
+    per change, not once per backdrop)."""
+    key = (
+        tuple(sketch.image_size),
+        tuple(np.asarray(p, np.float64).tobytes() for p in sketch.mask),
+        int(size),
+        float(tint),
+    )
     hit = _MASKS.get(key)
     if hit is not None:
         return hit
     g = OVERLAY_GRID / sketch.image_size[0]
     m = fill_polygons([p * g for p in sketch.mask], (OVERLAY_GRID, OVERLAY_GRID))
     edge = m & ~(np.roll(m, 1, 0) & np.roll(m, -1, 0) & np.roll(m, 1, 1) & np.roll(m, -1, 1))
+    k = size // OVERLAY_GRID
+    m, edge = (a.repeat(k, 0).repeat(k, 1)[..., None] for a in (m, edge))
+    scale = np.where(edge, 0.0, np.where(m, 1.0 - tint, 1.0)) / 255.0
+    offset = np.where(edge, MASK_RGB, np.where(m, tint * MASK_RGB, 0.0)) / 255.0
     if len(_MASKS) > 8:
         _MASKS.pop(next(iter(_MASKS)))
-    _MASKS[key] = (m, edge)
-    return m, edge
+    _MASKS[key] = (scale.astype(np.float32), offset.astype(np.float32))
+    return _MASKS[key]
 
 
 def compose_backdrop(
@@ -94,22 +107,21 @@ def compose_backdrop(
     orientation : (2, h, w) float or None, drawn where it is non-zero
     """
     s = bust_rgb.shape[0]
-    rgb = bust_rgb.astype(np.float32)
+    rgb = bust_rgb
     if orientation is not None:
         o = orientation_to_rgb(orientation).astype(np.float32)
         k = s // o.shape[0]
         o = o.repeat(k, 0).repeat(k, 1)
         on = np.any(o > 0, axis=2, keepdims=True)
-        rgb = np.where(on, 0.15 * rgb + 0.85 * o, rgb)
+        rgb = np.where(on, 0.15 * rgb.astype(np.float32) + 0.85 * o, rgb.astype(np.float32))
+    out = np.empty((s, s, 4), np.float32)
+    out[..., 3] = 1.0
     if sketch is not None and sketch.mask:
-        m, edge = _mask_layers(sketch)
-        k = s // OVERLAY_GRID
-        m, edge = (a.repeat(k, 0).repeat(k, 1)[..., None] for a in (m, edge))
-        tint = 0.32 if orientation is None and not light else 0.12
-        rgb = np.where(m, (1 - tint) * rgb + tint * MASK_RGB, rgb)
-        rgb = np.where(edge, MASK_RGB, rgb)
-    out = np.ones((s, s, 4), np.float32)
-    out[..., :3] = rgb / 255.0
+        scale, offset = _mask_layers(sketch, s, 0.32 if orientation is None and not light else 0.12)
+        np.multiply(rgb, scale, out=out[..., :3])
+        out[..., :3] += offset
+    else:
+        np.multiply(rgb, np.float32(1.0 / 255.0), out=out[..., :3])
     return out
 
 
@@ -157,6 +169,7 @@ class SketchPanel:
         """A :class:`~hairsketch.app.backdrop.GLBackdrop` once the GL context exists (else CPU)."""
         self._cache: dict = {}
         self._job: list | None = None
+        self._deferred = False  # show(defer=True) left the backdrop of new hair to the next poll
         self._shown_view: View | None = None
         self._tracker = PointerTracker(LEFT)
         self._cursor: tuple | None = None
@@ -225,14 +238,20 @@ class SketchPanel:
         self._job = None
         self.refresh()
 
-    def poll(self) -> None:
-        """Show a backdrop with hair that a thread finished (call once per frame)."""
+    def poll(self) -> bool:
+        """Show a backdrop that :meth:`show` deferred, or one with hair that a thread finished
+        (call once per frame); True when the backdrop was drawn again."""
+        if self._deferred:
+            self.refresh()
+            return True
         job = self._job
         if job is not None and job[1] is not None:
             self._job = None
             self._store(job[0], job[2], job[1])
             if job[0] == (self._shown_view, BACKDROP_SIZE, id(self.strands)):
                 self.refresh()
+                return True
+        return False
 
     @property
     def rendering(self) -> bool:
@@ -240,9 +259,14 @@ class SketchPanel:
         return self._job is not None and self._job[1] is None
 
     @property
+    def deferred(self) -> bool:
+        """Whether the backdrop shown is older than the hair (:meth:`show` left it to the next poll)."""
+        return self._deferred
+
+    @property
     def needs_poll(self) -> bool:
-        """Whether :meth:`poll` has a finished backdrop to show."""
-        return self._job is not None and self._job[1] is not None
+        """Whether :meth:`poll` has a backdrop to draw (deferred) or a finished one to show."""
+        return self._deferred or (self._job is not None and self._job[1] is not None)
 
     def wait_backdrop(self, timeout: float = 60.0) -> None:
         """Block until the backdrop thread is done (tests, screenshots), then show it."""
@@ -258,17 +282,24 @@ class SketchPanel:
         orientation: np.ndarray | None = None,
         strands=None,
         selection: np.ndarray | None = None,
+        defer: bool = False,
     ) -> None:
         """Show the session's sketch of ``view`` over the bust and the current hair ``strands``.
 
         orientation : the map to show under the sketch (or None)
         selection : (S,) bool selected strands (the edit tools' wisp), or None
+        defer : new hair whose backdrop is not drawn yet is drawn by the next :meth:`poll`, and the
+            strokes now (a build's result: the strand view shows the hair first, in this frame)
         """
         self.tools.show(sketch, view)
         self.edit.show(strands, selection, view)
         self.orientation = orientation
         self.strands = strands if self.show_hair else None
         self._shown_view = view
+        if defer and self.gl is not None and (view, BACKDROP_SIZE, id(self.strands)) not in self._cache:
+            self._deferred = True
+            self.redraw()
+            return
         self.refresh()
 
     def preview_view(self, view: View) -> None:
@@ -279,6 +310,7 @@ class SketchPanel:
 
     def refresh(self) -> None:
         """Recompose the texture and redraw the strokes from the tools' state."""
+        self._deferred = False
         view = self._shown_view or self.tools.view
         picture = self.bust_picture(view, strands=self.strands)
         if picture is None:  # being drawn on a thread: a quick bust meanwhile

@@ -13,6 +13,7 @@ are, and apply a 1 / 2.2 gamma).
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import moderngl
@@ -27,6 +28,8 @@ __all__ = [
     "StrandRenderer",
     "bust_occlusion",
     "create_context",
+    "lod_steps",
+    "prepare_upload",
     "software_gl",
     "strip_indices",
 ]
@@ -106,6 +109,50 @@ def _texture_rows(data: np.ndarray) -> np.ndarray:
     return out.reshape(rows, TEX_WIDTH, 4)
 
 
+_MEMO: dict = {}
+_MEMO_SIZE = 4  # hairs whose upload arrays are kept (the strand view's and the backdrop's, undo's last)
+_MEMO_LOCK = threading.Lock()  # the worker prepares a hair's arrays (prepare_upload) as the UI reads
+
+
+def _memo(strands: Strands, name: str, make):
+    """``make()``, computed once per hair and ``name`` for every renderer that uploads it (the strand
+    view and the sketch backdrop share one hair's arrays, which the worker may have computed already,
+    :func:`prepare_upload`). A hair is the memory of its points and offsets (a session's Strands
+    wraps views of the operation's own read-only arrays), the last few kept alive with their
+    entries, so no other array can have their addresses; what it returns is shared: never write
+    into it."""
+    p, o = strands.points, strands.offsets
+    key = (p.ctypes.data, p.shape, p.strides, o.ctypes.data, o.shape, o.strides)
+    with _MEMO_LOCK:
+        entry = _MEMO.get(key)
+        if entry is None:
+            if len(_MEMO) >= _MEMO_SIZE:
+                _MEMO.pop(next(iter(_MEMO)))
+            entry = _MEMO[key] = (p, o, {})  # holds the memory: the addresses stay this hair's
+        if name in entry[2]:
+            return entry[2][name]
+    out = make()
+    with _MEMO_LOCK:
+        return entry[2].setdefault(name, out)
+
+
+def lod_steps(strands: Strands) -> tuple[int, int]:
+    """(every how many strands, every how many of their vertices) a level-of-detail frame draws:
+    about LOD_STRANDS strands and LOD_POINTS vertices in all."""
+    step = max(1, -(-len(strands) // LOD_STRANDS))
+    return step, max(1, -(-strands.n_points // (step * LOD_POINTS)))
+
+
+def prepare_upload(strands: Strands) -> None:
+    """Compute what uploading ``strands`` needs before a renderer does (pure numpy, any thread: the
+    worker does it for a build's hair, so the frame that shows it only uploads): the points and
+    tangents rows and the level of detail's strip index."""
+    _memo(strands, "rows", lambda: _vertex_rows(strands, padded=True))
+    step, vstep = lod_steps(strands)
+    if step > 1 or vstep > 1:
+        _memo(strands, f"lod {step} {vstep}", lambda: strip_indices(strands.offsets, step, vstep))
+
+
 def strand_textures(
     strands: Strands, occlusion: np.ndarray | None = None, selection: np.ndarray | None = None
 ) -> tuple[np.ndarray, ...]:
@@ -114,28 +161,51 @@ def strand_textures(
     occlusion : (N,) float in [0, 1] per vertex, 1 = unoccluded (all ones when None)
     selection : (S,) bool strands to highlight (none when None)
     returns : points, tangents, per strand (selected flag, width) and per vertex (occlusion, linear rgb
-        colour: ``strands.vertex_colors``, so per-vertex colours show), each (R, TEX_WIDTH, 4) float32
+        colour: ``strands.vertex_colors``, so per-vertex colours show), each (R, TEX_WIDTH, 4) float32;
+        the points and tangents are computed once per hair and shared (:func:`_memo`): read-only
     """
     n = strands.n_points
     occ = np.ones(n) if occlusion is None else np.asarray(occlusion, np.float64).reshape(-1)
     if occ.shape != (n,):
         raise ValueError(f"occlusion needs one value per vertex ({n}), got {occ.shape}")
-    points, tangents = _vertex_rows(strands)
+    points, tangents = _memo(strands, "rows", lambda: _vertex_rows(strands, padded=True))
     per_strand = np.zeros((len(strands), 4), np.float32)
     per_strand[:, 0] = _selection_flags(selection, len(strands))
     per_strand[:, 3] = strands.widths
     shade = np.empty((n, 4), np.float32)
     shade[:, 0] = np.clip(occ, 0.0, 1.0)
     shade[:, 1:] = strands.vertex_colors
-    return tuple(_texture_rows(a) for a in (points, tangents, per_strand, shade))
+    return (points, tangents, *(_texture_rows(a) for a in (per_strand, shade)))
 
 
-def _vertex_rows(strands: Strands) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 4) float32 points (xyz, arclength / length) and tangents (xyz, strand index as float)."""
-    lengths = np.repeat(strands.lengths, strands.counts)
-    u = np.where(lengths > 0, strands.arclength / np.where(lengths > 0, lengths, 1.0), 0.0)
-    points = np.column_stack([strands.points, u]).astype(np.float32)
-    tangents = np.column_stack([strands.tangents, strands.strand_index]).astype(np.float32)
+def _vertex_rows(strands: Strands, padded: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 4) float32 points (xyz, arclength / length) and tangents (xyz: the unit root-to-tip central
+    difference, as ``Strands.tangents``; the strand index as float); ``padded``: zero rows up to whole
+    texture rows, shaped (R, TEX_WIDTH, 4) as :func:`_texture_rows` gives.
+
+    One float32 pass over the segments (no gathers): a new hair's first frame waits for it.
+    """
+    p = np.asarray(strands.points, np.float32).reshape(-1, 3)
+    n, offsets, counts = len(p), strands.offsets, strands.counts
+    size = max(1, -(-n // TEX_WIDTH)) * TEX_WIDTH if padded else n
+    points, tangents = np.zeros((size, 4), np.float32), np.zeros((size, 4), np.float32)
+    d = np.diff(p, axis=0)  # (N - 1, 3) segments; those joining two strands are zeroed
+    joins = offsets[1:-1] - 1
+    d[joins[(joins >= 0) & (joins < n - 1)]] = 0.0
+    t = tangents[:n, :3]
+    t[:-1] += d
+    t[1:] += d  # p[i + 1] - p[i - 1] inside a strand, the one neighbour at its ends
+    norm = np.sqrt(np.einsum("ij,ij->i", t, t))
+    t /= np.where(norm > 0, norm, 1.0)[:, None]
+    tangents[:n, 3] = strands.strand_index
+    cs = np.zeros(n)
+    np.cumsum(np.sqrt(np.einsum("ij,ij->i", d, d)), out=cs[1:])  # float64 arclength from the first root
+    first = np.repeat(cs[offsets[:-1]], counts)
+    length = np.repeat(cs[np.maximum(offsets[1:] - 1, 0)] - cs[offsets[:-1]], counts) if n else cs
+    points[:n, :3] = p
+    points[:n, 3] = np.where(length > 0, (cs - first) / np.where(length > 0, length, 1.0), 0.0)
+    if padded:
+        return points.reshape(-1, TEX_WIDTH, 4), tangents.reshape(-1, TEX_WIDTH, 4)
     return points, tangents
 
 
@@ -227,6 +297,8 @@ class StrandRenderer:
         self._bust_prog = ctx.program(vertex_shader=BUST_VS, fragment_shader=BUST_FS)
         self._strand_vao = None
         self._rows = None
+        self._rows_shared = False
+        self._hair: Strands | None = None  # the hair uploaded (its full index is built on first use)
         self._lod_vao = None
         self.lod_step = 1
         """Every how many strands a level-of-detail frame draws (see :meth:`render`)."""
@@ -303,32 +375,43 @@ class StrandRenderer:
             self._lod_vao.release()
             self._lod_index.release()
         self._textures, self._n_segments, self._strand_vao, self._lod_vao = [], 0, None, None
-        self._rows = None
+        self._rows = self._hair = None
         if strands is None or strands.n_points < 2:
             return
-        index = strip_indices(strands.offsets)
-        if len(index) == 0:
+        counts = strands.counts
+        n_index = int((2 * counts[counts >= 2] + 2).sum())  # len(strip_indices(offsets)), built on first use
+        if n_index == 0:
             return
         data = strand_textures(strands, occlusion, selection)
         names = ("u_points", "u_tangents", "u_strands", "u_shade")
         for unit, (name, a) in enumerate(zip(names, data, strict=True)):
-            tex = self.ctx.texture((a.shape[1], a.shape[0]), 4, a.tobytes(), dtype="f4")
+            tex = self.ctx.texture((a.shape[1], a.shape[0]), 4, memoryview(a), dtype="f4")
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self._strand_prog[name].value = unit
             self._textures.append(tex)
         self._rows = (data[0].reshape(-1, 4), data[1].reshape(-1, 4), strands.offsets)
+        self._rows_shared = True  # the hair's shared arrays (strand_textures): copied before a preview writes
+        self._hair = strands
         self._widths = np.asarray(strands.widths, np.float32)
-        self._index = self.ctx.buffer(index.tobytes())
-        self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
-        self._n_segments = len(index) - 2
-        self.lod_step = max(1, -(-len(strands) // LOD_STRANDS))
-        self.lod_vstep = max(1, -(-strands.n_points // (self.lod_step * LOD_POINTS)))
+        self._n_segments = n_index - 2
+        self.lod_step, self.lod_vstep = lod_steps(strands)
         if self.lod_step > 1 or self.lod_vstep > 1:
-            lod = strip_indices(strands.offsets, self.lod_step, self.lod_vstep)
-            self._lod_index = self.ctx.buffer(lod.tobytes())
+            key = f"lod {self.lod_step} {self.lod_vstep}"
+            lod = _memo(strands, key, lambda: strip_indices(strands.offsets, self.lod_step, self.lod_vstep))
+            self._lod_index = self.ctx.buffer(memoryview(lod))
             self._lod_vao = self.ctx.vertex_array(
                 self._strand_prog, [], self._lod_index, index_element_size=4
             )
+
+    def _full_vao(self):
+        """The vertex array drawing every strand, its index built on the first full frame (a new
+        hair's first frame is a level of detail on a slow renderer, and the backdrop draws only that)."""
+        hair = self._hair
+        if self._strand_vao is None and hair is not None:
+            index = _memo(hair, "index", lambda: strip_indices(hair.offsets))
+            self._index = self.ctx.buffer(memoryview(index))
+            self._strand_vao = self.ctx.vertex_array(self._strand_prog, [], self._index, index_element_size=4)
+        return self._strand_vao
 
     def set_selection(self, selection: np.ndarray | None) -> None:
         """Highlight the (S,) bool ``selection`` of the strands shown (None: none); one small upload."""
@@ -352,6 +435,9 @@ class StrandRenderer:
         points, tangents, offsets = self._rows
         if not np.array_equal(offsets, strands.offsets):
             raise ValueError("update_points needs the same strands (offsets) as were uploaded")
+        if self._rows_shared:  # the uploaded hair's arrays are shared (strand_textures): a copy of our own
+            points, tangents = points.copy(), tangents.copy()
+            self._rows, self._rows_shared = (points, tangents, offsets), False
         idx = np.arange(len(strands)) if changed is None else np.flatnonzero(changed)
         if len(idx) == 0:
             return
@@ -449,7 +535,7 @@ class StrandRenderer:
             p["u_highlight"].value = tuple(float(x) for x in st.highlight)
             for unit, tex in enumerate(self._textures):
                 tex.use(unit)
-            (self._lod_vao if lod else self._strand_vao).render(moderngl.TRIANGLE_STRIP)
+            (self._lod_vao if lod else self._full_vao()).render(moderngl.TRIANGLE_STRIP)
         if target is self._msaa and target is not self._resolved:
             ctx.copy_framebuffer(self._resolved, target)
         self._last = self._resolved if target is self._msaa else target

@@ -11,8 +11,9 @@ bust) at half the size (``FAST_SCALE``), shown stretched from a texture of
 their own; the full hair is drawn when the drag ends. New hair shows the
 same way first (a fast frame), and in full on the next frame.
 The hair's fake self-shadowing (:func:`bust_occlusion`, a CPU pass over all
-vertices) runs on a thread: the hair appears unshaded at once and shaded
-a moment later.
+vertices) runs on a thread, started once the frames that show new hair are drawn
+(:meth:`StrandPanel.start_shading`): the hair appears unshaded at once (a fast frame when
+full frames are slow) and shaded a moment later; the full frame after a fast one waits for it.
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ class StrandPanel:
         self._tracker = PointerTracker(LEFT | RIGHT | MIDDLE)
         self._occlusion: dict = {}
         self._pending: threading.Thread | None = None
+        self._queued: threading.Thread | None = None  # the shading of new hair, not started yet
         self.renderer = None
         self._samples = samples
         self.group = dpg.add_group(parent=parent)
@@ -142,9 +144,15 @@ class StrandPanel:
         self.renderer.set_strands(strands, interim if occ is None else occ[1], selection)
         self._dirty = True
         self._fast_next = strands is not None
-        if strands is not None and occ is None and len(strands):
-            self.control.bounds = strands.bounds()
-            t = threading.Thread(target=self._shade, args=(strands,), daemon=True)
+        self._queued = None
+        if strands is not None and occ is None and len(strands):  # starts once its first frame is drawn
+            self._queued = threading.Thread(target=self._shade, args=(strands,), daemon=True)
+
+    def start_shading(self) -> None:
+        """Start the shading thread of the hair :meth:`set_strands` gave (the window calls it after
+        each window frame: the frame that shows new hair does not share the CPU with it)."""
+        t, self._queued = self._queued, None
+        if t is not None:
             t.start()
             self._pending = t
 
@@ -187,18 +195,25 @@ class StrandPanel:
 
     @property
     def shading(self) -> bool:
-        """Whether the shading thread is still running."""
-        return self._pending is not None and self._pending.is_alive()
+        """Whether the shading thread is waiting to start or still running."""
+        return self._queued is not None or (self._pending is not None and self._pending.is_alive())
 
     @property
     def needs_draw(self) -> bool:
         """Whether :meth:`draw` has a new frame to draw (a change, or finished shading)."""
         if self._smooth_pending and not self.control.dragging:
-            return True
+            return not self._wait_shade
         return self._dirty or (self._pending is not None and not self._pending.is_alive())
 
+    @property
+    def _wait_shade(self) -> bool:
+        """The full frame after new hair's fast one waits for its shading (one full frame, shaded,
+        rather than one before and one after: each is the slow kind)."""
+        return self.shading and not self._dirty
+
     def wait_shading(self, timeout: float = 30.0) -> None:
-        """Block until the shading thread is done (tests and screenshots)."""
+        """Block until the shading thread is done, starting it first (tests and screenshots)."""
+        self.start_shading()
         if self._pending is not None:
             self._pending.join(timeout)
 
@@ -247,6 +262,8 @@ class StrandPanel:
             self._dirty = True
 
     def key(self, name: str) -> None:
+        if name == "f" and self.strands is not None and len(self.strands):
+            self.control.bounds = self.strands.bounds()  # on demand: not on the path that shows new hair
         self.control.key(name)
         self._dirty = True
 
@@ -260,7 +277,7 @@ class StrandPanel:
             if cached is not None:
                 self.renderer.set_strands(self.strands, cached[1], self.selection)
                 self._dirty = True
-        if self._smooth_pending and not self.control.dragging:
+        if self._smooth_pending and not self.control.dragging and not self._wait_shade:
             self._dirty, self._smooth_pending = True, False  # the drag ended: the full hair
         if not (self._dirty or force):
             return False

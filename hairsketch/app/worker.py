@@ -10,6 +10,10 @@ began), ``"done"`` (with the finished operation, which the UI records with
 same way (work that is not an operation, e.g. finding the face in a photo
 before its alignment is accepted); its ``"done"`` event has ``result``.
 
+Before a result is queued, :attr:`Worker.prepare` (when set) runs on the worker's thread with
+the outputs (the window computes the new hair's GL upload arrays there), and
+:attr:`Worker.on_result` then wakes the window's loop, which takes the result up at once.
+
 Cancellation is cooperative: :meth:`Worker.cancel` sets a flag that the
 progress callback checks between stages, raising :class:`Cancelled`; a
 result that arrives after a cancel is dropped too. States are immutable,
@@ -135,6 +139,13 @@ class Worker:
         self.kind: str | None = None
         self.stage = ""
         self.started = 0.0
+        self.prepare = None
+        """Called on the worker's thread with ``(kind, outputs)`` of a finished computation before its
+        result is queued (the window computes the new hair's upload arrays there); what it raises is
+        ignored (the result is not lost, the UI thread does that work itself then)."""
+        self.on_result = None
+        """Called (on the worker's thread, no arguments) when a result is queued: the window's loop
+        wakes to take it up at once."""
 
     @property
     def busy(self) -> bool:
@@ -242,6 +253,11 @@ class Worker:
                 timings[current["name"]] = now - current["t"]
             if cancel.is_set():
                 raise Cancelled(kind)
+            if self.prepare is not None:
+                try:
+                    self.prepare(kind, outputs)
+                except Exception:  # noqa: BLE001 (an optimization: the UI thread does it then)
+                    pass
             if op is not None:
                 op["outputs"] = outputs
             self._result(WorkerEvent("done", kind, op=op, timings=timings, elapsed=now - t0, result=outputs))
@@ -256,3 +272,5 @@ class Worker:
         with self._lock:
             self._results += 1
         self._events.put(ev)
+        if self.on_result is not None:
+            self.on_result()
