@@ -160,6 +160,7 @@ class SketchTools(Gesture):
     _points: list = field(default_factory=list)
     _erasing: Sketch | None = None
     _erase_mask: bool = False
+    _source: Sketch | None = None  # the sketch ``show`` scaled last (sketches never change)
 
     def __post_init__(self):
         self.set_tool(self.tool)
@@ -175,10 +176,10 @@ class SketchTools(Gesture):
 
     def show(self, sketch: Sketch | None, view: View) -> None:
         """Show the session's ``sketch`` of ``view`` (None: an empty sketch); drops any gesture."""
+        if sketch is None or sketch is not self._source or view != self.view:
+            self._source = sketch  # scaled once per sketch: a build's result shows the same one again
+            self.sketch = (sketch or Sketch((SKETCH_SIZE, SKETCH_SIZE), view)).scaled_to(SKETCH_SIZE)
         self.view = view
-        if sketch is None:
-            sketch = Sketch((SKETCH_SIZE, SKETCH_SIZE), view)
-        self.sketch = sketch.scaled_to(SKETCH_SIZE)
         self._points, self._erasing = [], None
 
     @property
