@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hairsketch.core.bust import Bust
+from hairsketch.core.field import OCCUPIED
 from hairsketch.core.frame import FULL, IMAGE_SIZE, View, box_for_grid
 from hairsketch.core.sketch import Sketch
 from hairsketch.models.contour import ContourConfig, contour_field, trim_to_contour
@@ -147,7 +148,8 @@ def build_from_maps(
         s2o_net, _ = _networks(s2o, o2v, mask)
     with stage("s2o", "S2ONet"):
         orientation = sketch_to_orientation(s2o_net, sketch_map, mask)
-    res = build_from_orientation(orientation, mask, view, bust, o2v, growth, progress, contour)
+    strokes = np.any(np.asarray(sketch_map) != 0, axis=0) & mask
+    res = build_from_orientation(orientation, mask, view, bust, o2v, growth, progress, contour, strokes)
     res.sketch_map = sketch_map
     inner = res.timings  # its own "load" (O2VNet again, cached) adds to this one's
     res.timings = {**stage.times, **{k: v for k, v in inner.items() if k != "load"}}
@@ -164,10 +166,12 @@ def build_from_orientation(
     growth: GrowthConfig | None = None,
     progress=None,
     contour: ContourConfig | None = ContourConfig(),
+    strokes: np.ndarray | None = None,
 ) -> SingleView:
     """The image path (no S2ONet): a dense root-to-tip map (2, S, S), unit on the mask, and
     the mask (S, S) -> O2VNet (+ bust depth) -> contour -> strands. ``sketch_map`` of the
-    result is zero."""
+    result is zero. ``strokes`` (S, S) bool, the sketch's stroke pixels: the second pass
+    seeds first the hair the view shows under them (:func:`stroke_seeds`)."""
     mask = np.asarray(mask, bool)
     if not mask.any():
         raise BuildError("the hair mask is empty: draw the hair contour first")
@@ -194,7 +198,8 @@ def build_from_orientation(
             )
     with stage("growth", "growth"):
         trim = None if contour is None or not contour.trim else (mask, contour.margin, contour.trim_back)
-        strands = _grow(fld, bust, view, growth, trim)
+        first = None if strokes is None else stroke_seeds(fld, strokes)
+        strands = _grow(fld, bust, view, growth, trim, first)
     t = stage.times
     return SingleView(view, np.zeros_like(orientation), mask, orientation, depth, fld, strands, t)
 
@@ -227,10 +232,28 @@ def _networks(s2o: str, other: str, mask: np.ndarray):
     return s2o_net, net
 
 
-def _grow(fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None, trim=None) -> Strands:
+def stroke_seeds(fld: np.ndarray, strokes: np.ndarray) -> np.ndarray:
+    """The centres (K, 3) of the front-most valid cells of ``fld`` (3, D, H, W) under the stroke
+    pixels ``strokes`` (S, S) bool, in the field's own (view) frame: what the view shows of the
+    hair where the user drew its flow, one per column."""
+    d, h, w = fld.shape[1:]
+    s = strokes.shape[0]
+    if s % w or s % h:
+        raise ValueError(f"stroke_seeds: image side {s} is not a multiple of the field's {h} x {w}")
+    cols = np.asarray(strokes, bool).reshape(h, s // h, w, s // w).any(axis=(1, 3))
+    valid = np.einsum("cdhw,cdhw->dhw", fld, fld) >= OCCUPIED
+    front = np.where(valid.any(axis=0), d - 1 - np.argmax(valid[::-1], axis=0), -1)
+    hh, ww = np.nonzero(cols & (front >= 0))
+    return box_for_grid((d, h, w)).grid_to_world(np.stack([front[hh, ww], hh, ww], axis=1).astype(np.float64))
+
+
+def _grow(
+    fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None, trim=None, first=None
+) -> Strands:
     """Strands grown from a field in ``view``, in the world frame; ``trim`` = (mask, margin,
-    back) cuts them to the contour in the view first (:func:`trim_to_contour`)."""
-    strands = grow_strands(fld, _bust_in(bust, view), growth or GrowthConfig())
+    back) cuts them to the contour in the view first (:func:`trim_to_contour`); ``first``:
+    points (view frame) the second pass seeds first (:func:`grow_strands`)."""
+    strands = grow_strands(fld, _bust_in(bust, view), growth or GrowthConfig(), first)
     if trim is not None:
         mask, margin, back = trim
         z = bust.front_z(view, mask.shape[0], FULL)

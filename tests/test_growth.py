@@ -400,3 +400,23 @@ def test_grow_command_reads_npz_and_mat(tmp_path, falling, capsys):
     (tmp_path / "field.txt").write_text("nope")
     assert main(["grow", str(tmp_path / "field.txt"), "-o", str(tmp_path / "x.obj")]) == 2
     assert ".npz" in capsys.readouterr().err
+
+
+def test_second_pass_seeds_the_cells_asked_for_first(bust, falling):
+    """Cells no strand reached, asked for first (the strokes' cells): many get a strand through
+    them, each starting on a scalp root."""
+    _, field = falling
+    cfg = GrowthConfig(n_roots=40, seed=3)
+    plain = grow_strands(field, bust, cfg)
+    occ = np.einsum("cdhw,cdhw->dhw", field, field) >= 0.5
+    reached = np.einsum("cdhw,cdhw->dhw", g := voxelize(plain, HALF), g) >= 0.5
+    todo = np.argwhere(occ & ~reached)
+    rng = np.random.default_rng(0)
+    pick = todo[rng.choice(len(todo), size=min(60, len(todo)), replace=False)]
+    asked = HALF.grid_to_world(pick.astype(np.float64))
+    seeded = grow_strands(field, bust, cfg, first=asked)
+    hit = np.einsum("cdhw,cdhw->dhw", g := voxelize(seeded, HALF), g) >= 0.5
+    assert hit[tuple(pick.T)].mean() > 0.25 + reached[tuple(pick.T)].mean()  # 0.35 against 0
+    roots, _ = scalp_start(bust, cfg)
+    d = np.linalg.norm(seeded.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1)
+    assert d.max() < 1e-6

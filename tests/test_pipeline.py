@@ -84,3 +84,21 @@ def test_build_command_writes_strands_field_and_picture(tmp_path, capsys):
     assert len(load_strands(out)) > 100
     assert OrientationField.load(tmp_path / "f.npz").data.shape == (3, 48, 64, 64)
     assert (tmp_path / "m.png").stat().st_size > 10000
+
+
+def test_stroke_seeds_are_the_front_cells_under_the_strokes():
+    from hairsketch.core.frame import HALF
+    from hairsketch.pipeline import stroke_seeds
+
+    D, H, W = HALF.grid_shape
+    fld = np.zeros((3, D, H, W), np.float32)
+    fld[1, 5:20, 10, 30] = -1.0  # column (10, 30): cells d 5..19, the front one d = 19
+    fld[1, 7, 40, 12] = -1.0  # column (40, 12): one cell
+    strokes = np.zeros((128, 128), bool)
+    strokes[20, 60:62] = True  # pixels over column (10, 30)
+    strokes[81, 25] = True  # over column (40, 12)
+    strokes[100, 100] = True  # over an empty column: no seed
+    got = stroke_seeds(fld, strokes)
+    want = HALF.grid_to_world(np.array([[19.0, 10.0, 30.0], [7.0, 40.0, 12.0]]))
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    assert stroke_seeds(fld, np.zeros((128, 128), bool)).shape == (0, 3)

@@ -484,13 +484,16 @@ def grow_from_points(
     return Strands(grown.points, grown.offsets)
 
 
-def grow_strands(field, bust=None, config: GrowthConfig | None = None) -> Strands:
+def grow_strands(field, bust=None, config: GrowthConfig | None = None, first=None) -> Strands:
     """Strands grown from the scalp along an orientation field (paper §4.3), both passes.
 
     field : OrientationField or (3, D, H, W) float array over FULL or HALF
       (root-to-tip directions; NaN raises :class:`GrowthError`)
     bust : the bust whose scalp holds the roots (``Bust.default()`` when None)
     config : :class:`GrowthConfig` (defaults when None)
+    first : (K, 3) world points whose cells the second pass seeds first, each that no strand
+      reached yet, keeping those that trace back to the scalp without a guide too (the input
+      view's strokes: :func:`~hairsketch.pipeline.build_from_orientation`); None: none
     returns : Strands, each starting at a scalp root; empty when the field has no valid cell
     """
     config = config or GrowthConfig()
@@ -512,5 +515,8 @@ def grow_strands(field, bust=None, config: GrowthConfig | None = None) -> Strand
         return good
     from hairsketch.strands.second_pass import second_pass
 
-    extra = second_pass(vol, good, grown.cells, grown.index, roots, config, collider)
+    cells = None
+    if first is not None and len(first):
+        cells = vol.padded_cells(np.ascontiguousarray(np.asarray(first, np.float32).reshape(-1, 3).T))
+    extra = second_pass(vol, good, grown.cells, grown.index, roots, config, collider, cells)
     return Strands.concatenate([good, extra])

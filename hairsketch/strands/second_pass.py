@@ -293,7 +293,7 @@ def _connect(guides: _Guides, cand: Strands, guide, join_i, join_j, roots, sp, c
     return Strands(pts[order], np.concatenate([[0], np.cumsum(counts)])), made, guided
 
 
-def second_pass(vol, good: Strands, cells, root_id, roots, config, collider) -> Strands:
+def second_pass(vol, good: Strands, cells, root_id, roots, config, collider, first=None) -> Strands:
     """Strands for the valid cells that the good strands missed (see the module doc).
 
     vol : the growth :class:`~hairsketch.strands.growth.Volume`; good : first-pass strands,
@@ -309,12 +309,21 @@ def second_pass(vol, good: Strands, cells, root_id, roots, config, collider) -> 
     tree = (roots, cKDTree(roots), np.asarray(root_id))
     min_vertices = int(np.ceil(sp.min_length / config.step)) + 1
     out = []
-    for r in range(int(sp.rounds)):
-        seeds = np.flatnonzero(vol.valid_padded & ~covered)
+    rounds: list = []
+    if first is not None:  # the cells asked for first (the strokes' cells), every one, guideless too
+        first = np.unique(np.asarray(first, np.int64))
+        rounds.append(("first", first))
+    rounds += [("random", None)] * int(sp.rounds)
+    for r, (kind, chosen) in enumerate(rounds):
+        if kind == "first":
+            seeds = chosen[vol.valid_padded[chosen] & ~covered[chosen]]
+        else:
+            seeds = np.flatnonzero(vol.valid_padded & ~covered)
+            if seeds.size:
+                n_seeds = max(1, min(int(sp.max_seeds), int(np.ceil(sp.seed_fraction * seeds.size))))
+                seeds = np.sort(rng.choice(seeds, size=n_seeds, replace=False))
         if seeds.size == 0:
-            break
-        n_seeds = max(1, min(int(sp.max_seeds), int(np.ceil(sp.seed_fraction * seeds.size))))
-        seeds = np.sort(rng.choice(seeds, size=n_seeds, replace=False))
+            continue
         start = box.grid_to_world(vol.unpad(seeds))
         cand = grow_candidates(vol, start, config, collider)
         cand = cand.subset(np.flatnonzero(cand.counts >= min_vertices))
@@ -322,7 +331,7 @@ def second_pass(vol, good: Strands, cells, root_id, roots, config, collider) -> 
             continue
         ok, guide, join_i, join_j = _match(vol, guides, cand, sp, cell)
         got = []
-        if sp.direct:
+        if sp.direct or kind == "first":
             rest = cand.subset(np.flatnonzero(~ok))
             reach, step = sp.connect_radius * cell, config.step * cell
             got.append(_direct(vol, collider, rest, roots, tree[1], reach, step))
