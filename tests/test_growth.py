@@ -60,6 +60,21 @@ def falling(bust):
     return truth, voxelize(truth, HALF)
 
 
+def occupied(field):
+    """(D, H, W) bool: the cells of a field (3, D, H, W) that growth counts as hair."""
+    return np.einsum("cdhw,cdhw->dhw", field, field) >= 0.5
+
+
+def assert_rooted_outside(bust, strands, cfg):
+    """Every strand starts on one of the config's scalp roots, and no other vertex is in the bust."""
+    roots, _ = scalp_start(bust, cfg)
+    d = np.linalg.norm(strands.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1)
+    assert d.max() < 1e-6
+    inner = np.ones(strands.n_points, bool)
+    inner[strands.offsets[:-1]] = False
+    assert bust.sdf(strands.points[inner]).min() >= 0.0
+
+
 # -- the turn rule -----------------------------------------------------------------
 @pytest.mark.parametrize("angle, stop, mean", [(30, False, False), (100, False, True), (160, True, False)])
 def test_turn_rule(angle, stop, mean):
@@ -230,24 +245,18 @@ def test_strands_stay_out_of_the_bust_and_start_on_the_scalp(bust):
 
 def test_second_pass_covers_more_and_roots_on_the_scalp(bust, falling):
     truth, field = falling
-    occ = np.einsum("cdhw,cdhw->dhw", field, field) >= 0.5
+    occ = occupied(field)
     cfg = GrowthConfig(n_roots=150, seed=3)
     one = grow_strands(field, bust, GrowthConfig(n_roots=150, seed=3, second_pass=None))
     both = grow_strands(field, bust, cfg)
 
     def coverage(s):
-        g = voxelize(s, HALF)
-        return ((np.einsum("cdhw,cdhw->dhw", g, g) >= 0.5) & occ).sum() / occ.sum()
+        return (occupied(voxelize(s, HALF)) & occ).sum() / occ.sum()
 
     assert len(both) > len(one)
     assert coverage(both) > coverage(one) + 0.02
     assert bust.is_scalp(both.roots, tol=1e-3).all()
-    roots, _ = scalp_start(bust, cfg)
-    d = np.linalg.norm(both.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1)
-    assert d.max() < 1e-6
-    inner = np.ones(both.n_points, bool)
-    inner[both.offsets[:-1]] = False
-    assert bust.sdf(both.points[inner]).min() >= 0.0
+    assert_rooted_outside(bust, both, cfg)
 
 
 def test_direct_second_pass_keeps_candidates_that_reach_the_scalp(bust, falling):
@@ -255,22 +264,16 @@ def test_direct_second_pass_keeps_candidates_that_reach_the_scalp(bust, falling)
     their nearest root (``direct``), not dropped for want of a guide; every new strand starts on
     a scalp root and stays out of the bust."""
     truth, field = falling
-    occ = np.einsum("cdhw,cdhw->dhw", field, field) >= 0.5
+    occ = occupied(field)
     plain = grow_strands(field, bust, GrowthConfig(n_roots=40, seed=3))
     cfg = GrowthConfig(n_roots=40, seed=3, second_pass=SecondPassConfig(direct=True))
     direct = grow_strands(field, bust, cfg)
 
     def coverage(s):
-        g = voxelize(s, HALF)
-        return ((np.einsum("cdhw,cdhw->dhw", g, g) >= 0.5) & occ).sum() / occ.sum()
+        return (occupied(voxelize(s, HALF)) & occ).sum() / occ.sum()
 
     assert len(direct) > len(plain) and coverage(direct) > coverage(plain) + 0.02
-    roots, _ = scalp_start(bust, cfg)
-    d = np.linalg.norm(direct.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1)
-    assert d.max() < 1e-6
-    inner = np.ones(direct.n_points, bool)
-    inner[direct.offsets[:-1]] = False
-    assert bust.sdf(direct.points[inner]).min() >= 0.0
+    assert_rooted_outside(bust, direct, cfg)
 
 
 def test_direct_join_runs_from_the_root_in_steps_outside_the_bust(bust, falling):
@@ -408,15 +411,12 @@ def test_second_pass_seeds_the_cells_asked_for_first(bust, falling):
     _, field = falling
     cfg = GrowthConfig(n_roots=40, seed=3)
     plain = grow_strands(field, bust, cfg)
-    occ = np.einsum("cdhw,cdhw->dhw", field, field) >= 0.5
-    reached = np.einsum("cdhw,cdhw->dhw", g := voxelize(plain, HALF), g) >= 0.5
-    todo = np.argwhere(occ & ~reached)
+    reached = occupied(voxelize(plain, HALF))
+    todo = np.argwhere(occupied(field) & ~reached)
     rng = np.random.default_rng(0)
     pick = todo[rng.choice(len(todo), size=min(60, len(todo)), replace=False)]
     asked = HALF.grid_to_world(pick.astype(np.float64))
     seeded = grow_strands(field, bust, cfg, first=asked)
-    hit = np.einsum("cdhw,cdhw->dhw", g := voxelize(seeded, HALF), g) >= 0.5
+    hit = occupied(voxelize(seeded, HALF))
     assert hit[tuple(pick.T)].mean() > 0.25 + reached[tuple(pick.T)].mean()  # 0.35 against 0
-    roots, _ = scalp_start(bust, cfg)
-    d = np.linalg.norm(seeded.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1)
-    assert d.max() < 1e-6
+    assert_rooted_outside(bust, seeded, cfg)
