@@ -148,9 +148,25 @@ def prepare_upload(strands: Strands) -> None:
     worker does it for a build's hair, so the frame that shows it only uploads): the points and
     tangents rows and the level of detail's strip index."""
     _memo(strands, "rows", lambda: _vertex_rows(strands, padded=True))
+    _unshaded(strands)
     step, vstep = lod_steps(strands)
     if step > 1 or vstep > 1:
         _memo(strands, f"lod {step} {vstep}", lambda: strip_indices(strands.offsets, step, vstep))
+
+
+def _unshaded(strands: Strands) -> np.ndarray:
+    """:func:`_shade_rows` without occlusion, once per hair and colours: the memo holds the colour
+    array it was made from (a recoloured hair shares its points, not its colours)."""
+    colors, rows = _memo(strands, "unshaded", lambda: (strands.colors, _shade_rows(strands, None)))
+    return rows if colors is strands.colors else _shade_rows(strands, None)
+
+
+def _shade_rows(strands: Strands, occlusion: np.ndarray | None) -> np.ndarray:
+    """(R, TEX_WIDTH, 4) float32 per vertex: occlusion (1 where None) and linear rgb colour."""
+    shade = np.empty((strands.n_points, 4), np.float32)
+    shade[:, 0] = 1.0 if occlusion is None else np.clip(occlusion, 0.0, 1.0)
+    shade[:, 1:] = strands.vertex_colors
+    return _texture_rows(shade)
 
 
 def strand_textures(
@@ -165,17 +181,18 @@ def strand_textures(
         the points and tangents are computed once per hair and shared (:func:`_memo`): read-only
     """
     n = strands.n_points
-    occ = np.ones(n) if occlusion is None else np.asarray(occlusion, np.float64).reshape(-1)
-    if occ.shape != (n,):
-        raise ValueError(f"occlusion needs one value per vertex ({n}), got {occ.shape}")
+    if occlusion is None:  # the unshaded rows, computed once per hair (on the worker for a build)
+        shade = _unshaded(strands)
+    else:
+        occ = np.asarray(occlusion, np.float64).reshape(-1)
+        if occ.shape != (n,):
+            raise ValueError(f"occlusion needs one value per vertex ({n}), got {occ.shape}")
+        shade = _shade_rows(strands, occ)
     points, tangents = _memo(strands, "rows", lambda: _vertex_rows(strands, padded=True))
     per_strand = np.zeros((len(strands), 4), np.float32)
     per_strand[:, 0] = _selection_flags(selection, len(strands))
     per_strand[:, 3] = strands.widths
-    shade = np.empty((n, 4), np.float32)
-    shade[:, 0] = np.clip(occ, 0.0, 1.0)
-    shade[:, 1:] = strands.vertex_colors
-    return (points, tangents, *(_texture_rows(a) for a in (per_strand, shade)))
+    return points, tangents, _texture_rows(per_strand), shade
 
 
 def _vertex_rows(strands: Strands, padded: bool = False) -> tuple[np.ndarray, np.ndarray]:
