@@ -21,8 +21,16 @@ def train_data(tmp_path_factory):
     return out
 
 
+#: Test modules that open the app's dearpygui window in their process.
+WINDOW_MODULES = ("test_app.py", "test_app_tools.py")
+
+
 def pytest_collection_modifyitems(config, items):
-    """Opt-in groups: a test marked ``hostile_full`` or ``blender`` runs only when ``-m`` names it."""
+    """The window's tests first: dearpygui's window crashes a process in which a moderngl EGL context
+    was made before it (tests/test_strand_gl.py), so with ``-n 2`` no worker may get a window test after
+    a GL one; handed out in collection order, the window tests all go out first. Then the opt-in
+    groups: a test marked ``hostile_full`` or ``blender`` runs only when ``-m`` names it."""
+    items.sort(key=lambda item: item.path.name not in WINDOW_MODULES)  # stable: the order otherwise kept
     chosen = config.getoption("markexpr") or ""
     for marker in ("hostile_full", "blender"):
         if marker in chosen:
