@@ -167,6 +167,22 @@ def test_reader_refuses_truncated_and_non_zip_files(tmp_path):
         read_state_dict(tmp_path / "gone.pt")
 
 
+def test_reader_refuses_files_and_members_over_the_limits(monkeypatch):
+    path = WEIGHTS_DIR / "s2o_v2.pt"
+    monkeypatch.setenv("HAIRSKETCH_MAX_FILE_BYTES", "1000")
+    with pytest.raises(WeightsError, match=r"s2o_v2\.pt: the file has [\d,]+ bytes, over .*MAX_FILE_BYTES"):
+        read_state_dict(path)
+    monkeypatch.delenv("HAIRSKETCH_MAX_FILE_BYTES")
+    biggest = max(i.file_size for i in zipfile.ZipFile(path).infolist())
+    monkeypatch.setenv("HAIRSKETCH_MAX_ARRAY_BYTES", str(biggest - 1))  # the largest storage: refused
+    with pytest.raises(
+        WeightsError, match=r"s2o_v2\.pt: member \S+ inflates to [\d,]+ bytes, over .*ARRAY_BYTES"
+    ):
+        read_state_dict(path)
+    monkeypatch.setenv("HAIRSKETCH_MAX_ARRAY_BYTES", str(biggest))
+    assert read_state_dict(path)
+
+
 def test_weights_that_do_not_fit_the_config_are_refused(tmp_path):
     state = read_state_dict(WEIGHTS_DIR / "s2o_v2.pt")
     with pytest.raises(WeightsError, match=r"x\.pt: weights do not fit S2OGenerator: down\.0\.weight is"):

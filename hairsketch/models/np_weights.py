@@ -73,6 +73,21 @@ class _NotState(Exception):
     """The pickle holds something other than a dict of tensors."""
 
 
+class _TooBig(Exception):
+    """A member inflates past ``HAIRSKETCH_MAX_ARRAY_BYTES``: refused before it is read."""
+
+
+def _read(archive: zipfile.ZipFile, name: str) -> bytes:
+    """Member ``name`` (KeyError when missing), refused by its size in the zip directory before it
+    inflates when over the array limit (a small file may declare gigabytes)."""
+    from hairsketch.limits import limit, over
+
+    size = archive.getinfo(name).file_size
+    if size > limit("array_bytes"):
+        raise _TooBig(over("array_bytes", size, f"member {name} inflates to"))
+    return archive.read(name)
+
+
 class _Storage:
     """A storage class named in the pickle (its dtype only)."""
 
@@ -120,7 +135,7 @@ class _Unpickler(pickle.Unpickler):
         if not isinstance(kind, _Storage) or not isinstance(key, str) or not isinstance(numel, int):
             raise _Refused(f"the storage {str(pid)[:60]}")
         try:
-            raw = self.archive.read(f"{self.root}/data/{key}")
+            raw = _read(self.archive, f"{self.root}/data/{key}")
         except KeyError:
             raise ValueError(f"storage {key!r} missing from the archive") from None
         if len(raw) != numel * kind.dtype.itemsize:
@@ -132,13 +147,17 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """The state dict of a ``torch.save`` file as float32 numpy arrays, keyed as torch keys it.
 
     Raises :class:`WeightsError` naming the file when it is missing, not a zip, truncated,
-    or holds anything but a dict of tensors (a foreign pickle global is refused, never run).
+    over ``HAIRSKETCH_MAX_FILE_BYTES`` or with a member inflating past
+    ``HAIRSKETCH_MAX_ARRAY_BYTES`` (refused before reading it), or holds anything but a dict
+    of tensors (a foreign pickle global is refused, never run).
     """
-    from hairsketch.limits import not_a
+    from hairsketch.limits import limit, not_a, over
 
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise WeightsError(f"{path}: weights file not found")
+    if os.path.getsize(path) > limit("file_bytes"):
+        raise WeightsError(f"{path}: {over('file_bytes', os.path.getsize(path), 'the file has')}")
     with open(path, "rb") as f:
         head = f.read(8)
     if not head.startswith(b"PK\x03\x04"):
@@ -152,7 +171,7 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, np.ndarray]:
             order = _read_opt(archive, f"{root}/byteorder")
             if order not in (None, b"little"):
                 raise ValueError(f"byte order {order!r}, not little-endian")
-            data = archive.read(pkl[0])
+            data = _read(archive, pkl[0])
             _check_opcodes(data)
             state = _Unpickler(data, archive, root).load()
         if not isinstance(state, dict) or not all(
@@ -163,6 +182,8 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, np.ndarray]:
         return {k: v.astype(np.float32) for k, v in state.items()}
     except _NotState:
         raise WeightsError(f"{path}: not a state dict of tensors") from None
+    except _TooBig as exc:
+        raise WeightsError(f"{path}: {exc}") from None
     except _Refused as exc:
         raise WeightsError(
             f"{path}: not a readable weights file (it holds {exc}, which is never loaded)"
@@ -174,6 +195,6 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
 def _read_opt(archive: zipfile.ZipFile, name: str) -> bytes | None:
     try:
-        return archive.read(name).strip()
+        return _read(archive, name).strip()
     except KeyError:
         return None
