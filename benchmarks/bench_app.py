@@ -275,9 +275,12 @@ print(t1 - t0, t2 - t1)
 """
 
 
-def _run(cmd, cache: Path) -> tuple[float, str]:
+def run_process(cmd, cache: Path) -> tuple[float, str]:
+    """Wall seconds and stdout of ``cmd`` run from the repo with ``cache`` as its cache folder and
+    the default inference backend (also used by bench_cli.py)."""
     env = dict(os.environ, XDG_CACHE_HOME=str(cache), PYTHONPATH=str(ROOT))
     env.pop("HAIRSKETCH_CACHE_DIR", None)
+    env.pop("HAIRSKETCH_BACKEND", None)
     t = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
     if r.returncode:
@@ -289,7 +292,9 @@ def bench_first(roots: int) -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in ("empty cache", "warm cache"):
-            wall, out = _run([sys.executable, "-c", FIRST.format(sketch=str(SKETCH), roots=roots)], Path(tmp))
+            wall, out = run_process(
+                [sys.executable, "-c", FIRST.format(sketch=str(SKETCH), roots=roots)], Path(tmp)
+            )
             imp, build = (float(v) for v in out.split())
             rows.append(
                 (
@@ -311,12 +316,14 @@ def bench_first(roots: int) -> None:
                 "--roots",
                 str(roots),
             ]
-            wall, _ = _run(cmd, Path(tmp))
+            wall, _ = run_process(cmd, Path(tmp))
             rows.append((f"hairsketch build, whole process, {name}", f"{wall:.2f} s"))
     # what a whole process cannot avoid: the interpreter and the imports a build needs (best of 3 each)
     imports = ("pass", "import numpy", "import scipy.ndimage", "import torch", "import hairsketch.pipeline")
     for code in imports:
-        wall = min(_run([sys.executable, "-c", code], Path(tempfile.gettempdir()))[0] for _ in range(3))
+        wall = min(
+            run_process([sys.executable, "-c", code], Path(tempfile.gettempdir()))[0] for _ in range(3)
+        )
         rows.append((f"python -c '{code}' (best of 3)", f"{wall:.2f} s"))
     _table(f"first builds ({roots} roots, {SKETCH.name}, {os.cpu_count()} cores)", rows)
 

@@ -18,26 +18,14 @@ import argparse
 import os
 import re
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-SKETCH = ROOT / "samples" / "sketches" / "front_bob.json"
+from bench_app import SKETCH, run_process  # the benchmarks folder is the script's path
+
 BACKENDS = ("numpy", "torch")
-
-
-def _run(cmd: list[str], cache: Path) -> tuple[float, str]:
-    env = dict(os.environ, XDG_CACHE_HOME=str(cache), PYTHONPATH=str(ROOT))
-    env.pop("HAIRSKETCH_CACHE_DIR", None)
-    env.pop("HAIRSKETCH_BACKEND", None)
-    t = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
-    if r.returncode:
-        raise SystemExit(f"{' '.join(cmd)} failed: {r.stderr[-2000:]}")
-    return time.perf_counter() - t, r.stdout
 
 
 def _stages(out: str) -> dict[str, float]:
@@ -65,14 +53,14 @@ def bench_process(runs: int, roots: int) -> None:
             return [sys.executable, "-m", "hairsketch", "build", str(SKETCH), "-o", str(out),
                     "--roots", str(roots), "--backend", b]  # fmt: skip
 
-        _run(cmd("numpy"), Path(tmp))  # fills the bust cache
+        run_process(cmd("numpy"), Path(tmp))  # fills the bust cache
         for _ in range(runs):
             for b in BACKENDS:
-                wall, text = _run(cmd(b), Path(tmp))
+                wall, text = run_process(cmd(b), Path(tmp))
                 walls[b].append(wall)
                 stages[b].append(_stages(text))
         floors = {
-            code: [_run([sys.executable, "-c", code], Path(tmp))[0] for _ in range(runs)]
+            code: [run_process([sys.executable, "-c", code], Path(tmp))[0] for _ in range(runs)]
             for code in ("pass", "import numpy", "import hairsketch.pipeline", "import torch")
         }
     print(f"\nwhole-process `hairsketch build` ({SKETCH.name}, {roots} roots, warm bust cache, "
