@@ -167,7 +167,7 @@ def contour_field(
             s = np.sqrt(np.maximum(1.0 - out[2] ** 2, 0.0))
             out[0] = np.where(sel, m[0][None] * s, out[0])
             out[1] = np.where(sel, m[1][None] * s, out[1])
-    return out.astype(np.float32)
+    return out.astype(np.float32, copy=False)
 
 
 def _surface_z(cells: np.ndarray, m: np.ndarray, sigma: float = 1.5, max_slope: float = 2.0) -> np.ndarray:

@@ -71,12 +71,17 @@ _BACKEND_ENV = "HAIRSKETCH_BACKEND"
 _backend: list[str] = []  # set_backend's choice, when made
 
 
+def _known(name: str) -> str:
+    """``name`` when it is one of :data:`BACKENDS`, else a ValueError naming them."""
+    if name not in BACKENDS:
+        raise ValueError(f"unknown backend {name!r} (known: {', '.join(BACKENDS)})")
+    return name
+
+
 def set_backend(name: str | None) -> None:
     """The process default backend of :func:`load_generator` (one of :data:`BACKENDS`; None:
     back to ``$HAIRSKETCH_BACKEND`` or torch)."""
-    if name is not None and name not in BACKENDS:
-        raise ValueError(f"unknown backend {name!r} (known: {', '.join(BACKENDS)})")
-    _backend[:] = [] if name is None else [name]
+    _backend[:] = [] if name is None else [_known(name)]
 
 
 @contextmanager
@@ -188,9 +193,7 @@ def load_generator(name_or_path: str | os.PathLike = "s2o", backend: str | None 
 
     Raises :class:`WeightsError` naming the file when it is missing or does not fit.
     """
-    chosen = default_backend() if backend is None else backend
-    if chosen not in BACKENDS:
-        raise ValueError(f"unknown backend {chosen!r} (known: {', '.join(BACKENDS)})")
+    chosen = default_backend() if backend is None else _known(backend)
     path = _path(name_or_path)
     if not path.is_file():
         weights_info(path)  # raises the helpful error
