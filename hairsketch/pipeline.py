@@ -26,7 +26,7 @@ import numpy as np
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.field import OCCUPIED
-from hairsketch.core.frame import FULL, IMAGE_SIZE, View, box_for_grid
+from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, box_for_grid
 from hairsketch.core.sketch import Sketch
 from hairsketch.models.contour import ContourConfig, contour_field, trim_to_contour
 from hairsketch.models.inference import (
@@ -75,6 +75,10 @@ class ViewedBust:
 
     def sdf(self, points: np.ndarray) -> np.ndarray:
         return self.bust.sdf(self.view.unapply(np.asarray(points, np.float64)))
+
+    def sdf_cells(self, box: Box = FULL) -> np.ndarray:
+        """(D, H, W) float32 :meth:`sdf` at ``box``'s cell centres (:meth:`Bust.sdf_cells`)."""
+        return self.bust.sdf_cells(box, self.view)
 
     def project_out(self, points: np.ndarray, offset: float = 0.0, iterations: int = 4) -> np.ndarray:
         world = self.bust.project_out(self.view.unapply(np.asarray(points, np.float64)), offset, iterations)

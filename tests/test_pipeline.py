@@ -26,6 +26,24 @@ def test_viewed_bust_is_the_bust_rotated():
     assert vb == ViewedBust(bust, view) and hash(vb) == hash(ViewedBust(bust, view))
 
 
+@pytest.mark.parametrize("view", [View(), View(90.0), View(37.0, 20.0, -10.0), View(180.0)])
+def test_sdf_cells_is_the_distance_at_every_cell_centre(view):
+    """One affine resampling of the grid gives what looking up each cell centre gives, outside the
+    bust's own grid (where the distance to it is added) included."""
+    from hairsketch.core.frame import FULL
+
+    bust = Bust.default()
+    box = FULL.half()  # a box the bust's grid does not share: every path of sdf_cells
+    centres = box.cell_centers()
+    vb = ViewedBust(bust, view)
+    fast = vb.sdf_cells(box)
+    assert fast.shape == tuple(box.grid_shape) and fast.dtype == np.float32
+    assert np.abs(fast - vb.sdf(centres)).max() < 1e-6
+    assert (fast > 0.05).mean() > 0.3  # most of the box is far from the bust: the outside term counts
+    if view.is_identity:
+        assert np.array_equal(bust.sdf_cells(box), fast)
+
+
 def test_build_refuses_an_empty_mask_before_anything_else():
     with pytest.raises(BuildError, match="no hair mask"):
         build_from_maps(np.zeros((2, 128, 128), np.float32), np.zeros((128, 128), bool))

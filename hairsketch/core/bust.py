@@ -262,6 +262,43 @@ class Bust:
             d[rows] += np.linalg.norm(q - np.clip(q, lo, hi), axis=1)
         return d.reshape(shape)
 
+    def sdf_cells(self, box: Box = FULL, view: View | None = None) -> np.ndarray:
+        """:meth:`sdf` at every cell centre of ``box`` taken in ``view``'s frame (the bust as
+        that view sees it; None: the world frame), (D, H, W) float32.
+
+        The same values as ``sdf(view.unapply(box.cell_centers()))``, in one affine resampling
+        of the distance grid instead of 1.6 M points looked up one by one (a fifth of the time).
+        """
+        own = self.sdf_box
+        shape = tuple(box.grid_shape)
+        # grid (d, h, w) of ``box`` -> its world (x, y, z) -> the world frame -> ``own``'s grid
+        to_world = np.zeros((3, 3))
+        to_world[0, 2], to_world[1, 1], to_world[2, 0] = box.cell, -box.cell, box.cell
+        at = box.grid_to_world(np.zeros(3))
+        rot = np.eye(3) if view is None else view.matrix.T  # unapply: R^T (p - c) + c
+        c = box.center
+        m_world = rot @ to_world
+        o_world = rot @ (at - c) + c
+        to_grid = np.zeros((3, 3))
+        to_grid[0, 2], to_grid[1, 1], to_grid[2, 0] = 1 / own.cell, -1 / own.cell, 1 / own.cell
+        g0 = own.world_to_grid(np.zeros(3))
+        m = to_grid @ m_world
+        o = to_grid @ o_world + g0
+        grid = self.sdf_grid
+        out = ndimage.affine_transform(
+            grid, m, o, output_shape=shape, order=1, mode="nearest", prefilter=False, output=np.float32
+        )
+        lo, hi = self._cached("sdf_span", lambda: _centre_span(own))
+        excess = np.zeros(shape, np.float32)
+        axes = [np.arange(n, dtype=np.float64) for n in shape]
+        for k in range(3):  # beyond ``own``'s cell centres sdf adds the distance to them (world)
+            q = (m_world[k, 0] * axes[0])[:, None, None] + (m_world[k, 1] * axes[1])[:, None]
+            q = q + (m_world[k, 2] * axes[2] + o_world[k])
+            e = q - np.clip(q, lo[k], hi[k])
+            excess += e * e
+        out += np.sqrt(excess)
+        return out
+
     def sdf_gradient(self, points: np.ndarray) -> np.ndarray:
         """Unit outward direction of the distance field (central differences).
 

@@ -293,6 +293,8 @@ def _distance_table(bust):
     n = int(np.prod(FULL.grid_shape))
 
     def make():
+        if hasattr(bust, "sdf_cells"):  # a Bust or a ViewedBust: one affine resampling of its grid
+            return np.ascontiguousarray(bust.sdf_cells(FULL), np.float32).ravel()
         return bust.sdf(FULL.cell_centers()).astype(np.float32).ravel()
 
     if hasattr(bust, "stored"):  # a Bust: the disk cache (core/bust_cache.py), ms in a new process
