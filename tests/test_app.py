@@ -1028,6 +1028,18 @@ def test_an_idle_window_draws_no_frames(app, fake_build):
     assert app.run(max_seconds=0.3) >= 1  # input: frames again
 
 
+def test_builds_take_every_core_unless_a_button_is_held(app):
+    """The window's worker keeps a core free only while the user drags or draws."""
+    from hairsketch.app.input_queue import LEFT, Sample
+
+    w = app.worker
+    app.input.push(Sample(0, 1, 1, LEFT))  # a press: a drag or a stroke under way
+    assert w.threads_now() == w.threads
+    app.input.push(Sample(0, 2, 1, 0))  # released
+    assert w.threads_now() == w.idle_threads >= w.threads
+    app.input.drain()
+
+
 def test_backdrop_shows_the_built_hair_at_once_from_the_gpu(app, fake_build):
     assert app.sketch_panel.gl is not None
     before = _sketch_region(app, app.screenshot())
@@ -1165,21 +1177,35 @@ def test_a_result_is_prepared_on_the_worker_and_wakes_the_loop_without_counting_
     assert len(done[0].op["outputs"]["offsets"]) - 1 == seen[0][1]  # the result kept
 
 
-def test_worker_pins_torch_threads(monkeypatch, fake_build):
+def test_worker_pins_torch_threads(monkeypatch):
+    """Every core while the window is left alone, one fewer while the user works it (a button
+    held), set again at each stage on the worker's thread (torch's count is per thread)."""
     torch = pytest.importorskip("torch")
     from hairsketch.app.worker import worker_threads
 
     assert worker_threads(2) == 1 and worker_threads(1) == 1 and worker_threads(8) == 7
+    held = {"now": False}
+
+    def fn(progress):
+        seen = []
+        for stage, busy in (("one", False), ("two", True), ("three", False)):
+            held["now"] = busy
+            progress(stage)
+            seen.append(torch.get_num_threads())
+        return seen
+
+    w = Worker(threads=1, idle_threads=2)
+    w.in_use = lambda: held["now"]
+    w.call("count", fn)
+    done = [e for e in _wait_events(w, "done") if e.type == "done"]
+    assert done[0].result == [2, 1, 2]
+    w.in_use = lambda: 1 / 0  # a failing check keeps the core free
+    assert w.threads_now() == 1
+
     monkeypatch.setenv("HAIRSKETCH_WORKER_THREADS", "3")
     assert worker_threads(2) == 3
-    old = torch.get_num_threads()
-    try:
-        w = Worker(threads=1)
-        w.start("build", _sketched_state().state)
-        _wait_events(w, "done")
-        assert torch.get_num_threads() == 1
-    finally:
-        torch.set_num_threads(old)
+    fixed = Worker()  # the variable fixes the count, idle or not
+    assert fixed.threads == fixed.idle_threads == 3
 
 
 def _near(points, closed, shape, reach=2.5):

@@ -105,6 +105,8 @@ class InputQueue:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last: tuple | None = None
+        self.held = 0
+        """The buttons held in the newest sample (bits; 0: none, the user is not dragging)."""
 
     @classmethod
     def for_display(cls, display: str | None = None) -> InputQueue:
@@ -136,6 +138,7 @@ class InputQueue:
         """Queue one sample (the thread, the per-frame fallback, tests replaying a recording)."""
         with self._lock:
             self._samples.append(sample)
+            self.held = int(sample.buttons)
         self._activity.set()
         self._wakeup.set()
 

@@ -186,6 +186,7 @@ class App(DocumentActions, EditActions, PortraitActions):
         self.input = InputQueue.for_display() if config.threaded_input else InputQueue(None)
         self.worker.on_result = self.input.wake  # a result is taken up at once, not at the next look
         self.worker.prepare = _prepare_hair
+        self.worker.in_use = lambda: self.input.held != 0  # a drag or a stroke: a core for the window
         self._make_ui()
         self._start_gl()
         self.input.start()

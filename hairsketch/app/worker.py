@@ -20,8 +20,11 @@ result that arrives after a cancel is dropped too. States are immutable,
 so the thread reads the state it was given while the UI goes on.
 
 Torch's thread pool is pinned to every core but one for the computation
-(:func:`worker_threads`): spinning torch threads on every core starve the UI
-thread and software GL, and are slowed down many times over in turn.
+(:func:`worker_threads`) while the user works the window (:attr:`Worker.in_use`: a drag or a
+stroke): spinning torch threads on every core starve the UI thread and software GL, and are
+slowed down many times over in turn. While the window is left alone (it draws no frames then,
+bar the progress bar's one a second) the computation takes every core, as a plain process does;
+the count is set again at each stage.
 """
 
 from __future__ import annotations
@@ -84,14 +87,12 @@ def worker_threads(cpus: int | None = None) -> int:
     env = os.environ.get("HAIRSKETCH_WORKER_THREADS", "")
     if env.isdigit() and int(env) > 0:
         return int(env)
-    cpus = (
-        cpus
-        if cpus is not None
-        else len(os.sched_getaffinity(0))
-        if hasattr(os, "sched_getaffinity")
-        else (os.cpu_count() or 1)
-    )
-    return max(1, int(cpus) - 1)
+    return max(1, int(_cores() if cpus is None else cpus) - 1)
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def pin_torch_threads(n: int) -> None:
@@ -125,11 +126,20 @@ def prefetch(networks=("s2o", "o2v", "v2v"), roots: int = 10000, threads: int = 
 class Worker:
     """One background computation at a time (see the module doc).
 
-    threads : torch threads a computation may use (default :func:`worker_threads`)
+    threads : torch threads a computation may use while the window is in use (default
+    :func:`worker_threads`); ``idle_threads``: while it is not (default every core, or ``threads``
+    when ``HAIRSKETCH_WORKER_THREADS`` or ``threads`` sets the count)
     """
 
-    def __init__(self, threads: int | None = None):
+    def __init__(self, threads: int | None = None, idle_threads: int | None = None):
+        fixed = threads is not None or os.environ.get("HAIRSKETCH_WORKER_THREADS", "").isdigit()
         self.threads = worker_threads() if threads is None else max(1, int(threads))
+        if idle_threads is None:
+            idle_threads = self.threads if fixed else max(self.threads, _cores())
+        self.idle_threads = max(1, int(idle_threads))
+        self.in_use = None
+        """Called (no arguments, on the worker's thread) at each stage: True while the user works the
+        window (a button held), when the computation keeps a core free for it."""
         self._events: queue.Queue[WorkerEvent] = queue.Queue()
         self._results = 0  # result events queued and not yet polled
         self._thread: threading.Thread | None = None
@@ -240,13 +250,14 @@ class Worker:
                 timings[current["name"]] = now - current["t"]
             if cancel.is_set():
                 raise Cancelled(kind)
+            pin_torch_threads(self.threads_now())
             current["name"], current["t"] = str(stage), now
             self._events.put(WorkerEvent("stage", kind, str(stage), timings=dict(timings), elapsed=now - t0))
 
         if self._prefetch is not None:
             self._prefetch.join()
         try:
-            pin_torch_threads(self.threads)
+            pin_torch_threads(self.threads_now())
             outputs = fn(progress)
             now = time.perf_counter()
             if current["name"] is not None:
@@ -267,6 +278,15 @@ class Worker:
             self._result(
                 WorkerEvent("error", kind, error=e, timings=timings, elapsed=time.perf_counter() - t0)
             )
+
+    def threads_now(self) -> int:
+        """Torch threads for the next stage: :attr:`threads` while the window is in use, else
+        :attr:`idle_threads`; a failing :attr:`in_use` counts as in use."""
+        try:
+            busy = self.in_use is not None and bool(self.in_use())
+        except Exception:  # noqa: BLE001
+            busy = True
+        return self.threads if busy else self.idle_threads
 
     def _result(self, ev: WorkerEvent) -> None:
         with self._lock:
