@@ -201,7 +201,9 @@ def build_from_orientation(
                 raw, o2v_net.occupancy, mask, orientation, bust.front_z(view, raw.shape[-1], box), contour
             )
     with stage("growth", "growth"):
-        trim = None if contour is None or not contour.trim else (mask, contour.margin, contour.trim_back)
+        trim = None
+        if contour is not None and contour.trim:
+            trim = (mask, contour.margin, contour.trim_back, contour.scalp_keep)
         first = None if strokes is None else stroke_seeds(fld, strokes)
         strands = _grow(fld, bust, view, growth, trim, first)
     t = stage.times
@@ -257,14 +259,30 @@ def _grow(
     """Strands grown from a field in ``view``, in the world frame; ``trim`` = (mask, margin,
     back) cuts them to the contour in the view first (:func:`trim_to_contour`); ``first``:
     points (view frame) the second pass seeds first (:func:`grow_strands`)."""
-    strands = grow_strands(fld, _bust_in(bust, view), growth or GrowthConfig(), first)
+    viewed = _bust_in(bust, view)
+    strands = grow_strands(fld, viewed, growth or GrowthConfig(), first)
     if trim is not None:
-        mask, margin, back = trim
+        mask, margin, back, reach = trim
         z = bust.front_z(view, mask.shape[0], FULL)
-        strands = trim_to_contour(strands, mask, z, FULL, margin, back)
+        keep = _near_roots(strands, viewed, reach * FULL.cell) if reach > 0 else None
+        strands = trim_to_contour(strands, mask, z, FULL, margin, back, keep)
     if not view.is_identity:
         strands = strands.with_points(view.unapply(strands.points, FULL))
     return strands
+
+
+def _near_roots(strands: Strands, bust, reach: float) -> np.ndarray:
+    """(N,) bool: the vertices within ``reach`` (world) of their strand's root along it, and as
+    close to the bust (the trim keeps them: :attr:`ContourConfig.scalp_keep`)."""
+    p = strands.points.astype(np.float64)
+    seg = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1)]
+    seg[strands.offsets[:-1]] = 0.0
+    arc = np.cumsum(seg)
+    arc -= np.repeat(arc[strands.offsets[:-1]], strands.counts)
+    near = arc <= reach
+    idx = np.flatnonzero(near)
+    near[idx] = bust.sdf(p[idx]) <= reach
+    return near
 
 
 @dataclass

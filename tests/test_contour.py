@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -133,6 +135,57 @@ def test_trim_cuts_strands_where_they_would_show_outside_the_mask():
     np.testing.assert_allclose(out.strand(1), np.array(behind, np.float32))
     np.testing.assert_allclose(out.strand(2), np.array(dips[:2], np.float32))
     assert trim_to_contour(s, np.ones((128, 128), bool), bust_z, FULL).equals(s)
+
+
+def test_trim_keeps_the_vertices_it_is_told_to():
+    """``keep``: the first vertices of a strand rooted outside the outline stay (hair over the
+    scalp just above a hand-drawn top edge), the rest is cut where it shows outside."""
+    mask = np.zeros((128, 128), bool)
+    mask[:, :64] = True
+    bust_z = np.full((128, 128), -np.inf)
+
+    def at(u, v, z=0.1):
+        xy = FULL.pixel_to_world_xy(np.array([u, v], float) + 0.5, 128)
+        return [xy[0], xy[1], z]
+
+    rooted_outside = np.array([at(70, 10), at(72, 12), at(74, 14), at(76, 16)])
+    s = Strands.from_list([rooted_outside])
+    assert len(trim_to_contour(s, mask, bust_z, FULL)) == 0  # cut at its root: a bald root
+    keep = np.array([True, True, False, False])
+    out = trim_to_contour(s, mask, bust_z, FULL, keep=keep)
+    np.testing.assert_allclose(out.strand(0), rooted_outside[:2].astype(np.float32))
+
+
+def test_scalp_keep_covers_roots_under_an_outline_drawn_inside_the_hair():
+    """A hand-drawn outline whose top edge runs a little inside the hair: the trim left the roots
+    above it bald; ``scalp_keep`` keeps their first centimetre or so, lying on the scalp."""
+    from scipy.spatial import cKDTree
+
+    from hairsketch.core.bust import Bust
+    from hairsketch.core.frame import View
+    from hairsketch.core.sketch import Sketch
+    from hairsketch.pipeline import build_from_maps
+    from hairsketch.strands.growth import GrowthConfig, scalp_start
+
+    bust = Bust.default()
+    sk = Sketch.load(Path(__file__).resolve().parents[1] / "samples/sketches/front_bob.json")
+    sketch_map, mask = sk.rasterize(128)
+    top = np.argmax(mask.any(axis=1))
+    low = mask.copy()
+    low[: top + 6] = False  # the outline's top edge 6 px lower, inside the hair
+    growth = GrowthConfig(n_roots=3000)
+    roots, _ = scalp_start(bust, growth)
+
+    def bald(contour):
+        b = build_from_maps(sketch_map, low, View(), bust, growth=growth, contour=contour)
+        return int((cKDTree(b.strands.roots).query(roots)[0] > 1e-6).sum()), b.strands
+
+    cut, _ = bald(ContourConfig(scalp_keep=0.0))
+    kept, strands = bald(ContourConfig(scalp_keep=2.0))
+    assert kept < 0.5 * cut
+    assert (bust.sdf(strands.points) >= -1e-3).all()
+    with pytest.raises(ValueError, match="scalp_keep"):
+        ContourConfig(scalp_keep=-1.0)
 
 
 def test_trim_beside_the_bust_keeps_the_back_layer_no_slit():

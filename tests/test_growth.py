@@ -276,6 +276,49 @@ def test_direct_second_pass_keeps_candidates_that_reach_the_scalp(bust, falling)
     assert_rooted_outside(bust, direct, cfg)
 
 
+def test_attach_joins_a_candidate_to_the_nearest_strand_far_enough_from_its_root():
+    """A candidate whose root-side end lies near a good strand's vertex, with tangents that agree,
+    joins that strand there; not near its root, not at a sharp angle, not out of reach."""
+    from hairsketch.strands.second_pass import _Nearest
+
+    down = np.array([0.0, -1.0, 0.0])
+    good = Strands.from_list(
+        [np.outer(np.arange(40), down) * 0.01, np.outer(np.arange(40), down) * 0.01 + [1, 0, 0]]
+    )
+    near = _Nearest(good)
+
+    def cand(start, direction):
+        return np.asarray(start) + np.outer(np.arange(6), direction) * 0.01
+
+    c = Strands.from_list(
+        [
+            cand([0.02, -0.30, 0.0], down),  # beside vertex 30 of strand 0, same way: joins
+            cand([1.02, -0.02, 0.0], down),  # beside strand 1's second vertex: too near its root
+            cand([0.02, -0.30, 0.0], [1.0, 0.0, 0.0]),  # at a right angle to it
+            cand([0.20, -0.30, 0.0], down),  # 20 cm off
+        ]
+    )
+    hit, sid, j = near.attach(c, radius=0.05, angle=45.0, low=10)
+    assert hit.tolist() == [True, False, False, False]
+    assert sid[0] == 0 and j[0] == 30
+
+
+def test_attach_covers_more_and_keeps_every_strand_rooted(bust, falling):
+    truth, field = falling
+    occ = occupied(field)
+    plain = grow_strands(
+        field, bust, GrowthConfig(n_roots=40, seed=3, second_pass=SecondPassConfig(attach=None))
+    )
+    cfg = GrowthConfig(n_roots=40, seed=3)  # attach: 6 cells by default
+    attached = grow_strands(field, bust, cfg)
+
+    def coverage(s):
+        return (occupied(voxelize(s, HALF)) & occ).sum() / occ.sum()
+
+    assert len(attached) > len(plain) and coverage(attached) > coverage(plain)
+    assert_rooted_outside(bust, attached, cfg)
+
+
 def test_direct_join_runs_from_the_root_in_steps_outside_the_bust(bust, falling):
     from scipy.spatial import cKDTree
 
@@ -290,8 +333,8 @@ def test_direct_join_runs_from_the_root_in_steps_outside_the_bust(bust, falling)
     near = roots[5] + 3 * HALF.cell * normals[5]  # 3 cells off the scalp, above root 5
     far = roots[9] + 12 * HALF.cell * normals[9]
     cand = Strands.from_list([near + np.outer(np.arange(8), down) * 0.5 * HALF.cell, far + 0 * down[None]])
-    got = _direct(vol, collider, cand, roots, cKDTree(roots), 4 * HALF.cell, cfg.step * HALF.cell)
-    assert len(got) == 1  # the far candidate reaches no root
+    got, kept = _direct(vol, collider, cand, roots, cKDTree(roots), 4 * HALF.cell, cfg.step * HALF.cell)
+    assert len(got) == 1 and kept.tolist() == [0]  # the far candidate reaches no root
     s = got.strand(0)
     root = roots[np.argmin(np.linalg.norm(roots - near, axis=1))]
     np.testing.assert_allclose(s[0], root, atol=1e-6)

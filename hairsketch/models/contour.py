@@ -71,6 +71,10 @@ class ContourConfig:
     fill_depth: float | None = 2.0
     """The fill reaches at most this many cells in front of the bust's profile in each row (None: up
     to the box's front)."""
+    scalp_keep: float = 2.0
+    """The trim never cuts a strand within this many cells (FULL) of its root while it lies that
+    close to the bust: a hand-drawn outline a little inside the hair's top edge leaves the roots
+    there covered instead of bald (0: the trim cuts anywhere)."""
 
     def __post_init__(self):
         if not 0.0 < self.fill <= 1.0:
@@ -79,6 +83,8 @@ class ContourConfig:
             raise ValueError(f"contour fill_depth must be >= 0 cells or None, got {self.fill_depth!r}")
         if self.margin < 0:
             raise ValueError(f"contour margin must be >= 0 pixels, got {self.margin!r}")
+        if not self.scalp_keep >= 0:
+            raise ValueError(f"contour scalp_keep must be >= 0 cells, got {self.scalp_keep!r}")
 
 
 def _blocks(image: np.ndarray, w: int) -> np.ndarray:
@@ -188,7 +194,13 @@ def _surface_z(cells: np.ndarray, m: np.ndarray, sigma: float = 1.5, max_slope: 
 
 
 def trim_to_contour(
-    strands: Strands, mask: np.ndarray, bust_z: np.ndarray, box: Box, margin: int = 0, back: bool = True
+    strands: Strands,
+    mask: np.ndarray,
+    bust_z: np.ndarray,
+    box: Box,
+    margin: int = 0,
+    back: bool = True,
+    keep: np.ndarray | None = None,
 ) -> Strands:
     """Strands (view space) cut before their first vertex, or after the first vertex of
     their first segment whose midpoint, shows outside the mask.
@@ -196,8 +208,8 @@ def trim_to_contour(
     mask : (S, S) bool; bust_z : (S, S) world z of the bust per pixel, -inf where none
     (``Bust.front_z(view, S, box)``). A vertex shows when it is in front of the bust
     there; one outside the image shows too. ``back`` False: beside the bust only a vertex
-    in front of the box's middle plane shows (the module doc). Strands left with one
-    vertex are dropped.
+    in front of the box's middle plane shows (the module doc). ``keep`` (N,) bool: vertices
+    never cut (nor their segments). Strands left with one vertex are dropped.
     """
     if len(strands) == 0:
         return strands
@@ -215,11 +227,14 @@ def trim_to_contour(
 
     big = np.iinfo(np.int64).max
     local = np.arange(strands.n_points) - np.repeat(strands.offsets[:-1], strands.counts)
-    first = np.minimum.reduceat(np.where(shows_outside(strands.points), local, big), strands.offsets[:-1])
+    kept = np.zeros(strands.n_points, bool) if keep is None else np.asarray(keep, bool)
+    out = shows_outside(strands.points) & ~kept
+    first = np.minimum.reduceat(np.where(out, local, big), strands.offsets[:-1])
     # a segment's midpoint outside keeps only the segment's first vertex and those before it
     a = np.flatnonzero(strands.segment_mask)
     b = a + 1
     mid = np.full(strands.n_points, big)
-    mid[a] = np.where(shows_outside(0.5 * (strands.points[a] + strands.points[b])), local[a] + 1, big)
+    out = shows_outside(0.5 * (strands.points[a] + strands.points[b])) & ~(kept[a] & kept[b])
+    mid[a] = np.where(out, local[a] + 1, big)
     first = np.minimum(first, np.minimum.reduceat(mid, strands.offsets[:-1]))
     return strands.truncated(np.minimum(first, strands.counts))

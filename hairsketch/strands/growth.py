@@ -117,6 +117,16 @@ class SecondPassConfig:
     direct: bool = False
     """A candidate whose root-side end reaches the scalp (within ``connect_radius`` of a root)
     is kept with that root, without a guide."""
+    attach: float | None = 6.0
+    """A candidate that neither matches a guide nor reaches the scalp joins the good strand with
+    a vertex within this distance (cells) of its root-side end, as if that strand were its guide
+    from there (None: dropped, as in the paper): the parts of a drawn outline that no root's
+    streamline enters (a flaring side, the sheet over a shoulder) get hair..."""
+    attach_angle: float = 45.0
+    """...when their tangents there differ by less than this (degrees)..."""
+    attach_from: float = 12.0
+    """...and that vertex lies this far (cells) or farther from its strand's root (a join near the
+    scalp sends a candidate of the hair's outer shell sticking out of the crown)."""
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,13 @@ falls over the shoulders while the strands above it go down the back) is
 often reached by tracing back from it to the scalp, and matches no guide
 over a third of its length.
 
+Beyond §4.3 too (``attach``, on by default): a candidate still unconnected whose root-side
+end lies within ``attach`` cells of a good strand's vertex (at least ``attach_from`` cells from
+that strand's root, tangents within ``attach_angle``) is connected as above with that strand
+as its guide, joined at that vertex (``I = 0``). Where a drawn outline flares out or a sheet of
+hair hangs apart from the rest (its cells valid, but no root's streamline enters them and their
+own streamlines end before the scalp), the strand next to it carries them to a root.
+
 After each round the new strands' cells count as covered, and the next
 round seeds from the cells still uncovered.
 """
@@ -314,6 +321,7 @@ def second_pass(vol, good: Strands, cells, root_id, roots, config, collider, fir
         first = np.unique(np.asarray(first, np.int64))
         rounds.append(("first", first))
     rounds += [("random", None)] * int(sp.rounds)
+    near = None  # the good vertices' tree, made when a round first attaches
     for r, (kind, chosen) in enumerate(rounds):
         if kind == "first":
             seeds = chosen[vol.valid_padded[chosen] & ~covered[chosen]]
@@ -331,10 +339,20 @@ def second_pass(vol, good: Strands, cells, root_id, roots, config, collider, fir
             continue
         ok, guide, join_i, join_j = _match(vol, guides, cand, sp, cell)
         got = []
+        taken = ok.copy()
         if sp.direct or kind == "first":
-            rest = cand.subset(np.flatnonzero(~ok))
+            rest = np.flatnonzero(~ok)
             reach, step = sp.connect_radius * cell, config.step * cell
-            got.append(_direct(vol, collider, rest, roots, tree[1], reach, step))
+            direct, kept = _direct(vol, collider, cand.subset(rest), roots, tree[1], reach, step)
+            got.append(direct)
+            taken[rest[kept]] = True
+        if sp.attach is not None:  # what is still unconnected joins the nearest good strand
+            rest = np.flatnonzero(~taken)
+            near = near or _Nearest(good)
+            low = int(np.ceil(sp.attach_from / config.step))
+            hit, g, j = near.attach(cand.subset(rest), sp.attach * cell, sp.attach_angle, low)
+            at = rest[hit]
+            ok[at], guide[at], join_i[at], join_j[at] = True, g[hit], 0, j[hit]
         idx = np.flatnonzero(ok)
         if idx.size:
             new, made, guided = _connect(
@@ -355,14 +373,14 @@ def _direct(vol, collider, cand: Strands, roots: np.ndarray, tree, radius: float
     the bust or the hair's end) lies within ``radius`` of a scalp root, joined to that root by
     a straight run of vertices ``step`` apart, all but the root pushed out of the bust (the
     seed, a valid cell's centre, may lie in it): hair that reaches the scalp by itself needs
-    no guide. returns : Strands, each starting at its root"""
+    no guide. returns : (Strands, each starting at its root; the candidates kept, (K,) indices)"""
     if len(cand) == 0:
-        return Strands.empty()
+        return Strands.empty(), np.zeros(0, np.int64)
     first = cand.points[cand.offsets[:-1]].astype(np.float64)
     dist, nbr = tree.query(first, k=1)
     keep = np.flatnonzero(dist <= radius)
     if keep.size == 0:
-        return Strands.empty()
+        return Strands.empty(), keep
     pieces, joins = [], []
     for k in keep:
         root, body = roots[nbr[k]], cand.strand(k).astype(np.float64)
@@ -372,7 +390,40 @@ def _direct(vol, collider, cand: Strands, roots: np.ndarray, tree, radius: float
         t = np.arange(1, n)[:, None] / n
         pieces.append(np.concatenate([root[None], root + t * (body[0] - root), body]))
         joins.append(np.r_[False, np.ones(n - 1 + len(body), bool)])  # the seed may lie in the bust
-    return _keep_out(vol, collider, Strands.from_list(pieces), np.concatenate(joins))
+    return _keep_out(vol, collider, Strands.from_list(pieces), np.concatenate(joins)), keep
+
+
+class _Nearest:
+    """Every other vertex of the good strands in a tree, to attach candidates to the nearest."""
+
+    def __init__(self, good: Strands):
+        local = np.arange(good.n_points) - good.offsets[:-1][good.strand_index]
+        self.vid = np.flatnonzero(local % 2 == 0)
+        self.good = good
+        self.tree = cKDTree(good.points[self.vid])
+
+    def attach(self, cand: Strands, radius: float, angle: float, low: int = 1):
+        """For each candidate, whether its root-side end (first vertex) lies within ``radius`` of a
+        good vertex, ``low`` or more from its root, whose tangent is within ``angle`` degrees of
+        the candidate's there;
+        returns (hit (C,) bool, that vertex's strand (C,), its index in the strand (C,))."""
+        C = len(cand)
+        none = np.zeros(C, bool), np.zeros(C, np.int64), np.zeros(C, np.int64)
+        if C == 0 or len(self.vid) == 0:
+            return none
+        cp = cand.points.astype(np.float64)
+        first, last = cand.offsets[:-1], cand.offsets[1:] - 1
+        dist, k = self.tree.query(cp[first], k=1, distance_upper_bound=radius)
+        hit = np.isfinite(dist)
+        gi = self.vid[np.where(hit, k, 0)]
+        g = self.good
+        sid = g.strand_index[gi]
+        j = gi - g.offsets[sid]
+        gp = g.points.astype(np.float64)
+        tc = vertex_tangents(cp, first, first, last)
+        tg = vertex_tangents(gp, gi, g.offsets[sid], g.offsets[sid + 1] - 1)
+        hit &= (np.einsum("ij,ij->i", tc, tg) >= np.cos(np.radians(angle))) & (j >= max(1, low))
+        return hit, sid, j
 
 
 def _subdivide(strands: Strands, flags: np.ndarray, longest: float) -> tuple[Strands, np.ndarray]:
