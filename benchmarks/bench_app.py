@@ -237,6 +237,29 @@ def bench_app(roots: int, idle_s: float, runs: int = 3) -> None:
             app.run(max_seconds=0.5)
             return statistics.median(ts[2:]), statistics.median(view[2:]), statistics.median(cpu[2:])
 
+        def orbit_during_update():
+            """Orbit while an update runs, the drag's button held (the worker keeps a core free)."""
+            from hairsketch.app.input_queue import LEFT
+
+            app.input.push(Sample(time.perf_counter(), 5.0, 5.0, LEFT))
+            app.build()
+            panel.control.press(0, w / 2, h / 2)
+            panel.frame_ms = max(panel.frame_ms, strand_panel.SLOW_FRAME_MS + 1)
+            ts, i = [], 0
+            while app.worker.busy:
+                i += 1
+                panel.control.drag(w / 2 + 10 * (i % 40), h / 2, h)
+                panel._dirty = True
+                t = time.perf_counter()
+                app.frame()
+                ts.append(time.perf_counter() - t)
+            panel.control.release()
+            app.input.push(Sample(time.perf_counter(), 5.0, 5.0, 0))
+            while app.worker.has_events or panel.last_fast or panel.needs_draw:
+                app.run(max_seconds=0.02)
+            return statistics.median(ts), len(ts), app.worker_elapsed
+
+        busy_frame, busy_n, busy_worker = orbit_during_update()
         lod, lod_view, lod_cpu = orbit()
         step, vstep = panel.renderer.lod_step, panel.renderer.lod_vstep
         old = strand_panel.SLOW_FRAME_MS
@@ -257,6 +280,11 @@ def bench_app(roots: int, idle_s: float, runs: int = 3) -> None:
                 f"{1000 * full:.0f} ms = {1 / full:.1f} fps (whole window)",
             ),
             ("strand view size", f"{w} x {h}, {panel.renderer.samples}x MSAA when still"),
+            (
+                "orbit frame during an update (LOD, the drag's button held)",
+                f"{1000 * busy_frame:.0f} ms = {1 / busy_frame:.1f} fps over {busy_n} frames;"
+                f" the update {busy_worker:.2f} s on the worker ({busy_worker / pe:.2f}x plain)",
+            ),
         ]
     _table(f"the app under Xvfb ({os.cpu_count()} cores)", rows)
 

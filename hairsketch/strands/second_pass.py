@@ -348,9 +348,8 @@ def second_pass(vol, good: Strands, cells, root_id, roots, config, collider, fir
             taken[rest[kept]] = True
         if sp.attach is not None:  # what is still unconnected joins the nearest good strand
             rest = np.flatnonzero(~taken)
-            near = near or _Nearest(good)
-            low = int(np.ceil(sp.attach_from / config.step))
-            hit, g, j = near.attach(cand.subset(rest), sp.attach * cell, sp.attach_angle, low)
+            near = near or _Nearest(good, max(1, int(np.ceil(sp.attach_from / config.step))))
+            hit, g, j = near.attach(cand.subset(rest), sp.attach * cell, sp.attach_angle)
             at = rest[hit]
             ok[at], guide[at], join_i[at], join_j[at] = True, g[hit], 0, j[hit]
         idx = np.flatnonzero(ok)
@@ -394,18 +393,18 @@ def _direct(vol, collider, cand: Strands, roots: np.ndarray, tree, radius: float
 
 
 class _Nearest:
-    """Every other vertex of the good strands in a tree, to attach candidates to the nearest."""
+    """Every other vertex of the good strands, ``low`` or more from its root, in a tree: the
+    vertices a candidate may attach to."""
 
-    def __init__(self, good: Strands):
+    def __init__(self, good: Strands, low: int = 1):
         local = np.arange(good.n_points) - good.offsets[:-1][good.strand_index]
-        self.vid = np.flatnonzero(local % 2 == 0)
+        self.vid = np.flatnonzero((local % 2 == 0) & (local >= max(1, int(low))))
         self.good = good
         self.tree = cKDTree(good.points[self.vid])
 
-    def attach(self, cand: Strands, radius: float, angle: float, low: int = 1):
+    def attach(self, cand: Strands, radius: float, angle: float):
         """For each candidate, whether its root-side end (first vertex) lies within ``radius`` of a
-        good vertex, ``low`` or more from its root, whose tangent is within ``angle`` degrees of
-        the candidate's there;
+        tree vertex whose tangent is within ``angle`` degrees of the candidate's there;
         returns (hit (C,) bool, that vertex's strand (C,), its index in the strand (C,))."""
         C = len(cand)
         none = np.zeros(C, bool), np.zeros(C, np.int64), np.zeros(C, np.int64)
@@ -422,7 +421,7 @@ class _Nearest:
         gp = g.points.astype(np.float64)
         tc = vertex_tangents(cp, first, first, last)
         tg = vertex_tangents(gp, gi, g.offsets[sid], g.offsets[sid + 1] - 1)
-        hit &= (np.einsum("ij,ij->i", tc, tg) >= np.cos(np.radians(angle))) & (j >= max(1, low))
+        hit &= np.einsum("ij,ij->i", tc, tg) >= np.cos(np.radians(angle))
         return hit, sid, j
 
 
