@@ -285,7 +285,7 @@ def test_attach_joins_a_candidate_to_the_nearest_strand_far_enough_from_its_root
     good = Strands.from_list(
         [np.outer(np.arange(40), down) * 0.01, np.outer(np.arange(40), down) * 0.01 + [1, 0, 0]]
     )
-    near = _Nearest(good, low=10)
+    near = _Nearest(good)
 
     def cand(start, direction):
         return np.asarray(start) + np.outer(np.arange(6), direction) * 0.01
@@ -298,7 +298,7 @@ def test_attach_joins_a_candidate_to_the_nearest_strand_far_enough_from_its_root
             cand([0.20, -0.30, 0.0], down),  # 20 cm off
         ]
     )
-    hit, sid, j = near.attach(c, radius=0.05, angle=45.0)
+    hit, sid, j = near.attach(c, radius=0.05, angle=45.0, low=10)
     assert hit.tolist() == [True, False, False, False]
     assert sid[0] == 0 and j[0] == 30
 

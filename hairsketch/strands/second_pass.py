@@ -348,8 +348,9 @@ def second_pass(vol, good: Strands, cells, root_id, roots, config, collider, fir
             taken[rest[kept]] = True
         if sp.attach is not None:  # what is still unconnected joins the nearest good strand
             rest = np.flatnonzero(~taken)
-            near = near or _Nearest(good, max(1, int(np.ceil(sp.attach_from / config.step))))
-            hit, g, j = near.attach(cand.subset(rest), sp.attach * cell, sp.attach_angle)
+            near = near or _Nearest(good)
+            low = max(1, int(np.ceil(sp.attach_from / config.step)))
+            hit, g, j = near.attach(cand.subset(rest), sp.attach * cell, sp.attach_angle, low)
             at = rest[hit]
             ok[at], guide[at], join_i[at], join_j[at] = True, g[hit], 0, j[hit]
         idx = np.flatnonzero(ok)
@@ -393,18 +394,19 @@ def _direct(vol, collider, cand: Strands, roots: np.ndarray, tree, radius: float
 
 
 class _Nearest:
-    """Every other vertex of the good strands, ``low`` or more from its root, in a tree: the
-    vertices a candidate may attach to."""
+    """Every other vertex of the good strands in a tree, to attach candidates to the nearest."""
 
-    def __init__(self, good: Strands, low: int = 1):
+    def __init__(self, good: Strands):
         local = np.arange(good.n_points) - good.offsets[:-1][good.strand_index]
-        self.vid = np.flatnonzero((local % 2 == 0) & (local >= max(1, int(low))))
+        self.vid = np.flatnonzero(local % 2 == 0)
         self.good = good
         self.tree = cKDTree(good.points[self.vid])
 
-    def attach(self, cand: Strands, radius: float, angle: float):
+    def attach(self, cand: Strands, radius: float, angle: float, low: int = 1):
         """For each candidate, whether its root-side end (first vertex) lies within ``radius`` of a
-        tree vertex whose tangent is within ``angle`` degrees of the candidate's there;
+        good vertex whose tangent is within ``angle`` degrees of the candidate's there, and which
+        is its nearest and ``low`` or more from its strand's root (a nearer vertex near a root
+        rules the candidate out: it lies by the scalp, where attaching sends it out of the crown);
         returns (hit (C,) bool, that vertex's strand (C,), its index in the strand (C,))."""
         C = len(cand)
         none = np.zeros(C, bool), np.zeros(C, np.int64), np.zeros(C, np.int64)
@@ -421,7 +423,7 @@ class _Nearest:
         gp = g.points.astype(np.float64)
         tc = vertex_tangents(cp, first, first, last)
         tg = vertex_tangents(gp, gi, g.offsets[sid], g.offsets[sid + 1] - 1)
-        hit &= np.einsum("ij,ij->i", tc, tg) >= np.cos(np.radians(angle))
+        hit &= (np.einsum("ij,ij->i", tc, tg) >= np.cos(np.radians(angle))) & (j >= max(1, low))
         return hit, sid, j
 
 
