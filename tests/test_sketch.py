@@ -169,6 +169,22 @@ def test_disjoint_and_overlapping_polygons_union():
     }
 
 
+def test_overlapping_loops_of_opposite_turns_union_and_many_small_ones_fill_alike():
+    """All loops are filled in one pass (each turned the same way first): two overlapping squares
+    drawn clockwise and anticlockwise keep their overlap, and a mask painted as many small
+    quads (a brush) fills exactly as each quad filled alone."""
+    cw, ccw = SQUARE, (SQUARE + 1.0)[::-1]
+    m = fill_polygons([cw, ccw], (8, 8))
+    assert np.array_equal(m, fill_polygons([cw], (8, 8)) | fill_polygons([ccw], (8, 8)))
+    assert m[3:6, 3:6].all()  # the overlap
+    rng = np.random.default_rng(4)
+    quads = [c + rng.uniform(-3, 3, (4, 2)) for c in rng.uniform(4, 60, (60, 2))]  # some self-crossing
+    alone = np.zeros((64, 64), bool)
+    for q in quads:
+        alone |= fill_polygons([q], (64, 64))
+    assert np.array_equal(fill_polygons(quads, (64, 64)), alone)
+
+
 def test_concave_polygon():
     # a U shape: 0..9 wide, 0..9 tall, a notch x in (3, 6), y < 6
     u = np.array([[0, 0], [3, 0], [3, 6], [6, 6], [6, 0], [9, 0], [9, 9], [0, 9]], float)

@@ -252,13 +252,58 @@ def fill_polygons(polygons, shape: tuple[int, int]) -> np.ndarray:
     """
     H, W = int(shape[0]), int(shape[1])
     out = np.zeros((H, W), dtype=bool)
-    for poly in polygons:
+    polys = [np.asarray(poly, dtype=np.float64).reshape(-1, 2) for poly in polygons]
+    simple = _simple_flags(polys)
+    loops = []
+    for poly, ok in zip(polys, simple, strict=True):
         if len(poly) > MAX_LOOP_POINTS:  # the loop walk is quadratic: the nonzero rule instead
-            _fill_simple(np.asarray(poly, dtype=np.float64).reshape(-1, 2), out, nonzero=True)
-            continue
-        for loop in polygon_loops(poly):
-            _fill_simple(loop, out)
+            _fill_simple(poly, out, nonzero=True)
+        elif len(poly) >= 3:
+            loops += [poly] if ok else polygon_loops(poly)
+    # every simple loop turned the same way: its winding is 1 inside and 0 outside, so one nonzero
+    # fill of all their edges is the union of their fills (in one pass, not one per loop)
+    loops = [q if _signed_area(q) >= 0 else q[::-1] for q in loops]
+    if loops:
+        a = np.concatenate(loops)
+        b = np.concatenate([np.roll(q, -1, axis=0) for q in loops])
+        _fill_edges(a, b, out, nonzero=True)
     return out
+
+
+def _signed_area(p: np.ndarray) -> float:
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def _simple_flags(polys: list[np.ndarray], most: int = 16) -> list[bool]:
+    """:func:`_is_simple` of each polygon; those of up to ``most`` points in one test per size
+    (a mask painted as many small polygons: one Python call each cost most of a rasterization)."""
+    flags = [False] * len(polys)
+    by_size: dict[int, list[int]] = {}
+    for n, p in enumerate(polys):
+        k = len(p)
+        if 3 <= k <= most:
+            by_size.setdefault(k, []).append(n)
+        elif 3 < k <= MAX_LOOP_POINTS:
+            flags[n] = _is_simple(p)
+        else:
+            flags[n] = k == 3
+    for k, idx in by_size.items():
+        p = np.stack([polys[n] for n in idx])  # (m, k, 2)
+        if k == 3:
+            ok = np.ones(len(idx), bool)
+        else:
+            r = np.round(p, 9)
+            same = np.all(r[:, :, None] == r[:, None], axis=-1)  # (m, k, k)
+            same[:, np.arange(k), np.arange(k)] = False
+            a, b = p, np.roll(p, -1, axis=1)
+            i, j = np.triu_indices(k, 2)
+            keep = ~((i == 0) & (j == k - 1))
+            i, j = i[keep], j[keep]
+            ok = ~same.any(axis=(1, 2)) & ~_segments_cross(a[:, i], b[:, i], a[:, j], b[:, j]).any(axis=1)
+        for n, f in zip(idx, ok, strict=True):
+            flags[n] = bool(f)
+    return flags
 
 
 def polygon_loops(polygon) -> list[np.ndarray]:
@@ -372,9 +417,14 @@ def _first_crossing(path: np.ndarray, a: np.ndarray, q: np.ndarray):
 def _fill_simple(p: np.ndarray, out: np.ndarray, nonzero: bool = False) -> None:
     """Or the scanline fill of one polygon (k, 2) into ``out`` (H, W) bool: even-odd, or with
     ``nonzero`` the nonzero winding rule (crossings counted with the edge's direction)."""
-    H, W = out.shape
     if len(p) >= 3:
-        a, b = p, np.roll(p, -1, axis=0)
+        _fill_edges(p, np.roll(p, -1, axis=0), out, nonzero)
+
+
+def _fill_edges(a: np.ndarray, b: np.ndarray, out: np.ndarray, nonzero: bool = False) -> None:
+    """Or the scanline fill of the closed edge set a[i] -> b[i] ((E, 2) each) into ``out``."""
+    H, W = out.shape
+    if len(a):
         ylo, yhi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
         r0 = np.clip(np.ceil(ylo - 0.5), 0, H).astype(np.int64)
         r1 = np.clip(np.ceil(yhi - 0.5), 0, H).astype(np.int64)  # exclusive
