@@ -543,7 +543,7 @@ class App(DocumentActions, EditActions, PortraitActions):
 
     def _sketch_warnings(self, st) -> list[str]:
         """:func:`sketch_warnings` of the state's sketch, recomputed only when the sketch (immutable)
-        or the photo changed: filling a mask of many loops takes a fifth of a second."""
+        or the photo changed (else each frame would fill the mask again: 10 ms for hundreds of loops)."""
         photo = st.portrait is not None
         last = getattr(self, "_warned", None)
         if last is None or last[0] is not st.sketch or last[1] != photo:
