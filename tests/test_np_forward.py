@@ -167,20 +167,29 @@ def test_reader_refuses_truncated_and_non_zip_files(tmp_path):
         read_state_dict(tmp_path / "gone.pt")
 
 
-def test_reader_refuses_files_and_members_over_the_limits(monkeypatch):
+def _torch_read(path):
+    from hairsketch.models.config import S2OConfig as Config
+    from hairsketch.models.s2onet import S2OGenerator, load_weights
+
+    return load_weights(S2OGenerator(Config.cpu().with_residual()), path)
+
+
+@pytest.mark.parametrize("read", [read_state_dict, _torch_read], ids=["numpy", "torch"])
+def test_readers_refuse_files_and_members_over_the_limits(monkeypatch, read):
+    """Both readers, before reading: torch's own loader inflates whatever the zip declares."""
     path = WEIGHTS_DIR / "s2o_v2.pt"
     monkeypatch.setenv("HAIRSKETCH_MAX_FILE_BYTES", "1000")
     with pytest.raises(WeightsError, match=r"s2o_v2\.pt: the file has [\d,]+ bytes, over .*MAX_FILE_BYTES"):
-        read_state_dict(path)
+        read(path)
     monkeypatch.delenv("HAIRSKETCH_MAX_FILE_BYTES")
     biggest = max(i.file_size for i in zipfile.ZipFile(path).infolist())
     monkeypatch.setenv("HAIRSKETCH_MAX_ARRAY_BYTES", str(biggest - 1))  # the largest storage: refused
     with pytest.raises(
         WeightsError, match=r"s2o_v2\.pt: member \S+ inflates to [\d,]+ bytes, over .*ARRAY_BYTES"
     ):
-        read_state_dict(path)
+        read(path)
     monkeypatch.setenv("HAIRSKETCH_MAX_ARRAY_BYTES", str(biggest))
-    assert read_state_dict(path)
+    assert read(path) is not None
 
 
 def test_weights_that_do_not_fit_the_config_are_refused(tmp_path):

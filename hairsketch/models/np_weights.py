@@ -143,6 +143,28 @@ class _Unpickler(pickle.Unpickler):
         return np.frombuffer(raw, kind.dtype.newbyteorder("<"))
 
 
+def check_sizes(path: str | os.PathLike) -> None:
+    """Refuse a weights file over ``HAIRSKETCH_MAX_FILE_BYTES``, or one whose zip directory
+    declares a member inflating past ``HAIRSKETCH_MAX_ARRAY_BYTES``, before anything is read
+    (torch's loader as well as this one): :class:`WeightsError` naming the file and the limit.
+    A file that is not a zip passes (the readers say what it is)."""
+    from hairsketch.limits import limit, over
+
+    path = os.fspath(path)
+    if os.path.getsize(path) > limit("file_bytes"):
+        raise WeightsError(f"{path}: {over('file_bytes', os.path.getsize(path), 'the file has')}")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            members = archive.infolist()
+    except (zipfile.BadZipFile, OSError):
+        return
+    for info in members:
+        if info.file_size > limit("array_bytes"):
+            raise WeightsError(
+                f"{path}: {over('array_bytes', info.file_size, f'member {info.filename} inflates to')}"
+            )
+
+
 def read_state_dict(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """The state dict of a ``torch.save`` file as float32 numpy arrays, keyed as torch keys it.
 
@@ -151,13 +173,12 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, np.ndarray]:
     ``HAIRSKETCH_MAX_ARRAY_BYTES`` (refused before reading it), or holds anything but a dict
     of tensors (a foreign pickle global is refused, never run).
     """
-    from hairsketch.limits import limit, not_a, over
+    from hairsketch.limits import not_a
 
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise WeightsError(f"{path}: weights file not found")
-    if os.path.getsize(path) > limit("file_bytes"):
-        raise WeightsError(f"{path}: {over('file_bytes', os.path.getsize(path), 'the file has')}")
+    check_sizes(path)
     with open(path, "rb") as f:
         head = f.read(8)
     if not head.startswith(b"PK\x03\x04"):

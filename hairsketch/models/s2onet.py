@@ -175,12 +175,16 @@ def load_weights(model: nn.Module, path: str | os.PathLike) -> nn.Module:
 
     Uses ``weights_only=True`` (no pickled objects). Raises
     :class:`WeightsError` naming the file if it is missing, unreadable, not
-    a state dict, or its keys / shapes do not match the model.
+    a state dict, or its keys / shapes do not match the model, and before reading it when it
+    is over the size limits (:func:`~hairsketch.models.np_weights.check_sizes`).
     """
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise WeightsError(f"{path}: weights file not found")
     from hairsketch.limits import not_a
+    from hairsketch.models.np_weights import check_sizes
+
+    check_sizes(path)
 
     with open(path, "rb") as f:
         head = f.read(8)
