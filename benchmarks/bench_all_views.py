@@ -17,7 +17,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import statistics  # noqa: E402
-import time  # noqa: E402
+
+from timing import run_times  # noqa: E402
 
 from hairsketch.core.bust import Bust  # noqa: E402
 from hairsketch.core.frame import View  # noqa: E402
@@ -28,13 +29,7 @@ from hairsketch.strands.styles import generate_style  # noqa: E402
 
 
 def _median(fn, runs: int) -> float:
-    fn()
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+    return statistics.median(run_times(fn, runs).wall)
 
 
 def main() -> None:

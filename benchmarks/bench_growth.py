@@ -21,6 +21,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from timing import run_times
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL
@@ -35,13 +36,8 @@ STYLES = (("long_wavy", 7), ("bob", 3))
 
 
 def _median(fn, runs: int) -> tuple[float, object]:
-    out = fn()  # warm-up
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), out
+    r = run_times(fn, runs)
+    return statistics.median(r.wall), r.out
 
 
 def main() -> None:

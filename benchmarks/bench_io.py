@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from timing import run_times
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
@@ -20,13 +21,7 @@ from hairsketch.strands.styles import generate_style
 
 
 def _time(fn, runs: int) -> float:
-    fn()
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+    return statistics.median(run_times(fn, runs).wall)
 
 
 def main() -> None:

@@ -21,22 +21,17 @@ import io
 import os
 import platform
 import statistics
-import time
 from pathlib import Path
 
 import torch
+from timing import run_times
 
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "sketches" / "front_bob.json"
 
 
 def _time(fn, runs: int) -> tuple[float, float]:
-    fn()
-    ts = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), min(ts)
+    r = run_times(fn, runs)
+    return statistics.median(r.wall), min(r.wall)
 
 
 def main() -> None:

@@ -14,9 +14,9 @@ import argparse
 import os
 import platform
 import statistics
-import time
 
 import numpy as np
+from timing import run_times
 
 from hairsketch.core.field import FieldSampler, sample_field
 from hairsketch.core.frame import FULL
@@ -58,13 +58,8 @@ def _cpu_model() -> str:
 
 
 def _time(fn, runs: int) -> tuple[float, float]:
-    fn()  # warm-up
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), min(times)
+    r = run_times(fn, runs)
+    return statistics.median(r.wall), min(r.wall)
 
 
 def main() -> None:

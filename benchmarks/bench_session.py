@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from timing import run_times
 
 from hairsketch.core.frame import View
 from hairsketch.core.sketch import Sketch
@@ -29,12 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _median(fn, runs):
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+    return statistics.median(run_times(fn, runs, warm=False).wall)
 
 
 def _rss_mb() -> float:

@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 from scipy.spatial import cKDTree
+from timing import run_times
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
@@ -39,14 +40,8 @@ VIEW = View()
 
 def _median(fn, runs: int) -> tuple[float, float]:
     """Median wall and CPU (this process) seconds of ``runs`` calls after one warm-up."""
-    fn()
-    wall, cpu = [], []
-    for _ in range(runs):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return statistics.median(wall), statistics.median(cpu)
+    r = run_times(fn, runs)
+    return statistics.median(r.wall), statistics.median(r.cpu)
 
 
 def main() -> None:
