@@ -205,22 +205,22 @@ def _vertex_rows(strands: Strands, padded: bool = False) -> tuple[np.ndarray, np
     p = np.asarray(strands.points, np.float32).reshape(-1, 3)
     n, offsets, counts = len(p), strands.offsets, strands.counts
     size = max(1, -(-n // TEX_WIDTH)) * TEX_WIDTH if padded else n
-    points, tangents = np.zeros((size, 4), np.float32), np.zeros((size, 4), np.float32)
-    d = np.diff(p, axis=0)  # (N - 1, 3) segments; those joining two strands are zeroed
-    joins = offsets[1:-1] - 1
-    d[joins[(joins >= 0) & (joins < n - 1)]] = 0.0
-    t = tangents[:n, :3]
-    t[:-1] += d
-    t[1:] += d  # p[i + 1] - p[i - 1] inside a strand, the one neighbour at its ends
+    points, tangents = np.empty((size, 4), np.float32), np.empty((size, 4), np.float32)
+    points[n:] = tangents[n:] = 0.0
+    d = np.empty((n + 1, 3), np.float32)  # d[i] = p[i] - p[i - 1]: zero at each root and past the end
+    np.subtract(p[1:], p[:-1], out=d[1:n])
+    d[0] = d[n] = 0.0
+    d[offsets[1:-1]] = 0.0  # no segment joins two strands
+    t = d[1:] + d[:-1]  # p[i + 1] - p[i - 1] inside a strand, the one neighbour at its ends
     norm = np.sqrt(np.einsum("ij,ij->i", t, t))
-    t /= np.where(norm > 0, norm, 1.0)[:, None]
+    np.divide(t, np.maximum(norm, 1e-30)[:, None], out=tangents[:n, :3])
     tangents[:n, 3] = strands.strand_index
-    cs = np.zeros(n)
-    np.cumsum(np.sqrt(np.einsum("ij,ij->i", d, d)), out=cs[1:])  # float64 arclength from the first root
-    first = np.repeat(cs[offsets[:-1]], counts)
-    length = np.repeat(cs[np.maximum(offsets[1:] - 1, 0)] - cs[offsets[:-1]], counts) if n else cs
+    cs = np.cumsum(np.sqrt(np.einsum("ij,ij->i", d[:n], d[:n])), dtype=np.float64)  # from the first root
+    start = cs[offsets[:-1]]
+    length = cs[np.maximum(offsets[1:] - 1, 0)] - start
+    inv = np.where(length > 0, 1.0 / np.where(length > 0, length, 1.0), 0.0)
     points[:n, :3] = p
-    points[:n, 3] = np.where(length > 0, (cs - first) / np.where(length > 0, length, 1.0), 0.0)
+    points[:n, 3] = (cs - np.repeat(start, counts)) * np.repeat(inv, counts)
     if padded:
         return points.reshape(-1, TEX_WIDTH, 4), tangents.reshape(-1, TEX_WIDTH, 4)
     return points, tangents
