@@ -32,6 +32,7 @@ from hairsketch.models.contour import ContourConfig, contour_field, trim_to_cont
 from hairsketch.models.inference import (
     load_generator,
     raw_field,
+    raw_update,
     sketch_to_orientation,
     unit_field,
     update_field,
@@ -41,6 +42,7 @@ from hairsketch.strands.strands import Strands
 
 __all__ = [
     "BuildError",
+    "UPDATE_CONTOUR",
     "SingleView",
     "Update",
     "ViewedBust",
@@ -312,6 +314,14 @@ def current_maps(rotated: np.ndarray, size: int = IMAGE_SIZE) -> tuple[np.ndarra
     return up(xy).astype(np.float32), up(mask)
 
 
+#: The new view's contour in an Update: carve, steer and trim as a first build's, without the fill.
+#: V2VNet's field already holds the current hair there; filling the outline's columns on top of it
+#: added a layer that the other views show (12 pairs of the v2 test split, a build then the same
+#: style's sketch from the side or back: the front IoU against the truth 0.690 -> 0.670 with the
+#: fill, 0.705 without; the strokes in the new view 18.0 deg -> 6.8 and 8.0; docs/MODELS.md).
+UPDATE_CONTOUR = ContourConfig(fill=1.0)
+
+
 def update_view(
     strands: Strands,
     sketch: Sketch,
@@ -320,11 +330,15 @@ def update_view(
     v2v: str = "v2v",
     growth: GrowthConfig | None = None,
     progress=None,
+    contour: ContourConfig | None = UPDATE_CONTOUR,
 ) -> Update:
     """The multi-view step: the current hair (world frame) and a sketch in a new view ->
-    the updated field in that view -> strands (module doc)."""
+    the updated field in that view -> strands (module doc); ``contour`` as in
+    :func:`update_from_maps`."""
     sketch_map, mask = sketch.rasterize(IMAGE_SIZE)
-    return update_from_maps(strands, sketch_map, mask, sketch.view, bust, s2o, v2v, growth, progress)
+    return update_from_maps(
+        strands, sketch_map, mask, sketch.view, bust, s2o, v2v, growth, progress, contour=contour
+    )
 
 
 def update_from_maps(
@@ -338,11 +352,16 @@ def update_from_maps(
     growth: GrowthConfig | None = None,
     progress=None,
     given: np.ndarray | None = None,
+    contour: ContourConfig | None = UPDATE_CONTOUR,
 ) -> Update:
     """:func:`update_view` from a rasterized sketch: map (2, S, S) and mask (S, S).
 
     ``given`` (2, S, S): a dense root-to-tip map for the drawn region (a portrait's, the
     image path) that V2VNet takes there instead of S2ONet's (which is then not run).
+    ``contour``: the new view's outline (the drawn mask joined with the hair's silhouette there,
+    what V2VNet saw) and map constrain V2VNet's field and the strands as a first build's do
+    (:mod:`~hairsketch.models.contour`), :data:`UPDATE_CONTOUR` by default; None: V2VNet's field
+    alone.
 
     Raises :class:`BuildError` when there is no hair yet, or neither hair
     nor a mask to edit in this view.
@@ -376,8 +395,16 @@ def update_from_maps(
             orientation = np.where(drawn, drawn_ori, orientation).astype(np.float32)
     with stage("v2v", "V2VNet"):
         depth = bust.depth_map(view, size, FULL)
-        fld = update_field(v2v_net, rotated, orientation, depth)
+        if contour is None:
+            fld = update_field(v2v_net, rotated, orientation, depth)
+        else:
+            raw = raw_update(v2v_net, rotated, np.concatenate([orientation, depth[None]]))
+            front = bust.front_z(view, raw.shape[-1], box)
+            fld = contour_field(raw, v2v_net.occupancy, net_mask, orientation, front, contour)
     with stage("growth", "growth"):
-        out = _grow(fld, bust, view, growth)
+        trim = None
+        if contour is not None and contour.trim:
+            trim = (net_mask, contour.margin, contour.trim_back, contour.scalp_keep)
+        out = _grow(fld, bust, view, growth, trim)
     t = stage.times
     return Update(view, sketch_map, net_mask, orientation, depth, fld, out, t, rotated, drawn)

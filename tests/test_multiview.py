@@ -28,3 +28,30 @@ def test_front_view_changes_little(scenario):
     # behind the head shows below the old hairline (front_iou, reported, not bounded)
     assert scenario["front_kept"] >= 0.9
     assert scenario["front_angle"] <= 15.0
+
+
+def test_the_update_keeps_to_the_new_views_outline_and_strokes(scenario):
+    """The new view's contour constrains the update as a first build's does (carve, steer, trim):
+    no hair shows outside what V2VNet was shown there (the drawn mask and the hair's own
+    silhouette), and the strands follow the new strokes more closely than without it."""
+    import numpy as np
+
+    from hairsketch.core.bust import Bust
+    from hairsketch.core.frame import FULL, IMAGE_SIZE
+    from hairsketch.core.raster import hair_maps
+    from hairsketch.eval.all_views import stroke_angle
+    from hairsketch.pipeline import UPDATE_CONTOUR, update_view
+    from hairsketch.strands.growth import GrowthConfig
+
+    bust, sketch = Bust.default(), scenario["sketch"]
+    view = sketch.view
+    sketch_map, drawn = sketch.rasterize(IMAGE_SIZE)
+    growth = GrowthConfig(n_roots=4000)
+    shown = {}
+    for name, contour in (("with", UPDATE_CONTOUR), ("without", None)):
+        up = update_view(scenario["before"], sketch, bust, growth=growth, contour=contour)
+        maps = hair_maps(up.strands.rotated(view), IMAGE_SIZE, FULL, bust.front_z(view, IMAGE_SIZE))
+        outside = maps.mask & ~np.asarray(up.mask, bool)  # up.mask: the drawn mask and the silhouette
+        shown[name] = (outside.mean(), stroke_angle(sketch_map, maps.orientation, drawn))
+    assert shown["with"][0] <= 0.002 and shown["with"][0] < 0.5 * shown["without"][0]  # 0.0013, 0.009
+    assert shown["with"][1] < shown["without"][1] - 2.0  # degrees: 1.2 against 7.8
