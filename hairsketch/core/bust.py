@@ -267,7 +267,7 @@ class Bust:
         that view sees it; None: the world frame), (D, H, W) float32.
 
         The same values as ``sdf(view.unapply(box.cell_centers()))``, in one affine resampling
-        of the distance grid instead of 1.6 M points looked up one by one (a fifth of the time).
+        of the distance grid instead of 1.6 M points looked up one by one (about a third of the time).
         """
         own = self.sdf_box
         shape = tuple(box.grid_shape)
