@@ -32,10 +32,9 @@ from hairsketch.models.contour import ContourConfig, contour_field, trim_to_cont
 from hairsketch.models.inference import (
     load_generator,
     raw_field,
-    raw_update,
+    raw_update_field,
     sketch_to_orientation,
     unit_field,
-    update_field,
 )
 from hairsketch.strands.growth import GrowthConfig, grow_strands
 from hairsketch.strands.strands import Strands
@@ -195,19 +194,10 @@ def build_from_orientation(
         depth = bust.depth_map(view, mask.shape[0], FULL)
         raw = raw_field(o2v_net, orientation, depth)
     with stage("contour"):
-        if contour is None:
-            fld = unit_field(o2v_net, raw)
-        else:
-            box = box_for_grid(raw.shape[1:])
-            fld = contour_field(
-                raw, o2v_net.occupancy, mask, orientation, bust.front_z(view, raw.shape[-1], box), contour
-            )
+        fld = _growth_field(o2v_net, raw, mask, orientation, bust, view, contour)
     with stage("growth", "growth"):
-        trim = None
-        if contour is not None and contour.trim:
-            trim = (mask, contour.margin, contour.trim_back, contour.scalp_keep)
         first = None if strokes is None else stroke_seeds(fld, strokes)
-        strands = _grow(fld, bust, view, growth, trim, first)
+        strands = _grow(fld, bust, view, growth, _trim(mask, contour), first)
     t = stage.times
     return SingleView(view, np.zeros_like(orientation), mask, orientation, depth, fld, strands, t)
 
@@ -253,6 +243,23 @@ def stroke_seeds(fld: np.ndarray, strokes: np.ndarray) -> np.ndarray:
     front = np.where(valid.any(axis=0), d - 1 - np.argmax(valid[::-1], axis=0), -1)
     hh, ww = np.nonzero(cols & (front >= 0))
     return box_for_grid((d, h, w)).grid_to_world(np.stack([front[hh, ww], hh, ww], axis=1).astype(np.float64))
+
+
+def _growth_field(net, raw: np.ndarray, mask, orientation, bust: Bust, view: View, contour) -> np.ndarray:
+    """A network's raw field (3, D, H, W, ``view``'s frame) as growth takes it: constrained by the
+    ``contour`` of ``mask`` (S, S) and ``orientation`` (2, S, S) in that view (:func:`contour_field`),
+    or, with None, the network's own unit field."""
+    if contour is None:
+        return unit_field(net, raw)
+    front = bust.front_z(view, raw.shape[-1], box_for_grid(raw.shape[1:]))
+    return contour_field(raw, net.occupancy, mask, orientation, front, contour)
+
+
+def _trim(mask: np.ndarray, contour: ContourConfig | None):
+    """:func:`_grow`'s ``trim`` for ``mask`` under ``contour`` (None: no trim)."""
+    if contour is None or not contour.trim:
+        return None
+    return (mask, contour.margin, contour.trim_back, contour.scalp_keep)
 
 
 def _grow(
@@ -395,16 +402,9 @@ def update_from_maps(
             orientation = np.where(drawn, drawn_ori, orientation).astype(np.float32)
     with stage("v2v", "V2VNet"):
         depth = bust.depth_map(view, size, FULL)
-        if contour is None:
-            fld = update_field(v2v_net, rotated, orientation, depth)
-        else:
-            raw = raw_update(v2v_net, rotated, np.concatenate([orientation, depth[None]]))
-            front = bust.front_z(view, raw.shape[-1], box)
-            fld = contour_field(raw, v2v_net.occupancy, net_mask, orientation, front, contour)
+        raw = raw_update_field(v2v_net, rotated, orientation, depth)
+        fld = _growth_field(v2v_net, raw, net_mask, orientation, bust, view, contour)
     with stage("growth", "growth"):
-        trim = None
-        if contour is not None and contour.trim:
-            trim = (net_mask, contour.margin, contour.trim_back, contour.scalp_keep)
-        out = _grow(fld, bust, view, growth, trim)
+        out = _grow(fld, bust, view, growth, _trim(net_mask, contour))
     t = stage.times
     return Update(view, sketch_map, net_mask, orientation, depth, fld, out, t, rotated, drawn)

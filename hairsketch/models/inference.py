@@ -53,6 +53,7 @@ __all__ = [
     "raw_field",
     "is_update",
     "raw_update",
+    "raw_update_field",
     "unit_field",
     "update_field",
     "trained_views",
@@ -296,19 +297,26 @@ def raw_update(model: nn.Module, rotated: np.ndarray, maps: np.ndarray) -> np.nd
     return _run(model, rotated, maps)
 
 
-def update_field(
+def raw_update_field(
     model: nn.Module, rotated: np.ndarray, orientation: np.ndarray, depth: np.ndarray
 ) -> np.ndarray:
-    """V2VNet: the rotated current field R(Y) (3, D, H, W) + the new view's orientation map
-    (2, S, S) and bust depth (S, S) -> the updated field Y* (3, D, H, W), thresholded and
-    normalized as :func:`orientation_to_field` does."""
+    """V2VNet's raw output (3, D, H, W) for the rotated current field R(Y) (3, D, H, W), the new
+    view's orientation map (2, S, S) and bust depth (S, S), their shapes checked."""
     cfg = model.config
     s, shape = cfg.image_size, (3, cfg.depth, cfg.volume_size, cfg.volume_size)
     if orientation.shape != (2, s, s) or depth.shape != (s, s) or rotated.shape != shape:
         raise ValueError(
             f"V2VNet needs a {shape} field, a (2, {s}, {s}) orientation map and a ({s}, {s}) depth map"
         )
-    return unit_field(model, raw_update(model, rotated, np.concatenate([orientation, depth[None]])))
+    return raw_update(model, rotated, np.concatenate([orientation, depth[None]]))
+
+
+def update_field(
+    model: nn.Module, rotated: np.ndarray, orientation: np.ndarray, depth: np.ndarray
+) -> np.ndarray:
+    """V2VNet: :func:`raw_update_field`'s inputs -> the updated field Y* (3, D, H, W), thresholded
+    and normalized as :func:`orientation_to_field` does."""
+    return unit_field(model, raw_update_field(model, rotated, orientation, depth))
 
 
 #: The views of dataset v1's samples, which weights without a ``"data"`` entry in their
