@@ -283,14 +283,9 @@ def _grow(
 def _near_roots(strands: Strands, bust, reach: float) -> np.ndarray:
     """(N,) bool: the vertices within ``reach`` (world) of their strand's root along it, and as
     close to the bust (the trim keeps them: :attr:`ContourConfig.scalp_keep`)."""
-    p = strands.points.astype(np.float64)
-    seg = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1)]
-    seg[strands.offsets[:-1]] = 0.0
-    arc = np.cumsum(seg)
-    arc -= np.repeat(arc[strands.offsets[:-1]], strands.counts)
-    near = arc <= reach
+    near = strands.arclength <= reach
     idx = np.flatnonzero(near)
-    near[idx] = bust.sdf(p[idx]) <= reach
+    near[idx] = bust.sdf(strands.points[idx].astype(np.float64)) <= reach
     return near
 
 

@@ -400,6 +400,7 @@ class _Nearest:
         local = np.arange(good.n_points) - good.offsets[:-1][good.strand_index]
         self.vid = np.flatnonzero(local % 2 == 0)
         self.good = good
+        self.points = good.points.astype(np.float64)  # once, for every round's tangents
         self.tree = cKDTree(good.points[self.vid])
 
     def attach(self, cand: Strands, radius: float, angle: float, low: int = 1):
@@ -420,9 +421,8 @@ class _Nearest:
         g = self.good
         sid = g.strand_index[gi]
         j = gi - g.offsets[sid]
-        gp = g.points.astype(np.float64)
         tc = vertex_tangents(cp, first, first, last)
-        tg = vertex_tangents(gp, gi, g.offsets[sid], g.offsets[sid + 1] - 1)
+        tg = vertex_tangents(self.points, gi, g.offsets[sid], g.offsets[sid + 1] - 1)
         hit &= (np.einsum("ij,ij->i", tc, tg) >= np.cos(np.radians(angle))) & (j >= max(1, low))
         return hit, sid, j
 
