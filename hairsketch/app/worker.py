@@ -84,10 +84,16 @@ def worker_threads(cpus: int | None = None) -> int:
 
     ``HAIRSKETCH_WORKER_THREADS`` overrides it.
     """
-    env = os.environ.get("HAIRSKETCH_WORKER_THREADS", "")
-    if env.isdigit() and int(env) > 0:
-        return int(env)
+    env = _env_threads()
+    if env is not None:
+        return env
     return max(1, int(_cores() if cpus is None else cpus) - 1)
+
+
+def _env_threads() -> int | None:
+    """``HAIRSKETCH_WORKER_THREADS`` when it is a positive count, else None."""
+    env = os.environ.get("HAIRSKETCH_WORKER_THREADS", "")
+    return int(env) if env.isdigit() and int(env) > 0 else None
 
 
 def _cores() -> int:
@@ -132,7 +138,7 @@ class Worker:
     """
 
     def __init__(self, threads: int | None = None, idle_threads: int | None = None):
-        fixed = threads is not None or os.environ.get("HAIRSKETCH_WORKER_THREADS", "").isdigit()
+        fixed = threads is not None or _env_threads() is not None
         self.threads = worker_threads() if threads is None else max(1, int(threads))
         if idle_threads is None:
             idle_threads = self.threads if fixed else max(self.threads, _cores())
