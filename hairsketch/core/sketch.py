@@ -289,21 +289,23 @@ def _simple_flags(polys: list[np.ndarray], most: int = 16) -> list[bool]:
         else:
             flags[n] = k == 3
     for k, idx in by_size.items():
-        p = np.stack([polys[n] for n in idx])  # (m, k, 2)
-        if k == 3:
-            ok = np.ones(len(idx), bool)
-        else:
-            r = np.round(p, 9)
-            same = np.all(r[:, :, None] == r[:, None], axis=-1)  # (m, k, k)
-            same[:, np.arange(k), np.arange(k)] = False
-            a, b = p, np.roll(p, -1, axis=1)
-            i, j = np.triu_indices(k, 2)
-            keep = ~((i == 0) & (j == k - 1))
-            i, j = i[keep], j[keep]
-            ok = ~same.any(axis=(1, 2)) & ~_segments_cross(a[:, i], b[:, i], a[:, j], b[:, j]).any(axis=1)
+        ok = np.ones(len(idx), bool) if k == 3 else _simple_many(np.stack([polys[n] for n in idx]))
         for n, f in zip(idx, ok, strict=True):
             flags[n] = bool(f)
     return flags
+
+
+def _simple_many(p: np.ndarray) -> np.ndarray:
+    """(m,) bool of closed polygons (m, k, 2): no two non-adjacent edges meet and no vertex repeats."""
+    k = p.shape[1]
+    r = np.round(p, 9)
+    same = np.all(r[:, :, None] == r[:, None], axis=-1)  # (m, k, k)
+    same[:, np.arange(k), np.arange(k)] = False
+    a, b = p, np.roll(p, -1, axis=1)
+    i, j = np.triu_indices(k, 2)
+    keep = ~((i == 0) & (j == k - 1))  # the first and the last edge share a vertex
+    i, j = i[keep], j[keep]
+    return ~same.any(axis=(1, 2)) & ~_segments_cross(a[:, i], b[:, i], a[:, j], b[:, j]).any(axis=1)
 
 
 def polygon_loops(polygon) -> list[np.ndarray]:
@@ -351,14 +353,7 @@ def polygon_loops(polygon) -> list[np.ndarray]:
 
 def _is_simple(p: np.ndarray) -> bool:
     """True when no two non-adjacent edges of the closed polygon (k, 2) meet and no vertex repeats."""
-    k = len(p)
-    if len(np.unique(np.round(p, 9), axis=0)) < k:
-        return False
-    a, b = p, np.roll(p, -1, axis=0)
-    i, j = np.triu_indices(k, 2)
-    keep = ~((i == 0) & (j == k - 1))  # the first and the last edge share a vertex
-    i, j = i[keep], j[keep]
-    return not _segments_cross(a[i], b[i], a[j], b[j]).any()
+    return bool(_simple_many(np.asarray(p, np.float64)[None])[0])
 
 
 def _segments_cross(a, b, c, d, eps: float = 1e-12) -> np.ndarray:
