@@ -220,8 +220,22 @@ def _critic_config(cfg) -> O2VConfig:
     )
 
 
+class _UpdateShapes:
+    """The input and output shapes of an update network's config (V2VNet, the 2D update)."""
+
+    @property
+    def field_shape(self) -> tuple[int, int, int, int]:
+        """(3, D, H, W) of the field in and out, one sample."""
+        return (3, self.depth, self.volume_size, self.volume_size)
+
+    @property
+    def maps_shape(self) -> tuple[int, int, int]:
+        """(map_channels, S, S) of the 2D maps in, one sample."""
+        return (self.map_channels, self.image_size, self.image_size)
+
+
 @dataclass(frozen=True)
-class V2VConfig:
+class V2VConfig(_UpdateShapes):
     """Sizes of the V2VNet generator (and of its O2VNet-style critic)."""
 
     map_channels: int = 3
@@ -290,7 +304,7 @@ class V2VConfig:
 
 
 @dataclass(frozen=True)
-class Delanoy2DConfig:
+class Delanoy2DConfig(_UpdateShapes):
     """Sizes of the 2D-only update network (Delanoy et al. 2018) of the V2VNet ablation."""
 
     map_channels: int = 3

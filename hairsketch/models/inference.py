@@ -303,7 +303,7 @@ def raw_update_field(
     """V2VNet's raw output (3, D, H, W) for the rotated current field R(Y) (3, D, H, W), the new
     view's orientation map (2, S, S) and bust depth (S, S), their shapes checked."""
     cfg = model.config
-    s, shape = cfg.image_size, (3, cfg.depth, cfg.volume_size, cfg.volume_size)
+    s, shape = cfg.image_size, cfg.field_shape
     if orientation.shape != (2, s, s) or depth.shape != (s, s) or rotated.shape != shape:
         raise ValueError(
             f"V2VNet needs a {shape} field, a (2, {s}, {s}) orientation map and a ({s}, {s}) depth map"

@@ -69,8 +69,7 @@ class _UNet:
 
 
 def _check(name: str, cfg, field: np.ndarray, maps: np.ndarray) -> None:
-    f_shape = (3, cfg.depth, cfg.volume_size, cfg.volume_size)
-    m_shape = (cfg.map_channels, cfg.image_size, cfg.image_size)
+    f_shape, m_shape = cfg.field_shape, cfg.maps_shape
     if field.shape != f_shape or maps.shape != m_shape:
         raise ValueError(
             f"{name}: expected a {f_shape} field and {m_shape} maps, got {field.shape}, {maps.shape}"

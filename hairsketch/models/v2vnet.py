@@ -110,8 +110,7 @@ class _UNet(nn.Module):
 
 
 def _check_inputs(name: str, cfg, field: torch.Tensor, maps: torch.Tensor) -> None:
-    f_shape = (3, cfg.depth, cfg.volume_size, cfg.volume_size)
-    m_shape = (cfg.map_channels, cfg.image_size, cfg.image_size)
+    f_shape, m_shape = cfg.field_shape, cfg.maps_shape
     if field.ndim != 5 or tuple(field.shape[1:]) != f_shape:
         raise ValueError(
             f"{name}: field must be (B, {', '.join(map(str, f_shape))}), got {tuple(field.shape)}"
