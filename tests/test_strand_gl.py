@@ -391,6 +391,7 @@ def test_strip_indices_every_kth_vertex_keeps_each_strands_last(gl):
             gl_ids = [2 * p + side for p in picks for side in (0, 1)]
             want += [gl_ids[0]] + gl_ids + [gl_ids[-1]]
         assert strand_gl.strip_indices(offsets, step, vstep).tolist() == want, (step, vstep)
+        assert strand_gl.strip_length(offsets, step, vstep) == len(want)  # without building them
 
 
 def test_coarse_bust_keeps_its_silhouette_with_far_fewer_triangles(gl):

@@ -246,6 +246,23 @@ def bust_occlusion(points: np.ndarray, bust, reach: float = 0.035, floor: float 
     return (floor + (1.0 - floor) * d * d * (3 - 2 * d)).astype(np.float32)
 
 
+def _strips(offsets: np.ndarray, step: int = 1, vstep: int = 1):
+    """Per strand drawn by :func:`strip_indices`: its first vertex, its vertex count n, the vertices
+    drawn m and its strip's length 2m + 2."""
+    offsets = np.asarray(offsets, np.int64)
+    step, vstep = max(int(step), 1), max(int(vstep), 1)
+    counts = np.diff(offsets)[::step]
+    keep = counts >= 2
+    first, n = offsets[:-1][::step][keep], counts[keep]
+    m = 1 + -(-(n - 1) // vstep)  # vertices drawn per strand: 0, vstep, ..., and the last
+    return first, n, m, 2 * m + 2
+
+
+def strip_length(offsets: np.ndarray, step: int = 1, vstep: int = 1) -> int:
+    """``len(strip_indices(offsets, step, vstep))``, without building them."""
+    return int(_strips(offsets, step, vstep)[3].sum())
+
+
 def strip_indices(offsets: np.ndarray, step: int = 1, vstep: int = 1) -> np.ndarray:
     """(K,) uint32 triangle-strip indices drawing every strand of ``offsets`` ((S + 1,) int64) as a ribbon
     (every ``step``-th strand when ``step`` > 1, and every ``vstep``-th vertex of each, its last vertex
@@ -257,14 +274,8 @@ def strip_indices(offsets: np.ndarray, step: int = 1, vstep: int = 1) -> np.ndar
     strands by degenerate triangles and keep the strip's parity (2n + 2 is even).
     Strands of fewer than 2 vertices are skipped.
     """
-    offsets = np.asarray(offsets, np.int64)
-    step, vstep = max(int(step), 1), max(int(vstep), 1)
-    counts = np.diff(offsets)[::step]
-    starts = offsets[:-1][::step]
-    keep = counts >= 2
-    first, n = starts[keep], counts[keep]
-    m = 1 + -(-(n - 1) // vstep)  # vertices drawn per strand: 0, vstep, ..., and the last
-    lens = 2 * m + 2
+    vstep = max(int(vstep), 1)
+    first, n, m, lens = _strips(offsets, step, vstep)
     if len(lens) == 0:
         return np.zeros(0, np.uint32)
     begin = np.concatenate([[0], np.cumsum(lens)[:-1]])
@@ -395,8 +406,7 @@ class StrandRenderer:
         self._rows = self._hair = None
         if strands is None or strands.n_points < 2:
             return
-        counts = strands.counts
-        n_index = int((2 * counts[counts >= 2] + 2).sum())  # len(strip_indices(offsets)), built on first use
+        n_index = strip_length(strands.offsets)  # the full index itself is built on first use
         if n_index == 0:
             return
         data = strand_textures(strands, occlusion, selection)
