@@ -292,10 +292,8 @@ def _distance_table(bust):
     """``bust.sdf`` at FULL cell centres, flat float32, and FULL's world -> grid map."""
     n = int(np.prod(FULL.grid_shape))
 
-    def make():
-        if hasattr(bust, "sdf_cells"):  # a Bust or a ViewedBust: one affine resampling of its grid
-            return np.ascontiguousarray(bust.sdf_cells(FULL), np.float32).ravel()
-        return bust.sdf(FULL.cell_centers()).astype(np.float32).ravel()
+    def make():  # a Bust or a ViewedBust: one affine resampling of its distance grid
+        return np.ascontiguousarray(bust.sdf_cells(FULL), np.float32).ravel()
 
     if hasattr(bust, "stored"):  # a Bust: the disk cache (core/bust_cache.py), ms in a new process
         sdf = bust.stored("full-sdf", make, lambda t: t.shape == (n,) and t.dtype == np.float32)
