@@ -225,8 +225,11 @@ def test_eval_pipeline_all_views_command(train_data, tmp_path, capsys):
     row = ev["rows"][0]
     assert row["kind"] in ("traced", "hand", "partial") and 0.0 <= row["back|iou"] <= 1.0
     keys = ("front|bare_scalp", "side|see_through", "back|hem_steps", "curvature_ratio", "tip_lock")
-    for k in (*keys, "stroke|strands", "stroke|strands_drawn", "stroke|outside", "input|iou_drawn"):
+    for k in (*keys, "stroke|strands", "stroke|strands_drawn", "stroke|outside", "input|iou_drawn", "input|iou_sketch"):
         assert k in row
+    for r in ev["rows"]:  # a traced sketch's mask is the true hair's: following it scores 1
+        assert 0.0 <= r["input|iou_sketch"] <= 1.0
+        assert r["kind"] != "traced" or r["input|iou_sketch"] > 0.99
 
 
 def test_eval_pipeline_all_views_refuses_a_bad_limit(train_data, capsys):

@@ -46,6 +46,7 @@ from scipy import ndimage
 from scipy.signal import savgol_filter
 
 from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, box_for_grid
+from hairsketch.core.gaps import MAX_GAP, gap_pixels
 from hairsketch.core.raster import hair_maps
 from hairsketch.eval_pipeline import compare_maps
 from hairsketch.strands.eval_growth import resample_spacing
@@ -74,8 +75,6 @@ __all__ = [
 
 #: The views every build is judged in, world frame.
 VIEWS = {"front": View(), "side": View(90.0, 0.0, 0.0), "back": View(180.0, 0.0, 0.0)}
-#: The widest slit, px at 128 (three voxels of the half box).
-MAX_GAP = 6
 #: Image side of the hem profiles (four pixels to a voxel of the half box).
 HEM_SIZE = 256
 
@@ -98,47 +97,6 @@ def bare_scalp(hair: np.ndarray, true_hair: np.ndarray, scalp: np.ndarray) -> fl
     want = np.asarray(scalp, bool) & np.asarray(true_hair, bool)
     n = int(want.sum())
     return float((want & ~np.asarray(hair, bool)).sum() / n) if n else float("nan")
-
-
-def _short_runs(open_: np.ndarray, max_len: int, need: np.ndarray | None = None) -> np.ndarray:
-    """(S, S) bool: the pixels of ``open_`` in row runs of at most ``max_len`` whose two
-    neighbours both lie inside the image (so are not open), one of them in ``need`` if given."""
-    h, w = open_.shape
-    pad = np.zeros((h, w + 2), np.int8)
-    pad[:, 1:-1] = open_
-    d = np.diff(pad, axis=1)
-    rs, cs = np.nonzero(d == 1)  # run starts (row-major, so paired with the ends below)
-    _, ce = np.nonzero(d == -1)  # one past each run's end
-    keep = (ce - cs <= max_len) & (cs > 0) & (ce < w)
-    if need is not None:
-        left, right = need[rs, np.maximum(cs - 1, 0)], need[rs, np.minimum(ce, w - 1)]
-        keep &= left | right
-    mark = np.zeros((h, w + 1), np.int32)
-    np.add.at(mark, (rs[keep], cs[keep]), 1)
-    np.add.at(mark, (rs[keep], ce[keep]), -1)
-    return np.cumsum(mark, axis=1)[:, :w] > 0
-
-
-def gap_pixels(hair: np.ndarray, bust: np.ndarray, max_gap: int = MAX_GAP) -> np.ndarray:
-    """hair, bust : (S, S) bool (what the view shows of each) -> (S, S) bool gaps in the hair:
-
-    * holes: background enclosed by hair and bust, in regions that touch the hair;
-    * slits: row or column runs of at most ``max_gap`` px of non-hair between two hair
-      pixels, or of background between hair and hair or bust.
-    """
-    hair, bust = np.asarray(hair, bool), np.asarray(bust, bool)
-    solid = hair | bust
-    holes = ndimage.binary_fill_holes(solid) & ~solid
-    if holes.any():
-        lab, _ = ndimage.label(holes)
-        touched = np.unique(lab[ndimage.binary_dilation(hair) & holes])
-        holes = np.isin(lab, touched[touched > 0])
-    gaps = holes
-    for t in (False, True):  # rows, then columns
-        h, s = (hair.T, solid.T) if t else (hair, solid)
-        g = _short_runs(~h, max_gap) | _short_runs(~s, max_gap, need=h)
-        gaps = gaps | (g.T if t else g)
-    return gaps
 
 
 def see_through(
@@ -270,7 +228,9 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     true strands: ``"VIEW|METRIC"`` for VIEW in :data:`VIEWS` and ``input`` (the sketch's view)
     and METRIC in angle, iou, bare_scalp, see_through, hem_steps, hem_steps_true; and
     ``curvature_ratio``, ``tip_lock``, ``tip_lock_true``, ``input|iou_drawn`` (against the
-    sketch's mask) and ``stroke|map``, ``stroke|field``, ``stroke|strands``, ``stroke|strands_drawn``
+    sketch's mask), ``input|iou_sketch`` (the sketch's mask itself against the true hair: what
+    following the outline exactly would score) and ``stroke|map``, ``stroke|field``,
+    ``stroke|strands``, ``stroke|strands_drawn``
     (the strokes inside the drawn outline only) and ``stroke|outside`` (the fraction of stroke
     pixels outside it).
     ``true_views``: :func:`render_views` of ``true`` (computed when None)."""
@@ -296,6 +256,8 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     drawn = np.asarray(built.mask, bool)
     union = (mine.mask | drawn).sum()
     row["input|iou_drawn"] = float((mine.mask & drawn).sum() / union) if union else 1.0
+    union = (theirs.mask | drawn).sum()
+    row["input|iou_sketch"] = float((theirs.mask & drawn).sum() / union) if union else 1.0
     row["stroke|map"] = stroke_angle(built.sketch_map, built.orientation)
     row["stroke|field"] = stroke_angle(built.sketch_map, current_maps(built.field, IMAGE_SIZE)[0])
     row["stroke|strands"] = stroke_angle(built.sketch_map, mine.orientation)

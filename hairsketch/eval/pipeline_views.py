@@ -115,7 +115,7 @@ _DEFECTS = [
     ("curvature ratio", "curvature_ratio", "{:.2f}"),
 ]
 _AGREEMENT = [
-    ("input IoU (drawn)", None, None),
+    ("input IoU (drawn) [the sketch's own]", None, None),
     ("input angle", "input|angle", "{:.1f}°"),
     ("strokes: map / field / strands", None, None),
     ("strokes inside the outline: strands (outside share)", None, None),
@@ -130,8 +130,9 @@ def _cells(m: dict, table) -> list[str]:
             out.append(f"{_f(m['back|hem_steps'], '{:.3f}')} ({_f(m['back|hem_steps_true'], '{:.3f}')})")
         elif head == "tip lock (true)":
             out.append(f"{_f(m['tip_lock'], '{:.3f}')} ({_f(m['tip_lock_true'], '{:.3f}')})")
-        elif head == "input IoU (drawn)":
-            out.append(f"{_f(m['input|iou'], '{:.3f}')} ({_f(m['input|iou_drawn'], '{:.3f}')})")
+        elif head.startswith("input IoU"):
+            own = f" [{_f(m['input|iou_sketch'], '{:.3f}')}]" if "input|iou_sketch" in m else ""
+            out.append(f"{_f(m['input|iou'], '{:.3f}')} ({_f(m['input|iou_drawn'], '{:.3f}')}){own}")
         elif head.startswith("strokes inside"):
             out.append(f"{_f(m['stroke|strands_drawn'], '{:.1f}°')} ({_f(m['stroke|outside'], '{:.2f}')})")
         elif head.startswith("strokes"):
