@@ -225,7 +225,8 @@ def test_eval_pipeline_all_views_command(train_data, tmp_path, capsys):
     row = ev["rows"][0]
     assert row["kind"] in ("traced", "hand", "partial") and 0.0 <= row["back|iou"] <= 1.0
     keys = ("front|bare_scalp", "side|see_through", "back|hem_steps", "curvature_ratio", "tip_lock")
-    for k in (*keys, "stroke|strands", "stroke|strands_drawn", "stroke|outside", "input|iou_drawn", "input|iou_sketch"):
+    more = ("stroke|strands", "stroke|strands_drawn", "stroke|outside", "input|iou_drawn", "input|iou_sketch")
+    for k in (*keys, *more):
         assert k in row
     for r in ev["rows"]:  # a traced sketch's mask is the true hair's: following it scores 1
         assert 0.0 <= r["input|iou_sketch"] <= 1.0
