@@ -211,6 +211,62 @@ def test_trim_beside_the_bust_keeps_the_back_layer_no_slit():
     assert old.counts[0] < s.counts[0]
 
 
+def test_trim_outer_cuts_the_back_layer_beyond_the_silhouette_but_not_in_its_gaps():
+    """``outer``: the back layer still hangs through a slit between the side hair and the neck,
+    but one beyond the outline's outer edge (a pixel's ring around the drawn silhouette, made by
+    hair behind the middle plane) is cut there."""
+    mask = np.zeros((128, 128), bool)
+    mask[20:, 30:40] = True  # side hair, left of a 6 px slit
+    mask[20:60, 40:90] = True  # over the head
+    bust_z = np.full((128, 128), -np.inf)
+    bust_z[:, 46:80] = 0.0  # the head and neck, their surface at z = 0
+
+    def hanging(u, z):
+        xy = FULL.pixel_to_world_xy(np.array([[u + 0.5, v + 0.5] for v in range(24, 120, 4)]), 128)
+        return np.column_stack([xy, np.full(len(xy), z)])
+
+    def across(v, z):  # from inside the outline out past its left edge
+        xy = FULL.pixel_to_world_xy(np.array([[u + 0.5, v + 0.5] for u in range(36, 10, -2)]), 128)
+        return np.column_stack([xy, np.full(len(xy), z)])
+
+    back_z = FULL.center[2] - 0.05
+    s = Strands.from_list([hanging(42, back_z), across(80, back_z)])
+    kept = trim_to_contour(s, mask, bust_z, FULL, back=False)
+    np.testing.assert_array_equal(kept.counts, s.counts)  # beside the bust the back layer stays
+    out = trim_to_contour(s, mask, bust_z, FULL, back=False, outer=True)
+    assert out.counts[0] == s.counts[0]  # in the slit: kept, no see-through slit behind
+    assert out.counts[1] == 4  # beyond the outer edge: cut before its first vertex outside, u = 28
+    assert (out.strand(1)[:, 0] >= FULL.pixel_to_world_xy(np.array([30.0, 0.0]), 128)[0]).all()
+
+
+def test_trim_pull_moves_a_grazing_vertex_inside_and_keeps_the_rest_of_its_strand():
+    """``pull``: a strand that leaves the outline by a pixel and comes back is not cut there:
+    that vertex moves just inside the mask's edge (x and y only) and the strand goes on; one that
+    goes farther out than ``pull`` is cut as before."""
+    mask = np.zeros((128, 128), bool)
+    mask[20:100, 30:90] = True
+    bust_z = np.full((128, 128), -np.inf)
+
+    def at(u, v, z=0.1):
+        xy = FULL.pixel_to_world_xy(np.array([u, v], float), 128)
+        return [xy[0], xy[1], z]
+
+    grazing = np.array([at(40.5, 50.5), at(33.5, 50.5), at(29.4, 51.5), at(33.5, 53.5), at(40.5, 55.5)])
+    far = np.array([at(40.5, 70.5), at(33.5, 70.5), at(25.5, 71.5), at(33.5, 73.5)])
+    s = Strands.from_list([grazing, far])
+    cut = trim_to_contour(s, mask, bust_z, FULL)
+    np.testing.assert_array_equal(cut.counts, [2, 2])  # cut at the vertex outside (u < 30)
+    out = trim_to_contour(s, mask, bust_z, FULL, pull=2.0)
+    np.testing.assert_array_equal(out.counts, [5, 2])
+    moved = out.strand(0)[2]
+    u, v = FULL.world_to_pixel(moved[None].astype(np.float64), 128)[0]
+    assert 30.0 < u < 30.1 and v == pytest.approx(51.5, abs=1e-4)  # just inside, the least move
+    assert moved[2] == pytest.approx(0.1)  # depth kept
+    np.testing.assert_allclose(np.delete(out.strand(0), 2, axis=0), np.delete(grazing, 2, axis=0), atol=1e-6)
+    with pytest.raises(ValueError, match="pull"):
+        ContourConfig(pull=-1.0)
+
+
 def test_truncated_keeps_the_first_vertices_and_drops_short_strands():
     s = Strands.from_list([np.zeros((4, 3)) + i for i in range(3)])
     t = s.truncated([3, 1, 10])

@@ -53,5 +53,5 @@ def test_the_update_keeps_to_the_new_views_outline_and_strokes(scenario):
         maps = hair_maps(up.strands.rotated(view), IMAGE_SIZE, FULL, bust.front_z(view, IMAGE_SIZE))
         outside = maps.mask & ~np.asarray(up.mask, bool)  # up.mask: the drawn mask and the silhouette
         shown[name] = (outside.mean(), stroke_angle(sketch_map, maps.orientation, drawn))
-    assert shown["with"][0] <= 0.002 and shown["with"][0] < 0.5 * shown["without"][0]  # 0.0013, 0.009
-    assert shown["with"][1] < shown["without"][1] - 2.0  # degrees: 1.2 against 7.8
+    assert shown["with"][0] <= 0.002 and shown["with"][0] < 0.5 * shown["without"][0]  # 0.0009, 0.011
+    assert shown["with"][1] < shown["without"][1] - 2.0  # degrees: 1.6 against 7.9

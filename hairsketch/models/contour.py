@@ -32,7 +32,12 @@ field column ``(h, w)`` covering ``k x k`` image pixels, ``k = S / W``):
   cut, in front of the box's middle plane, as for the fill: the drawn
   outline's gaps between the side hair and the neck say nothing of the back
   layer, and cutting it there opened see-through slits in the back and side
-  views (issue 18; ``trim_back=True`` is the earlier trim).
+  views (issue 18; ``trim_back=True`` is the earlier trim). That holds in the
+  outline's gaps only (``trim_outer``, the default): beside the bust and
+  outside its gaps (:func:`~hairsketch.core.gaps.gap_pixels` of the mask and
+  the bust: holes, and slits up to ``MAX_GAP`` px between the hair and the
+  bust or the hair) every layer is cut, so the back layer no longer shows as a
+  pixel's ring around the drawn silhouette (the crown, the outer sides).
 
 ``build_from_maps(contour=None)`` builds from the network alone; the eval
 reports both (``hairsketch eval pipeline``).
@@ -43,9 +48,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import binary_dilation
+from scipy.ndimage import binary_dilation, distance_transform_edt, maximum_filter
 
 from hairsketch.core.frame import Box, box_for_grid
+from hairsketch.core.gaps import gap_pixels
 from hairsketch.strands.strands import Strands
 
 __all__ = ["ContourConfig", "contour_field", "trim_to_contour"]
@@ -75,6 +81,13 @@ class ContourConfig:
     """The trim never cuts a strand within this many cells (FULL) of its root while it lies that
     close to the bust: a hand-drawn outline a little inside the hair's top edge leaves the roots
     there covered instead of bald (0: the trim cuts anywhere)."""
+    trim_outer: bool = True
+    """Without ``trim_back``: beside the bust the back layer is kept only in the outline's gaps
+    (holes and slits between the hair and the bust), and cut elsewhere outside the outline; False:
+    kept wherever there is no bust behind."""
+    pull: float = 2.0
+    """A vertex the trim would cut that shows within this many pixels outside the outline (not in
+    its gaps) is moved into the nearest pixel inside instead, and its strand goes on (0: cut)."""
 
     def __post_init__(self):
         if not 0.0 < self.fill <= 1.0:
@@ -83,6 +96,8 @@ class ContourConfig:
             raise ValueError(f"contour fill_depth must be >= 0 cells or None, got {self.fill_depth!r}")
         if self.margin < 0:
             raise ValueError(f"contour margin must be >= 0 pixels, got {self.margin!r}")
+        if not self.pull >= 0:
+            raise ValueError(f"contour pull must be >= 0 pixels, got {self.pull!r}")
         if not self.scalp_keep >= 0:
             raise ValueError(f"contour scalp_keep must be >= 0 cells, got {self.scalp_keep!r}")
 
@@ -201,6 +216,8 @@ def trim_to_contour(
     margin: int = 0,
     back: bool = True,
     keep: np.ndarray | None = None,
+    outer: bool = False,
+    pull: float = 0.0,
 ) -> Strands:
     """Strands (view space) cut before their first vertex, or after the first vertex of
     their first segment whose midpoint, shows outside the mask.
@@ -208,16 +225,27 @@ def trim_to_contour(
     mask : (S, S) bool; bust_z : (S, S) world z of the bust per pixel, -inf where none
     (``Bust.front_z(view, S, box)``). A vertex shows when it is in front of the bust
     there; one outside the image shows too. ``back`` False: beside the bust only a vertex
-    in front of the box's middle plane shows (the module doc). ``keep`` (N,) bool: vertices
-    never cut (nor their segments). Strands left with one vertex are dropped.
+    in front of the box's middle plane shows (the module doc); with ``outer`` that holds in
+    the gaps of the mask (:func:`~hairsketch.core.gaps.gap_pixels` of the dilated mask and
+    the bust) only, and beside the bust elsewhere every vertex shows. ``keep`` (N,) bool:
+    vertices never cut (nor their segments). ``pull`` (pixels): a vertex that shows at most
+    this far outside the mask, not in its gaps, is moved into the nearest mask pixel first
+    (:func:`_pull_in`), so a strand that grazes the outline keeps the hair it grows after.
+    Strands left with one vertex are dropped.
     """
     if len(strands) == 0:
         return strands
     s = mask.shape[0]
     near = _near(mask, margin)
     bust_z = np.asarray(bust_z, np.float64)
+    body = np.isfinite(bust_z)
+    gaps = gap_pixels(near, body) & ~near & ~body if (outer and not back) or pull > 0 else None
+    surface = bust_z
     if not back:
-        bust_z = np.where(np.isfinite(bust_z), bust_z, box.center[2])
+        plane = np.full(bust_z.shape, box.center[2])
+        if outer:
+            plane[~gaps] = -np.inf
+        bust_z = np.where(body, bust_z, plane)
 
     def shows_outside(points: np.ndarray) -> np.ndarray:
         uv = np.floor(box.world_to_pixel(points, s)).astype(np.int64)
@@ -228,6 +256,8 @@ def trim_to_contour(
     big = np.iinfo(np.int64).max
     local = np.arange(strands.n_points) - np.repeat(strands.offsets[:-1], strands.counts)
     kept = np.zeros(strands.n_points, bool) if keep is None else np.asarray(keep, bool)
+    if pull > 0:
+        strands = _pull_in(strands, near, gaps, surface, box, shows_outside(strands.points) & ~kept, pull)
     out = shows_outside(strands.points) & ~kept
     first = np.minimum.reduceat(np.where(out, local, big), strands.offsets[:-1])
     # a segment's midpoint outside keeps only the segment's first vertex and those before it
@@ -238,3 +268,39 @@ def trim_to_contour(
     mid[a] = np.where(out, local[a] + 1, big)
     first = np.minimum(first, np.minimum.reduceat(mid, strands.offsets[:-1]))
     return strands.truncated(np.minimum(first, strands.counts))
+
+
+#: A vertex pulled over the bust keeps this far (world) in front of its surface.
+PULL_CLEARANCE = 0.002
+
+
+def _pull_in(strands: Strands, near, gaps, bust_z, box: Box, outside, pull: float):
+    """Strands whose vertices ``outside`` (N,) bool that lie at most ``pull`` pixels from the
+    mask ``near`` (S, S), and not in its ``gaps``, are moved in x and y into the nearest pixel
+    of it (just inside its edge: the least move); the others stay. A move that would put a
+    vertex less than :data:`PULL_CLEARANCE` in front of the bust's surface ``bust_z`` (S, S)
+    (the highest of the pixel and its 8 neighbours: it could land in the head) is not made."""
+    s = near.shape[0]
+    p = strands.points.astype(np.float64)
+    uv = box.world_to_pixel(p, s)
+    c = np.floor(uv).astype(np.int64)
+    sel = np.flatnonzero(outside & np.all((c >= 0) & (c < s), axis=1))
+    if sel.size == 0 or not near.any():
+        return strands
+    dist, (iv, iu) = distance_transform_edt(~near, return_indices=True)
+    cu, cv = c[sel, 0], c[sel, 1]
+    sel_ok = (dist[cv, cu] <= pull) & ~gaps[cv, cu]
+    sel, cu, cv = sel[sel_ok], cu[sel_ok], cv[sel_ok]
+    if sel.size == 0:
+        return strands
+    tu, tv = iu[cv, cu], iv[cv, cu]
+    top = maximum_filter(np.where(np.isfinite(bust_z), bust_z, -np.inf), size=3, mode="nearest")
+    clear = p[sel, 2] >= top[tv, tu] + PULL_CLEARANCE
+    sel, tu, tv = sel[clear], tu[clear], tv[clear]
+    if sel.size == 0:
+        return strands
+    inset = 0.02
+    u = np.clip(uv[sel, 0], tu + inset, tu + 1 - inset)
+    v = np.clip(uv[sel, 1], tv + inset, tv + 1 - inset)
+    p[sel, :2] = box.pixel_to_world_xy(np.column_stack([u, v]), s)
+    return strands.with_points(p.astype(strands.points.dtype))
