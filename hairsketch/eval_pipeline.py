@@ -29,7 +29,7 @@ from hairsketch.models.contour import ContourConfig
 from hairsketch.pipeline import build_from_maps
 from hairsketch.progress import Progress
 from hairsketch.strands.styles import generate_style
-from hairsketch.training.metrics import angle_deg, field_metrics
+from hairsketch.training.metrics import angle_deg, field_metrics, mask_iou
 
 __all__ = [
     "VIEWS",
@@ -50,9 +50,8 @@ VIEWS = {
 def compare_maps(pred, true) -> dict[str, float]:
     """Angle over the pixels both masks share, and the masks' IoU (HairMaps in, floats out)."""
     both = pred.mask & true.mask
-    union = (pred.mask | true.mask).sum()
     angle = angle_deg(pred.orientation, true.orientation, 0)[both].mean() if both.any() else 90.0
-    return {"angle": float(angle), "iou": float(both.sum() / union) if union else 1.0}
+    return {"angle": float(angle), "iou": mask_iou(pred.mask, true.mask)}
 
 
 def score_views(grown, true, bust) -> dict[str, float]:

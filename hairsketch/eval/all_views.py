@@ -51,7 +51,7 @@ from hairsketch.core.raster import hair_maps
 from hairsketch.eval_pipeline import compare_maps
 from hairsketch.strands.eval_growth import resample_spacing
 from hairsketch.strands.strands import Strands
-from hairsketch.training.metrics import angle_deg
+from hairsketch.training.metrics import angle_deg, mask_iou
 
 __all__ = [
     "HEM_SIZE",
@@ -254,10 +254,8 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     theirs = hair_maps(true.rotated(built.view), IMAGE_SIZE, FULL, occ)
     row.update({f"input|{k}": v for k, v in compare_maps(mine, theirs).items()})
     drawn = np.asarray(built.mask, bool)
-    union = (mine.mask | drawn).sum()
-    row["input|iou_drawn"] = float((mine.mask & drawn).sum() / union) if union else 1.0
-    union = (theirs.mask | drawn).sum()
-    row["input|iou_sketch"] = float((theirs.mask & drawn).sum() / union) if union else 1.0
+    row["input|iou_drawn"] = mask_iou(mine.mask, drawn)
+    row["input|iou_sketch"] = mask_iou(theirs.mask, drawn)
     row["stroke|map"] = stroke_angle(built.sketch_map, built.orientation)
     row["stroke|field"] = stroke_angle(built.sketch_map, current_maps(built.field, IMAGE_SIZE)[0])
     row["stroke|strands"] = stroke_angle(built.sketch_map, mine.orientation)

@@ -36,7 +36,7 @@ import torch
 from hairsketch.models.inference import orientation_to_field, update_field
 from hairsketch.progress import Progress
 from hairsketch.training.data import load_split
-from hairsketch.training.metrics import angle_deg, field_metrics, front_layer
+from hairsketch.training.metrics import angle_deg, field_metrics, front_layer, mask_iou
 from hairsketch.training.tasks import _fit
 
 __all__ = ["FIGURES", "evaluate_v2v", "format_v2v_table", "score_update"]
@@ -72,12 +72,11 @@ def score_update(
     true_mask = _fit(np.asarray(mask, bool), (h, w))
     true_ori = _fit(np.asarray(orientation, np.float32), (h, w))
     seen = cols & true_mask
-    union = (cols | true_mask).sum()
     fm = field_metrics(pred[None], true_field[None])
     return {
         "hidden": float(ang[hidden].mean()) if hidden.any() else float("nan"),
         "visible": float(angle_deg(xy, true_ori, 0)[seen].mean()) if seen.any() else 90.0,
-        "iou": float(seen.sum() / union) if union else 1.0,
+        "iou": mask_iou(cols, true_mask),
         "field_angle": fm["angle"],
         "field_iou": fm["iou"],
     }

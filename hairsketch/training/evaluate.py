@@ -23,7 +23,7 @@ from hairsketch.models.inference import orientation_to_field, s2o_input
 from hairsketch.models.laplace import diffuse_strokes
 from hairsketch.progress import Progress
 from hairsketch.training.data import load_split
-from hairsketch.training.metrics import angle_deg, field_metrics
+from hairsketch.training.metrics import angle_deg, field_metrics, mask_iou
 from hairsketch.training.tasks import _fit
 
 __all__ = [
@@ -171,9 +171,7 @@ def calibrate_occupancy(
         pred2 = (raw**2).sum(0)
         true = occupied(_fit(val["field"][i], grid3))
         for t in grid:
-            p = pred2 >= t
-            union = (p | true).sum()
-            iou[t].append((p & true).sum() / union if union else 1.0)
+            iou[t].append(mask_iou(pred2 >= t, true))
     mean = {t: float(np.mean(v)) for t, v in iou.items()}
     return max(mean, key=mean.get), mean
 

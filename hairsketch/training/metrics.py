@@ -52,14 +52,20 @@ def map_metrics(pred: np.ndarray, true: np.ndarray, mask: np.ndarray) -> dict[st
     return {"mse": float(err[m].mean()), "angle": float(angle_deg(pred, true, 1)[m].mean())}
 
 
+def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two bool masks of one shape; 1.0 when both are empty."""
+    a, b = np.asarray(a, bool), np.asarray(b, bool)
+    union = (a | b).sum()
+    return float((a & b).sum() / union) if union else 1.0
+
+
 def field_metrics(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
     """pred, true : (B, 3, D, H, W) -> {"mse", "angle", "iou"}."""
     pred = np.asarray(pred, np.float32)
     true = np.asarray(true, np.float32)
     occ_t, occ_p = occupied(true), occupied(pred)
-    union = (occ_t | occ_p).sum()
     return {
         "mse": float(((pred - true) ** 2).sum(1).mean()),
         "angle": float(angle_deg(pred, true, 1)[occ_t].mean()) if occ_t.any() else float("nan"),
-        "iou": float((occ_t & occ_p).sum() / union) if union else 1.0,
+        "iou": mask_iou(occ_t, occ_p),
     }
