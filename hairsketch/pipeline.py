@@ -257,25 +257,22 @@ def _growth_field(net, raw: np.ndarray, mask, orientation, bust: Bust, view: Vie
 
 def _trim(mask: np.ndarray, contour: ContourConfig | None):
     """:func:`_grow`'s ``trim`` for ``mask`` under ``contour`` (None: no trim)."""
-    if contour is None or not contour.trim:
-        return None
-    return (mask, contour.margin, contour.trim_back, contour.scalp_keep, contour.trim_outer, contour.pull)
+    return None if contour is None or not contour.trim else (mask, contour)
 
 
 def _grow(
     fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None, trim=None, first=None
 ) -> Strands:
-    """Strands grown from a field in ``view``, in the world frame; ``trim`` = (mask, margin,
-    back, scalp keep, outer, pull) cuts them to the contour in the view first
-    (:func:`trim_to_contour`); ``first``:
-    points (view frame) the second pass seeds first (:func:`grow_strands`)."""
+    """Strands grown from a field in ``view``, in the world frame; ``trim`` = (mask, contour) cuts
+    them to the mask in the view first, as the :class:`ContourConfig` says (:func:`trim_to_contour`);
+    ``first``: points (view frame) the second pass seeds first (:func:`grow_strands`)."""
     viewed = _bust_in(bust, view)
     strands = grow_strands(fld, viewed, growth or GrowthConfig(), first)
     if trim is not None:
-        mask, margin, back, reach, outer, pull = trim
+        mask, c = trim
         z = bust.front_z(view, mask.shape[0], FULL)
-        keep = _near_roots(strands, viewed, reach * FULL.cell) if reach > 0 else None
-        strands = trim_to_contour(strands, mask, z, FULL, margin, back, keep, outer, pull)
+        keep = _near_roots(strands, viewed, c.scalp_keep * FULL.cell) if c.scalp_keep > 0 else None
+        strands = trim_to_contour(strands, mask, z, FULL, c.margin, c.trim_back, keep, c.trim_outer, c.pull)
     if not view.is_identity:
         strands = strands.with_points(view.unapply(strands.points, FULL))
     return strands

@@ -240,25 +240,26 @@ def trim_to_contour(
     bust_z = np.asarray(bust_z, np.float64)
     body = np.isfinite(bust_z)
     gaps = gap_pixels(near, body) & ~near & ~body if (outer and not back) or pull > 0 else None
-    surface = bust_z
+    shown_z = bust_z  # a vertex in front of this shows
     if not back:
         plane = np.full(bust_z.shape, box.center[2])
         if outer:
             plane[~gaps] = -np.inf
-        bust_z = np.where(body, bust_z, plane)
+        shown_z = np.where(body, bust_z, plane)
 
     def shows_outside(points: np.ndarray) -> np.ndarray:
         uv = np.floor(box.world_to_pixel(points, s)).astype(np.int64)
         inside = np.all((uv >= 0) & (uv < s), axis=1)
         u, v = np.clip(uv[:, 0], 0, s - 1), np.clip(uv[:, 1], 0, s - 1)
-        return (~inside | (points[:, 2] > bust_z[v, u])) & ~(inside & near[v, u])
+        return (~inside | (points[:, 2] > shown_z[v, u])) & ~(inside & near[v, u])
 
     big = np.iinfo(np.int64).max
     local = np.arange(strands.n_points) - np.repeat(strands.offsets[:-1], strands.counts)
     kept = np.zeros(strands.n_points, bool) if keep is None else np.asarray(keep, bool)
-    if pull > 0:
-        strands = _pull_in(strands, near, gaps, surface, box, shows_outside(strands.points) & ~kept, pull)
     out = shows_outside(strands.points) & ~kept
+    if pull > 0:  # a pulled vertex lies in a mask pixel now: it no longer shows
+        strands, moved = _pull_in(strands, near, gaps, bust_z, box, out, pull)
+        out[moved] = False
     first = np.minimum.reduceat(np.where(out, local, big), strands.offsets[:-1])
     # a segment's midpoint outside keeps only the segment's first vertex and those before it
     a = np.flatnonzero(strands.segment_mask)
@@ -279,28 +280,29 @@ def _pull_in(strands: Strands, near, gaps, bust_z, box: Box, outside, pull: floa
     mask ``near`` (S, S), and not in its ``gaps``, are moved in x and y into the nearest pixel
     of it (just inside its edge: the least move); the others stay. A move that would put a
     vertex less than :data:`PULL_CLEARANCE` in front of the bust's surface ``bust_z`` (S, S)
-    (the highest of the pixel and its 8 neighbours: it could land in the head) is not made."""
+    (the highest of the pixel and its 8 neighbours: it could land in the head) is not made.
+    returns : (the strands, the moved vertices (M,) int64)"""
     s = near.shape[0]
     p = strands.points.astype(np.float64)
     uv = box.world_to_pixel(p, s)
     c = np.floor(uv).astype(np.int64)
     sel = np.flatnonzero(outside & np.all((c >= 0) & (c < s), axis=1))
     if sel.size == 0 or not near.any():
-        return strands
+        return strands, sel[:0]
     dist, (iv, iu) = distance_transform_edt(~near, return_indices=True)
     cu, cv = c[sel, 0], c[sel, 1]
     sel_ok = (dist[cv, cu] <= pull) & ~gaps[cv, cu]
     sel, cu, cv = sel[sel_ok], cu[sel_ok], cv[sel_ok]
     if sel.size == 0:
-        return strands
+        return strands, sel
     tu, tv = iu[cv, cu], iv[cv, cu]
-    top = maximum_filter(np.where(np.isfinite(bust_z), bust_z, -np.inf), size=3, mode="nearest")
+    top = maximum_filter(bust_z, size=3, mode="nearest")  # -inf where there is no bust
     clear = p[sel, 2] >= top[tv, tu] + PULL_CLEARANCE
     sel, tu, tv = sel[clear], tu[clear], tv[clear]
     if sel.size == 0:
-        return strands
+        return strands, sel
     inset = 0.02
     u = np.clip(uv[sel, 0], tu + inset, tu + 1 - inset)
     v = np.clip(uv[sel, 1], tv + inset, tv + 1 - inset)
     p[sel, :2] = box.pixel_to_world_xy(np.column_stack([u, v]), s)
-    return strands.with_points(p.astype(strands.points.dtype))
+    return strands.with_points(p.astype(strands.points.dtype)), sel
