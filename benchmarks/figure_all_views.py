@@ -1,9 +1,9 @@
 """docs/images/all_views_case.png: one build from the front, the side and the back beside its truth,
 with what the all-views metrics count drawn over it.
 
-    .venv/bin/python benchmarks/figure_all_views.py --index 4 [--data /work/data/v2] [-o PATH]
+    .venv/bin/python benchmarks/figure_all_views.py --index 4 [--split val] [--data /work/data/v2] [-o PATH]
 
-Sample ``--index`` of the test split is built from its own sketch in its own
+Sample ``--index`` of the ``--split`` (default test) is built from its own sketch in its own
 view; top row the built strands (CPU renderer, 256 px), bottom row the true
 ones. Over the built hair: red, the scalp pixels the truth covers and the
 build leaves bare; cyan, the gaps that count as see-through
@@ -18,7 +18,7 @@ import numpy as np
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
-from hairsketch.core.images import save_png, side_by_side
+from hairsketch.core.images import save_png, side_by_side, tint
 from hairsketch.core.render import RenderConfig, render
 from hairsketch.dataset.reader import Dataset
 from hairsketch.eval.all_views import VIEWS, gap_pixels, render_views, scalp_pixels, score_build
@@ -26,22 +26,15 @@ from hairsketch.pipeline import build_from_maps
 from hairsketch.strands.styles import generate_style
 
 
-def _paint(img: np.ndarray, mask: np.ndarray, color) -> np.ndarray:
-    k = img.shape[0] // mask.shape[0]
-    m = np.kron(mask, np.ones((k, k), bool))
-    out = img.astype(np.float32)
-    out[m] = 0.35 * out[m] + 0.65 * np.asarray(color, np.float32)
-    return out.astype(np.uint8)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default="/work/data/v2")
-    parser.add_argument("--index", type=int, default=0, help="test-split sample")
+    parser.add_argument("--index", type=int, default=0, help="sample of --split")
+    parser.add_argument("--split", default="test", help="the dataset split (test, val, ...)")
     parser.add_argument("--size", type=int, default=256)
     parser.add_argument("-o", "--out", default="docs/images/all_views_case.png")
     args = parser.parse_args()
-    ds = Dataset(args.data, "test")
+    ds = Dataset(args.data, args.split)
     bust = Bust.default()
     cfg = ds.manifest["config"]
     s = ds[args.index]
@@ -58,8 +51,8 @@ def main() -> None:
         body, scalp = scalp_pixels(bust, v)
         g, t = gv[name].maps.mask, tv[name].maps.mask
         img = render(built.strands, bust, v, rc)
-        img = _paint(img, scalp & t & ~g, (230, 40, 40))
-        img = _paint(img, gap_pixels(g, body) & t, (40, 220, 230))
+        img = tint(img, scalp & t & ~g, (230, 40, 40))
+        img = tint(img, gap_pixels(g, body) & t, (40, 220, 230))
         top.append(img)
         bottom.append(render(true, bust, v, rc))
         labels_top.append(

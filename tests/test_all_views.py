@@ -21,6 +21,7 @@ from hairsketch.eval.all_views import (
     scalp_pixels,
     see_through,
     stroke_angle,
+    thin_hair,
     tip_lock,
 )
 from hairsketch.strands.strands import Strands
@@ -100,6 +101,17 @@ def test_a_vertical_slit_shows_through():
     assert see_through(slit, bust, where=hair) == pytest.approx(150 / hair.sum())
     # a slit that the true hair has too does not count
     assert see_through(slit, bust, where=slit) == 0.0
+
+
+def test_thin_hair_counts_the_interior_few_strands_cross():
+    hair = np.zeros((40, 40), bool)
+    hair[10:30, 10:30] = True  # interior: 18 x 18 pixels
+    counts = np.where(hair, 50, 0)
+    assert thin_hair(counts, hair) == 0.0
+    counts[20, 10:30] = 2  # a row of strings across the lock
+    counts[10, 10:30] = 1  # its rim does not count
+    assert thin_hair(counts, hair) == pytest.approx(18 / 18**2)
+    assert np.isnan(thin_hair(counts, np.zeros((40, 40), bool)))
 
 
 def test_a_wide_gap_between_side_hair_and_neck_is_a_hole():

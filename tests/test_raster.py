@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hairsketch.core.frame import FULL, HALF
-from hairsketch.core.raster import HairMaps, hair_maps, strand_mask, voxelize
+from hairsketch.core.raster import HairMaps, hair_maps, strand_counts, strand_mask, voxelize
 from hairsketch.strands.strands import Strands
 
 
@@ -240,6 +240,21 @@ def test_occluder_hides_hair_behind_it():
     assert hidden.any() and maps.mask.sum() < free.mask.sum()
     everywhere = np.full((size, size), 0.2)  # a wall in front of all hair
     assert not hair_maps(s, size, FULL, occluder_z=everywhere).mask.any()
+
+
+def test_strand_counts_count_each_strand_once_per_pixel_in_front_of_the_occluder():
+    h, v = cross(0.1, -0.05)
+    r, c = np.floor(FULL.world_to_pixel(np.array([0.0107, 1.7013, 0]))[::-1]).astype(int)
+    zigzag = np.array([[-0.05, 1.7013, 0.0], [0.07, 1.7013, 0.0], [-0.05, 1.7013, 0.0]])  # h, back again
+    counts = strand_counts(Strands.from_list([h, v, zigzag]), 128, FULL)
+    assert counts[r, c] == 3 and counts[r, c - 5] == 2 and counts[r - 5, c] == 1  # zigzag: once
+    np.testing.assert_array_equal(counts > 0, strand_mask(Strands.from_list([h, v]), 128, FULL))
+    occ = np.full((128, 128), -np.inf)
+    occ[:, :] = 0.05  # a wall between the horizontal strand (z 0.1) and the others
+    np.testing.assert_array_equal(
+        strand_counts(Strands.from_list([h, v, zigzag]), 128, FULL, occ),
+        hair_maps(Strands.from_list([h]), 128, FULL).mask,
+    )
 
 
 def test_segment_pointing_at_the_camera_is_skipped():

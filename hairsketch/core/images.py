@@ -14,6 +14,7 @@ __all__ = [
     "mask_to_rgb",
     "depth_to_rgb",
     "side_by_side",
+    "tint",
     "save_png",
     "load_rgb",
 ]
@@ -45,6 +46,16 @@ def depth_to_rgb(depth: np.ndarray) -> np.ndarray:
     """(H, W) float in [0, 1] (0 = no hit) to grey (H, W, 3) uint8."""
     d = np.clip(np.asarray(depth, np.float32), 0, 1)
     return np.repeat(np.round(d * 255).astype(np.uint8)[..., None], 3, axis=2)
+
+
+def tint(image: np.ndarray, mask: np.ndarray, color, weight: float = 0.65) -> np.ndarray:
+    """image (H, W, 3) uint8, mask (h, w) bool with H a multiple of h -> the image with the mask's
+    pixels (each a block of H / h pixels) blended toward ``color`` by ``weight``."""
+    k = image.shape[0] // mask.shape[0]
+    m = np.kron(np.asarray(mask, bool), np.ones((k, k), bool))
+    out = image.astype(np.float32)
+    out[m] = (1.0 - weight) * out[m] + weight * np.asarray(color, np.float32)
+    return out.astype(np.uint8)
 
 
 def side_by_side(

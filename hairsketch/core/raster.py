@@ -42,6 +42,7 @@ __all__ = [
     "MIN_PROJECTED_FRACTION",
     "CANCEL_LENGTH",
     "hair_maps",
+    "strand_counts",
     "strand_mask",
     "voxelize",
 ]
@@ -305,6 +306,37 @@ def strand_mask(strands: Strands, size: int = IMAGE_SIZE, box: Box = FULL) -> np
     return mask.reshape(size, size)
 
 
+def strand_counts(
+    strands: Strands, size: int = IMAGE_SIZE, box: Box = FULL, occluder_z: np.ndarray | None = None
+) -> np.ndarray:
+    """(size, size) int: how many distinct strands pass through each pixel (in front of
+    ``occluder_z`` when given, as :func:`hair_maps` hides hair): hair a few strands thin shows
+    its strands one by one.
+    """
+    pieces = _image_pieces(strands, size, box)
+    occ_n = None if occluder_z is None else _occluder_depth(occluder_z, size, box)
+    strand_of = strands.strand_index
+    keys = []
+    for pix, z, seg in pieces:
+        shown = z > -np.inf if occ_n is None else z > occ_n[pix]
+        s = np.flatnonzero(shown) // seg if isinstance(seg, int) else seg[shown]
+        keys.append(strand_of[s].astype(np.int64) * (size * size) + pix[shown])
+    if not keys:
+        return np.zeros((size, size), dtype=np.int64)
+    pix = np.unique(np.concatenate(keys)) % (size * size)
+    return np.bincount(pix, minlength=size * size).reshape(size, size)
+
+
+def _occluder_depth(occluder_z: np.ndarray, size: int, box: Box) -> np.ndarray:
+    """The occluder's world z (size, size), -inf where none -> normalized depth, flat float32."""
+    occ = np.asarray(occluder_z, dtype=np.float64)
+    if occ.shape != (size, size):
+        raise ValueError(f"occluder_z must have shape {(size, size)}, got {occ.shape}")
+    if np.isnan(occ).any():
+        raise ValueError("occluder_z contains NaN; use -inf where there is no occluder")
+    return box.normalize_depth(occ).ravel().astype(np.float32)
+
+
 def hair_maps(
     strands: Strands,
     size: int = IMAGE_SIZE,
@@ -322,12 +354,7 @@ def hair_maps(
     """
     pieces = _image_pieces(strands, size, box)
     if occluder_z is not None:
-        occ = np.asarray(occluder_z, dtype=np.float64)
-        if occ.shape != (size, size):
-            raise ValueError(f"occluder_z must have shape {(size, size)}, got {occ.shape}")
-        if np.isnan(occ).any():
-            raise ValueError("occluder_z contains NaN; use -inf where there is no occluder")
-        occ_n = box.normalize_depth(occ).ravel().astype(np.float32)
+        occ_n = _occluder_depth(occluder_z, size, box)
         for pix, z, _ in pieces:
             z[z <= occ_n[pix]] = -np.inf
     zbuf = np.full(size * size, -np.inf, dtype=np.float32)

@@ -16,6 +16,12 @@ true hair; ``hairsketch eval pipeline --all-views`` runs it over a dataset.
   or of background between hair and the bust (the slit between side hair and
   the neck). Only gaps where the true hair has hair count, so the holes a
   style really has (the ear in a side view, a parting) do not.
+* **thin hair** (:func:`thin_hair`): the fraction of the built hair's
+  interior (its mask less a pixel's rim) that at most ``THIN`` strands cross
+  (:func:`~hairsketch.core.raster.strand_counts`, in front of the bust): hair
+  that shows its strands one by one, as strings, where a lock should be
+  solid. Read it against the truth's (``thin_true``), whose flyaways and
+  partings count too.
 * **hem steps** (:func:`hem_steps`): the lowest hair edge per image column
   (:func:`hem_profile_strands`, no occluder, 256 px), less its local quadratic fit
   over ``window`` voxels: the mean absolute residual in voxels, each
@@ -47,7 +53,7 @@ from scipy.signal import savgol_filter
 
 from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, box_for_grid
 from hairsketch.core.gaps import MAX_GAP, gap_pixels
-from hairsketch.core.raster import hair_maps
+from hairsketch.core.raster import hair_maps, strand_counts
 from hairsketch.eval_pipeline import compare_maps
 from hairsketch.strands.eval_growth import resample_spacing
 from hairsketch.strands.strands import Strands
@@ -70,6 +76,7 @@ __all__ = [
     "score_build",
     "see_through",
     "stroke_angle",
+    "thin_hair",
     "tip_lock",
 ]
 
@@ -77,6 +84,8 @@ __all__ = [
 VIEWS = {"front": View(), "side": View(90.0, 0.0, 0.0), "back": View(180.0, 0.0, 0.0)}
 #: Image side of the hem profiles (four pixels to a voxel of the half box).
 HEM_SIZE = 256
+#: A hair pixel crossed by at most this many strands counts as thin (:func:`thin_hair`).
+THIN = 3
 
 
 def scalp_pixels(bust, view: View, size: int = IMAGE_SIZE, box: Box = FULL) -> tuple[np.ndarray, np.ndarray]:
@@ -109,6 +118,15 @@ def see_through(
         gaps &= np.asarray(where, bool)
     n = int((np.asarray(hair, bool) | gaps).sum())
     return float(gaps.sum() / n) if n else 0.0
+
+
+def thin_hair(counts: np.ndarray, hair: np.ndarray, thin: int = THIN) -> float:
+    """counts : (S, S) strands per pixel (:func:`~hairsketch.core.raster.strand_counts`), hair :
+    (S, S) bool -> the fraction of the hair's interior (less a pixel's rim) that at most ``thin``
+    strands cross; NaN without an interior."""
+    inner = ndimage.binary_erosion(np.asarray(hair, bool))
+    n = int(inner.sum())
+    return float((inner & (np.asarray(counts) <= thin)).sum() / n) if n else float("nan")
 
 
 def hem_profile(mask: np.ndarray) -> np.ndarray:
@@ -210,12 +228,15 @@ def stroke_angle(sketch_map: np.ndarray, built_map: np.ndarray, where: np.ndarra
 
 
 class ViewImages:
-    """What one view shows of some strands: ``maps`` (HairMaps, 128 px, the bust occluding)
-    and ``hem`` (:func:`hem_profile_strands` at :data:`HEM_SIZE`, no occluder)."""
+    """What one view shows of some strands: ``maps`` (HairMaps, 128 px, the bust occluding),
+    ``thin`` (:func:`thin_hair` of them) and ``hem`` (:func:`hem_profile_strands` at
+    :data:`HEM_SIZE`, no occluder)."""
 
     def __init__(self, strands: Strands, bust, view: View):
         rotated = strands.rotated(view)
-        self.maps = hair_maps(rotated, IMAGE_SIZE, FULL, bust.front_z(view, IMAGE_SIZE))
+        occ = bust.front_z(view, IMAGE_SIZE)
+        self.maps = hair_maps(rotated, IMAGE_SIZE, FULL, occ)
+        self.thin = thin_hair(strand_counts(rotated, IMAGE_SIZE, FULL, occ), self.maps.mask)
         self.hem = hem_profile_strands(rotated, HEM_SIZE, FULL)
 
 
@@ -247,6 +268,7 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
         row.update({f"{name}|{k}": v for k, v in compare_maps(g.maps, t.maps).items()})
         row[f"{name}|bare_scalp"] = bare_scalp(g.maps.mask, t.maps.mask, scalp)
         row[f"{name}|see_through"] = see_through(g.maps.mask, body, where=t.maps.mask)
+        row[f"{name}|thin"], row[f"{name}|thin_true"] = g.thin, t.thin
         row[f"{name}|hem_steps"] = hem_steps(g.hem, ppv)
         row[f"{name}|hem_steps_true"] = hem_steps(t.hem, ppv)
     occ = bust.front_z(built.view, IMAGE_SIZE)

@@ -110,6 +110,7 @@ def _f(v: float, fmt: str) -> str:
 _DEFECTS = [
     ("bare scalp VIEW", "VIEW|bare_scalp", "{:.3f}"),
     ("see-through VIEW", "VIEW|see_through", "{:.3f}"),
+    ("thin hair VIEW (true)", "VIEW|thin", "{:.3f}"),
     ("hem steps back (true)", None, None),
     ("tip lock (true)", None, None),
     ("curvature ratio", "curvature_ratio", "{:.2f}"),
@@ -137,6 +138,12 @@ def _cells(m: dict, table) -> list[str]:
             out.append(f"{_f(m['stroke|strands_drawn'], '{:.1f}°')} ({_f(m['stroke|outside'], '{:.2f}')})")
         elif head.startswith("strokes"):
             out.append(" / ".join(_f(m[f"stroke|{k}"], "{:.1f}°") for k in ("map", "field", "strands")))
+        elif head.endswith("(true)") and "VIEW" in head:  # the build's figure (the truth's)
+            out += [
+                f"{_f(m.get(key.replace('VIEW', v), np.nan), fmt)} "
+                f"({_f(m.get(key.replace('VIEW', v) + '_true', np.nan), fmt)})"
+                for v in VIEWS
+            ]
         elif head == "VIEW angle / IoU":
             out += [f"{_f(m[f'{v}|angle'], '{:.1f}°')} / {_f(m[f'{v}|iou'], '{:.3f}')}" for v in VIEWS]
         elif "VIEW" in key:
