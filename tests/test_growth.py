@@ -319,6 +319,64 @@ def test_attach_covers_more_and_keeps_every_strand_rooted(bust, falling):
     assert_rooted_outside(bust, attached, cfg)
 
 
+def test_thicken_makes_thin_cells_solid_with_rooted_clones_inside_the_hair(bust, falling):
+    from hairsketch.strands.thicken import ThickenConfig, crossings
+
+    _, field = falling
+    occ = occupied(field)
+    plain_cfg = GrowthConfig(n_roots=60, seed=3, thicken=None)
+    cfg = GrowthConfig(n_roots=60, seed=3, thicken=ThickenConfig(thin=4, least=1))
+    plain, thick = grow_strands(field, bust, plain_cfg), grow_strands(field, bust, cfg)
+    vol = Volume(field, bust)
+
+    def thin_cells(s):  # hair cells fewer than 4 strands cross, of the hair cells some strand crosses
+        c = crossings(
+            s.strand_index, vol.padded_cells(np.ascontiguousarray(s.points.T)), vol.valid_padded.size
+        )
+        crossed = vol.valid_padded & (c > 0)
+        return (crossed & (c < 4)).sum() / crossed.sum()
+
+    assert len(thick) > len(plain)
+    np.testing.assert_array_equal(thick.points[: plain.n_points], plain.points)  # the clones come after
+    assert thin_cells(plain) > 0.3 and thin_cells(thick) < 0.5 * thin_cells(plain)
+    assert_rooted_outside(bust, thick, cfg)
+    # the clones keep to the hair: off the scalp (where more roots lift through more empty cells),
+    # hardly a cell outside the field's beyond the plain strands'
+    off_scalp = bust.sdf(HALF.cell_centers().reshape(-1, 3)).reshape(occ.shape) > 3 * HALF.cell
+    outside = lambda s: (occupied(voxelize(s, HALF)) & ~occ & off_scalp).sum()  # noqa: E731
+    assert outside(thick) <= outside(plain) + 0.002 * occ.sum()
+
+
+def test_thicken_leaves_a_lone_strand_alone_by_default(bust, falling):
+    """A cell one strand crosses may hold a stray (a flyaway over the face), not a lock: by default
+    (``least`` 2) only cells that two or more strands cross are made solid."""
+    from hairsketch.strands.thicken import ThickenConfig, thicken
+
+    _, field = falling
+    cfg = GrowthConfig(n_roots=400, seed=3, second_pass=None, thicken=None)
+    one = grow_strands(field, bust, cfg).subset(np.array([0]))
+    roots, _ = scalp_start(bust, cfg)
+    vol, collider = Volume(field, bust), Collider(bust, cfg.bust_offset * HALF.cell)
+
+    def clones(tk):
+        return thicken(vol, one, roots, collider, tk, cfg.step, cfg.min_length, cfg.seed)
+
+    assert len(clones(ThickenConfig())) == 0
+    lone = clones(ThickenConfig(least=1))
+    assert len(lone) == ThickenConfig().thin - 1  # one strand: the thin count less itself
+    assert (
+        np.linalg.norm(lone.roots[:, None].astype(np.float64) - roots[None], axis=2).min(axis=1).max() < 1e-6
+    )
+
+
+def test_thicken_config_is_checked():
+    from hairsketch.strands.thicken import ThickenConfig
+
+    for kw in ({"thin": 0}, {"max_new": -1}, {"spread": float("nan")}, {"ramp": -1.0}):
+        with pytest.raises(ValueError, match="thicken"):
+            ThickenConfig(**kw)
+
+
 def test_direct_join_runs_from_the_root_in_steps_outside_the_bust(bust, falling):
     from scipy.spatial import cKDTree
 

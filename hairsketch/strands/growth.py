@@ -30,6 +30,11 @@ direction ``prev``:
    strand is on a closed streamline and would circle it up to ``max_length``
    (the coils of a bun).
 
+After the second pass, beyond §4.3, the cells that fewer than 8 strands (but
+at least 2) cross get clones of those strands beside them
+(:mod:`~hairsketch.strands.thicken`, ``GrowthConfig.thicken``): a lock the
+passes reached with a few strands reads as hair, not as strings.
+
 **Roots** are ``bust.scalp_roots(n_roots, seed)``, pushed out to
 ``sdf >= ROOT_OFFSET`` (10 µm) so that no vertex is inside the bust. A root's
 own cell is often invalid (hair starts at the surface; the cell is mostly
@@ -63,6 +68,7 @@ import numpy as np
 
 from hairsketch.strands.growth_volume import ROOT_OFFSET, Collider, GrowthError, Volume, scalp_fill
 from hairsketch.strands.strands import Strands
+from hairsketch.strands.thicken import ThickenConfig, thicken
 
 __all__ = [
     "AB2_ANGLE",
@@ -170,6 +176,9 @@ class GrowthConfig:
     ``end_spread`` of a cell of it. 0: one level."""
     second_pass: SecondPassConfig | None = dc_field(default_factory=SecondPassConfig)
     """The second pass; None to skip it."""
+    thicken: ThickenConfig | None = dc_field(default_factory=ThickenConfig)
+    """Beyond §4.3: clones of the strands that cross cells a few strands thin
+    (:mod:`~hairsketch.strands.thicken`); None: none."""
 
     def __post_init__(self):
         for name in ("step", "max_length", "root_lift", "stop_angle"):
@@ -529,4 +538,8 @@ def grow_strands(field, bust=None, config: GrowthConfig | None = None, first=Non
     if first is not None and len(first):
         cells = vol.padded_cells(np.ascontiguousarray(np.asarray(first, np.float32).reshape(-1, 3).T))
     extra = second_pass(vol, good, grown.cells, grown.index, roots, config, collider, cells)
-    return Strands.concatenate([good, extra])
+    out = Strands.concatenate([good, extra])
+    if config.thicken is not None:
+        more = thicken(vol, out, roots, collider, config.thicken, config.step, config.min_length, config.seed)
+        out = Strands.concatenate([out, more])
+    return out

@@ -1,0 +1,70 @@
+"""docs/images/thicken.png: builds without and with the thin locks made solid, front, side and back.
+
+    .venv/bin/python benchmarks/figure_thicken.py --index 44 --index 10 \
+        [--split val] [--data /work/data/v2] [-o PATH]
+
+For each sample (of ``--split``, built from its own sketch in its own view), a row
+of the build without :mod:`hairsketch.strands.thicken` and a row with the growth's
+default (``GrowthConfig().thicken``); CPU renderer, 256 px. Cyan: the hair's
+interior pixels that at most three strands cross (the all-views *thin hair*
+figure, :func:`hairsketch.eval.all_views.thin_hair`, in each label).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+
+import numpy as np
+from scipy import ndimage
+
+from hairsketch.core.bust import Bust
+from hairsketch.core.frame import FULL, IMAGE_SIZE, View
+from hairsketch.core.images import save_png, side_by_side, tint
+from hairsketch.core.raster import strand_counts
+from hairsketch.core.render import RenderConfig, render
+from hairsketch.dataset.reader import Dataset
+from hairsketch.eval.all_views import THIN, VIEWS, render_views
+from hairsketch.pipeline import build_from_maps
+from hairsketch.strands.growth import GrowthConfig
+
+
+def _row(strands, bust, label: str, size: int) -> np.ndarray:
+    views = render_views(strands, bust)
+    pics, labels = [], []
+    for name, v in VIEWS.items():
+        rotated = strands.rotated(v)
+        occ = bust.front_z(v, IMAGE_SIZE)
+        few = ndimage.binary_erosion(views[name].maps.mask) & (
+            strand_counts(rotated, IMAGE_SIZE, FULL, occ) <= THIN
+        )
+        pics.append(tint(render(strands, bust, v, RenderConfig(size=size)), few, (40, 220, 230)))
+        labels.append(f"{label} {name}: thin {views[name].thin:.3f}, {len(strands)} strands")
+    return side_by_side(pics, labels)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", default="/work/data/v2")
+    parser.add_argument("--split", default="val")
+    parser.add_argument("--index", type=int, action="append", help="sample of --split (repeatable)")
+    parser.add_argument("--size", type=int, default=256)
+    parser.add_argument("-o", "--out", default="docs/images/thicken.png")
+    args = parser.parse_args()
+    ds = Dataset(args.data, args.split)
+    bust = Bust.default()
+    rows = []
+    for i in args.index or [44]:
+        s = ds[i]
+        rec = s["record"]
+        view = View.from_dict(rec["view"])
+        for label, growth in (("without", replace(GrowthConfig(), thicken=None)), ("with", GrowthConfig())):
+            built = build_from_maps(s["sketch"], s["sketch_mask"], view, bust, growth=growth)
+            rows.append(_row(built.strands, bust, f"#{i} {rec['family']} {label}", args.size))
+        print(f"sample {i}: {rec['family']}, {rec['sketch_kind']} sketch at yaw {view.yaw:.0f}")
+    save_png(args.out, np.concatenate(rows, axis=0))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
