@@ -251,6 +251,13 @@ def _match(vol, guides: _Guides, cand: Strands, sp, cell: float):
 
 
 # -- connection --------------------------------------------------------------------
+def nth_true(ok: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """ok (C, K) bool, n (C,) int -> (C,) the column of each row's ``n``-th True (from 0; 0 for a
+    row with fewer)."""
+    rank = np.cumsum(ok, axis=1) - 1
+    return np.argmax(ok & (rank == np.asarray(n)[:, None]), axis=1)
+
+
 def _connect(guides: _Guides, cand: Strands, guide, join_i, join_j, roots, sp, cell, counter):
     """The connected strands (see the module doc) and which candidates made it (C,) bool.
 
@@ -267,9 +274,7 @@ def _connect(guides: _Guides, cand: Strands, guide, join_i, join_j, roots, sp, c
     if not made.any():
         return Strands.empty(), made, np.zeros(0, bool)
     pick = (np.arange(C) + counter) % np.maximum(n_ok, 1)  # spread candidates over the roots
-    rank = np.cumsum(near, axis=1) - 1
-    col = np.argmax(near & (rank == pick[:, None]), axis=1)
-    root = root_pos[nbr[np.arange(C), col]]
+    root = root_pos[nbr[np.arange(C), nth_true(near, pick)]]
     idx = np.flatnonzero(made)
     guide, join_i, join_j, root = guide[idx], join_i[idx], join_j[idx], root[idx]
     # the displaced guide part: guide vertices 0..J, offset blended by arc length

@@ -102,7 +102,7 @@ def thicken(
     far, each from a scalp root; roots (R, 3) : the scalp roots; collider : pushes points out of
     the bust (or None); step, min_length : the growth's (cells)
     """
-    from hairsketch.strands.second_pass import _settle
+    from hairsketch.strands.second_pass import _settle, nth_true
 
     if len(strands) == 0 or config.max_new == 0:
         return Strands.empty()
@@ -127,9 +127,7 @@ def thicken(
     keep = n_ok > 0
     src, own, ok, nbr, n_ok = src[keep], own[keep], ok[keep], nbr[keep], n_ok[keep]
     pick = rng.integers(0, np.maximum(n_ok, 1))
-    rank = np.cumsum(ok, axis=1) - 1
-    col = np.argmax(ok & (rank == pick[:, None]), axis=1)
-    root = roots[nbr[np.arange(len(src)), col]]
+    root = roots[nbr[np.arange(len(src)), nth_true(ok, pick)]]
     lateral = rng.uniform(-0.5, 0.5, (len(src), 3)) * config.spread * cell
     # the clones' vertices: their strand's, offset by the blend
     counts = strands.counts[src]
