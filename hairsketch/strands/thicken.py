@@ -139,8 +139,8 @@ def thicken(
     t = np.minimum(arc / max(config.ramp * cell, 1e-12), 1.0)[:, None]
     p = p + (1.0 - t) * (root - own)[owner] + t * lateral[owner]
     # each clone ends at its first vertex past the ramp outside the hair: in an invalid cell, or
-    # where the trilinear field falls below half (the cells' boundary, where a strand's own end
-    # lies at the earliest: ``GrowthConfig.end_level``)
+    # where the trilinear field falls below half (about the cells' boundary, and the middle of the
+    # levels at which the strands themselves end: ``GrowthConfig.end_level``)
     f, near = vol.sample(np.ascontiguousarray(p.T, dtype=np.float32))
     out = (t[:, 0] >= 1.0) & (~valid[near] | (np.einsum("cn,cn->n", f[:3], f[:3]) < 0.25))
     bad = np.full(len(src), np.iinfo(np.int64).max)
