@@ -372,7 +372,7 @@ def test_thicken_leaves_a_lone_strand_alone_by_default(bust, falling):
 def test_thicken_config_is_checked():
     from hairsketch.strands.thicken import ThickenConfig
 
-    for kw in ({"thin": 0}, {"max_new": -1}, {"spread": float("nan")}, {"ramp": -1.0}):
+    for kw in ({"thin": 0}, {"max_new": -1}, {"spread": float("nan")}, {"ramp": -1.0}, {"end": -0.5}):
         with pytest.raises(ValueError, match="thicken"):
             ThickenConfig(**kw)
 

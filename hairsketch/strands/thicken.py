@@ -52,11 +52,14 @@ class ThickenConfig:
     """A clone's root is a scalp root within this distance (cells) of its strand's root..."""
     k: int = 8
     """...among the ``k`` nearest."""
+    end: float = 0.5
+    """Past its ramp a clone ends where the trilinear field's length falls below this (or its cell is
+    invalid)."""
 
     def __post_init__(self):
         if self.thin < 1 or self.max_new < 0 or self.k < 1:
             raise ValueError("thicken: thin and k must be >= 1, max_new >= 0")
-        for name in ("spread", "ramp", "radius"):
+        for name in ("spread", "ramp", "radius", "end"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"thicken {name} must be a finite number >= 0, got {v!r}")
@@ -139,10 +142,10 @@ def thicken(
     t = np.minimum(arc / max(config.ramp * cell, 1e-12), 1.0)[:, None]
     p = p + (1.0 - t) * (root - own)[owner] + t * lateral[owner]
     # each clone ends at its first vertex past the ramp outside the hair: in an invalid cell, or
-    # where the trilinear field falls below half (about the cells' boundary, and the middle of the
-    # levels at which the strands themselves end: ``GrowthConfig.end_level``)
+    # where the trilinear field falls below ``end`` (a half: about the cells' boundary, and the
+    # middle of the levels at which the strands themselves end, ``GrowthConfig.end_level``)
     f, near = vol.sample(np.ascontiguousarray(p.T, dtype=np.float32))
-    out = (t[:, 0] >= 1.0) & (~valid[near] | (np.einsum("cn,cn->n", f[:3], f[:3]) < 0.25))
+    out = (t[:, 0] >= 1.0) & (~valid[near] | (np.einsum("cn,cn->n", f[:3], f[:3]) < config.end**2))
     bad = np.full(len(src), np.iinfo(np.int64).max)
     np.minimum.at(bad, owner[out], local[out])
     n_keep = np.minimum(counts, bad)
