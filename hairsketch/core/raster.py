@@ -41,6 +41,7 @@ __all__ = [
     "MIN_PIECE",
     "MIN_PROJECTED_FRACTION",
     "CANCEL_LENGTH",
+    "distinct_counts",
     "hair_maps",
     "strand_counts",
     "strand_mask",
@@ -320,11 +321,19 @@ def strand_counts(
     for pix, z, seg in pieces:
         shown = z > -np.inf if occ_n is None else z > occ_n[pix]
         s = np.flatnonzero(shown) // seg if isinstance(seg, int) else seg[shown]
-        keys.append(strand_of[s].astype(np.int64) * (size * size) + pix[shown])
+        keys.append(strand_of[s].astype(np.int64) * (size * size) + pix[shown])  # owner * n + bin
     if not keys:
         return np.zeros((size, size), dtype=np.int64)
-    pix = np.unique(np.concatenate(keys)) % (size * size)
-    return np.bincount(pix, minlength=size * size).reshape(size, size)
+    return distinct_counts(np.concatenate(keys), size * size).reshape(size, size)
+
+
+def distinct_counts(keys: np.ndarray, n: int) -> np.ndarray:
+    """keys (N,) int64 ``owner * n + bin`` -> (n,) int64 how many distinct owners each bin has
+    (a strand counted once per pixel or cell however many of its pieces lie there)."""
+    pairs = np.sort(np.asarray(keys, np.int64))
+    if pairs.size:  # (a sort and a diff: numpy's hashed unique is several times slower here)
+        pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
+    return np.bincount(pairs % n, minlength=n)
 
 
 def _occluder_depth(occluder_z: np.ndarray, size: int, box: Box) -> np.ndarray:

@@ -16,8 +16,8 @@ offset that blends in arc length, over the first ``ramp`` cells, from the
 root's move to a lateral offset drawn uniformly in the cell's cube
 (``± spread / 2`` cells each axis) and then stays: a parallel strand beside
 its original. It ends at its first vertex past the ramp that leaves the hair
-(in an invalid cell, or where the trilinear field falls below half: the clone
-of an edge strand does not stand out of the volume), and is dropped when
+(in an invalid cell, or where the trilinear field's length falls below ``end``,
+a half: the clone of an edge strand does not stand out of the volume), and is dropped when
 shorter than the growth's ``min_length``. Displaced vertices that come too
 close to the bust are pushed out, as the second pass's connections are.
 """
@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from hairsketch.core.raster import distinct_counts
+from hairsketch.strands.second_pass import _settle, nth_true
 from hairsketch.strands.strands import Strands
 
 __all__ = ["ThickenConfig", "crossings", "thicken"]
@@ -68,10 +70,7 @@ class ThickenConfig:
 def crossings(strand_of: np.ndarray, cells: np.ndarray, n: int) -> np.ndarray:
     """strand_of, cells : (N,) each vertex's strand and flat cell -> (n,) int64 how many
     distinct strands have a vertex in each cell."""
-    pairs = np.sort(np.asarray(strand_of, np.int64) * n + np.asarray(cells, np.int64))
-    if pairs.size:  # (a sort and a diff: numpy's hashed unique is several times slower here)
-        pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
-    return np.bincount(pairs % n, minlength=n)
+    return distinct_counts(np.asarray(strand_of, np.int64) * n + np.asarray(cells, np.int64), n)
 
 
 def _clone_counts(
@@ -105,8 +104,6 @@ def thicken(
     far, each from a scalp root; roots (R, 3) : the scalp roots; collider : pushes points out of
     the bust (or None); step, min_length : the growth's (cells)
     """
-    from hairsketch.strands.second_pass import _settle, nth_true
-
     if len(strands) == 0 or config.max_new == 0:
         return Strands.empty()
     cell = vol.box.cell
