@@ -16,15 +16,13 @@ import argparse
 from dataclasses import replace
 
 import numpy as np
-from scipy import ndimage
 
 from hairsketch.core.bust import Bust
-from hairsketch.core.frame import FULL, IMAGE_SIZE, View
+from hairsketch.core.frame import View
 from hairsketch.core.images import save_png, side_by_side, tint
-from hairsketch.core.raster import strand_counts
 from hairsketch.core.render import RenderConfig, render
 from hairsketch.dataset.reader import Dataset
-from hairsketch.eval.all_views import THIN, VIEWS, render_views
+from hairsketch.eval.all_views import VIEWS, render_views, thin_pixels
 from hairsketch.pipeline import build_from_maps
 from hairsketch.strands.growth import GrowthConfig
 
@@ -33,11 +31,7 @@ def _row(strands, bust, label: str, size: int) -> np.ndarray:
     views = render_views(strands, bust)
     pics, labels = [], []
     for name, v in VIEWS.items():
-        rotated = strands.rotated(v)
-        occ = bust.front_z(v, IMAGE_SIZE)
-        few = ndimage.binary_erosion(views[name].maps.mask) & (
-            strand_counts(rotated, IMAGE_SIZE, FULL, occ) <= THIN
-        )
+        few = thin_pixels(views[name].counts, views[name].maps.mask)
         pics.append(tint(render(strands, bust, v, RenderConfig(size=size)), few, (40, 220, 230)))
         labels.append(f"{label} {name}: thin {views[name].thin:.3f}, {len(strands)} strands")
     return side_by_side(pics, labels)

@@ -77,6 +77,7 @@ __all__ = [
     "see_through",
     "stroke_angle",
     "thin_hair",
+    "thin_pixels",
     "tip_lock",
 ]
 
@@ -120,13 +121,17 @@ def see_through(
     return float(gaps.sum() / n) if n else 0.0
 
 
-def thin_hair(counts: np.ndarray, hair: np.ndarray, thin: int = THIN) -> float:
+def thin_pixels(counts: np.ndarray, hair: np.ndarray, thin: int = THIN) -> np.ndarray:
     """counts : (S, S) strands per pixel (:func:`~hairsketch.core.raster.strand_counts`), hair :
-    (S, S) bool -> the fraction of the hair's interior (less a pixel's rim) that at most ``thin``
-    strands cross; NaN without an interior."""
-    inner = ndimage.binary_erosion(np.asarray(hair, bool))
-    n = int(inner.sum())
-    return float((inner & (np.asarray(counts) <= thin)).sum() / n) if n else float("nan")
+    (S, S) bool -> (S, S) bool the pixels of the hair's interior (less a pixel's rim) that at
+    most ``thin`` strands cross."""
+    return ndimage.binary_erosion(np.asarray(hair, bool)) & (np.asarray(counts) <= thin)
+
+
+def thin_hair(counts: np.ndarray, hair: np.ndarray, thin: int = THIN) -> float:
+    """The fraction of the hair's interior that is :func:`thin_pixels`; NaN without an interior."""
+    n = int(ndimage.binary_erosion(np.asarray(hair, bool)).sum())
+    return float(thin_pixels(counts, hair, thin).sum() / n) if n else float("nan")
 
 
 def hem_profile(mask: np.ndarray) -> np.ndarray:
@@ -229,14 +234,16 @@ def stroke_angle(sketch_map: np.ndarray, built_map: np.ndarray, where: np.ndarra
 
 class ViewImages:
     """What one view shows of some strands: ``maps`` (HairMaps, 128 px, the bust occluding),
-    ``thin`` (:func:`thin_hair` of them) and ``hem`` (:func:`hem_profile_strands` at
-    :data:`HEM_SIZE`, no occluder)."""
+    ``counts`` (:func:`~hairsketch.core.raster.strand_counts` of them, likewise), ``thin``
+    (:func:`thin_hair`) and ``hem`` (:func:`hem_profile_strands` at :data:`HEM_SIZE`, no
+    occluder)."""
 
     def __init__(self, strands: Strands, bust, view: View):
         rotated = strands.rotated(view)
         occ = bust.front_z(view, IMAGE_SIZE)
         self.maps = hair_maps(rotated, IMAGE_SIZE, FULL, occ)
-        self.thin = thin_hair(strand_counts(rotated, IMAGE_SIZE, FULL, occ), self.maps.mask)
+        self.counts = strand_counts(rotated, IMAGE_SIZE, FULL, occ)
+        self.thin = thin_hair(self.counts, self.maps.mask)
         self.hem = hem_profile_strands(rotated, HEM_SIZE, FULL)
 
 
