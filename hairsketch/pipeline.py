@@ -28,7 +28,7 @@ from hairsketch.core.bust import Bust
 from hairsketch.core.field import OCCUPIED
 from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, box_for_grid
 from hairsketch.core.sketch import Sketch
-from hairsketch.models.contour import ContourConfig, contour_field, trim_to_contour
+from hairsketch.models.contour import ContourConfig, constrain, trim_to_contour
 from hairsketch.models.inference import (
     load_generator,
     raw_field,
@@ -194,10 +194,10 @@ def build_from_orientation(
         depth = bust.depth_map(view, mask.shape[0], FULL)
         raw = raw_field(o2v_net, orientation, depth)
     with stage("contour"):
-        fld = _growth_field(o2v_net, raw, mask, orientation, bust, view, contour)
+        fld, guide = _growth_field(o2v_net, raw, mask, orientation, bust, view, contour)
     with stage("growth", "growth"):
         first = None if strokes is None else stroke_seeds(fld, strokes)
-        strands = _grow(fld, bust, view, growth, _trim(mask, contour), first)
+        strands = _grow(fld, bust, view, growth, _trim(mask, contour), first, guide)
     t = stage.times
     return SingleView(view, np.zeros_like(orientation), mask, orientation, depth, fld, strands, t)
 
@@ -245,14 +245,17 @@ def stroke_seeds(fld: np.ndarray, strokes: np.ndarray) -> np.ndarray:
     return box_for_grid((d, h, w)).grid_to_world(np.stack([front[hh, ww], hh, ww], axis=1).astype(np.float64))
 
 
-def _growth_field(net, raw: np.ndarray, mask, orientation, bust: Bust, view: View, contour) -> np.ndarray:
+def _growth_field(net, raw: np.ndarray, mask, orientation, bust: Bust, view: View, contour):
     """A network's raw field (3, D, H, W, ``view``'s frame) as growth takes it: constrained by the
-    ``contour`` of ``mask`` (S, S) and ``orientation`` (2, S, S) in that view (:func:`contour_field`),
-    or, with None, the network's own unit field."""
+    ``contour`` of ``mask`` (S, S) and ``orientation`` (2, S, S) in that view (:func:`constrain`),
+    or, with None, the network's own unit field; and the map as growth's guide in the steered
+    cells (:attr:`ContourConfig.detail`; None without)."""
     if contour is None:
-        return unit_field(net, raw)
+        return unit_field(net, raw), None
     front = bust.front_z(view, raw.shape[-1], box_for_grid(raw.shape[1:]))
-    return contour_field(raw, net.occupancy, mask, orientation, front, contour)
+    c = constrain(raw, net.occupancy, mask, orientation, front, contour)
+    guide = c.guide(orientation, mask) if contour.steer and contour.detail and c.steered.any() else None
+    return c.field, guide
 
 
 def _trim(mask: np.ndarray, contour: ContourConfig | None):
@@ -261,13 +264,14 @@ def _trim(mask: np.ndarray, contour: ContourConfig | None):
 
 
 def _grow(
-    fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None, trim=None, first=None
+    fld: np.ndarray, bust: Bust, view: View, growth: GrowthConfig | None, trim=None, first=None, guide=None
 ) -> Strands:
     """Strands grown from a field in ``view``, in the world frame; ``trim`` = (mask, contour) cuts
     them to the mask in the view first, as the :class:`ContourConfig` says (:func:`trim_to_contour`);
-    ``first``: points (view frame) the second pass seeds first (:func:`grow_strands`)."""
+    ``first``: points (view frame) the second pass seeds first, ``guide`` the map growth follows
+    in the steered cells (:func:`grow_strands`)."""
     viewed = _bust_in(bust, view)
-    strands = grow_strands(fld, viewed, growth or GrowthConfig(), first)
+    strands = grow_strands(fld, viewed, growth or GrowthConfig(), first, guide)
     if trim is not None:
         mask, c = trim
         z = bust.front_z(view, mask.shape[0], FULL)
@@ -398,8 +402,8 @@ def update_from_maps(
     with stage("v2v", "V2VNet"):
         depth = bust.depth_map(view, size, FULL)
         raw = raw_update_field(v2v_net, rotated, orientation, depth)
-        fld = _growth_field(v2v_net, raw, net_mask, orientation, bust, view, contour)
+        fld, guide = _growth_field(v2v_net, raw, net_mask, orientation, bust, view, contour)
     with stage("growth", "growth"):
-        out = _grow(fld, bust, view, growth, _trim(net_mask, contour))
+        out = _grow(fld, bust, view, growth, _trim(net_mask, contour), guide=guide)
     t = stage.times
     return Update(view, sketch_map, net_mask, orientation, depth, fld, out, t, rotated, drawn)

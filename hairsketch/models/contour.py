@@ -24,7 +24,10 @@ field column ``(h, w)`` covering ``k x k`` image pixels, ``k = S / W``):
   front hair does not stand out like a visor in the side views.
 * **steer**: the occupied facing cells of those columns take the map's
   ``(x, y)`` direction (the k x k mean of its pixels, unit), keeping their
-  own ``z``: ``(m_x s, m_y s, z)``, ``s = sqrt(1 - z^2)``.
+  own ``z``: ``(m_x s, m_y s, z)``, ``s = sqrt(1 - z^2)``. A cell covers 2 x 2 pixels of
+  the map, so its mean smooths a stroke's turns: with ``detail`` (the default) growth follows
+  the map itself in the steered cells, bilinear between its pixels (:meth:`Constrained.guide`,
+  :class:`~hairsketch.strands.growth_volume.ImageGuide`).
 * **trim** (strands, :func:`trim_to_contour`): a strand is cut before its
   first vertex, or after the first vertex of its first segment whose
   midpoint, is in front of the bust and projects outside the dilated mask.
@@ -46,15 +49,17 @@ reports both (``hairsketch eval pipeline``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.ndimage import binary_dilation, distance_transform_edt, maximum_filter
 
 from hairsketch.core.frame import Box, box_for_grid
 from hairsketch.core.gaps import gap_pixels
+from hairsketch.strands.growth_volume import ImageGuide
 from hairsketch.strands.strands import Strands
 
-__all__ = ["ContourConfig", "contour_field", "trim_to_contour"]
+__all__ = ["Constrained", "ContourConfig", "constrain", "contour_field", "trim_to_contour"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +70,10 @@ class ContourConfig:
     """Occupancy threshold in the mask's columns, as a factor of the model's (1: no fill)."""
     steer: bool = True
     """Give the visible cells of the mask's columns the map's (x, y) direction."""
+    detail: bool = True
+    """With ``steer``: strands growing through the steered cells follow the map at its own
+    resolution, bilinear between its pixels, not the cells' mean
+    (:class:`~hairsketch.strands.growth_volume.ImageGuide`)."""
     trim: bool = True
     """Cut strands where they would show outside the contour."""
     margin: int = 0
@@ -139,6 +148,22 @@ def _within_profile(box: Box, bust_z: np.ndarray, depth: float) -> np.ndarray:
     return (_cell_z(box)[:, None] <= prof[None] + depth * box.cell)[..., None]
 
 
+class Constrained(NamedTuple):
+    """What :func:`constrain` makes of a raw field."""
+
+    field: np.ndarray
+    """(3, D, H, W) float32, unit cells, zero elsewhere."""
+    steered: np.ndarray
+    """(D, H, W) bool: the cells that took the map's direction (none without ``steer``)."""
+
+    def guide(self, orientation: np.ndarray, mask: np.ndarray) -> ImageGuide:
+        """The :class:`~hairsketch.strands.growth_volume.ImageGuide` of the map ``orientation``
+        (2, S, S) on ``mask`` (S, S) for the steered cells: growth follows the map at its own
+        resolution there (:attr:`ContourConfig.detail`)."""
+        o = np.where(np.asarray(mask, bool), np.asarray(orientation, np.float32), 0.0)
+        return ImageGuide(o.astype(np.float32), self.steered)
+
+
 def contour_field(
     raw: np.ndarray,
     threshold: float,
@@ -147,14 +172,27 @@ def contour_field(
     bust_z: np.ndarray,
     config: ContourConfig = ContourConfig(),
 ) -> np.ndarray:
-    """A raw network field constrained by the contour (module doc); unit cells, zero elsewhere.
+    """A raw network field constrained by the contour (module doc); unit cells, zero elsewhere
+    (:func:`constrain`'s field)."""
+    return constrain(raw, threshold, mask, orientation, bust_z, config).field
+
+
+def constrain(
+    raw: np.ndarray,
+    threshold: float,
+    mask: np.ndarray,
+    orientation: np.ndarray,
+    bust_z: np.ndarray,
+    config: ContourConfig = ContourConfig(),
+) -> Constrained:
+    """A raw network field constrained by the contour (module doc), and the cells it steered.
 
     raw : (3, D, H, W) float32, the network's output (view space)
     threshold : the model's occupancy threshold on ``|v|^2``
     mask : (S, S) bool, the hair mask; orientation : (2, S, S) the dense map
     bust_z : (H, W) world z of the bust's front surface per column, -inf where none
       (``Bust.front_z(view, W, box)``)
-    returns : (3, D, H, W) float32
+    returns : :class:`Constrained`
     """
     box = box_for_grid(raw.shape[1:])
     w = raw.shape[-1]
@@ -172,6 +210,7 @@ def contour_field(
     cut = np.where(fill, threshold * config.fill, threshold)
     occupied = (length2 >= cut) & ~(front & ~near.any((-2, -1))[None])
     out = np.where(occupied, raw / np.sqrt(np.maximum(length2, 1e-12)), 0.0).astype(np.float32)
+    sel = np.zeros(occupied.shape, bool)
     if config.steer:
         m = _blocks(np.asarray(orientation, np.float32) * mask, w).mean((-2, -1))
         norm = np.sqrt((m**2).sum(0))
@@ -188,7 +227,7 @@ def contour_field(
             s = np.sqrt(np.maximum(1.0 - out[2] ** 2, 0.0))
             out[0] = np.where(sel, m[0][None] * s, out[0])
             out[1] = np.where(sel, m[1][None] * s, out[1])
-    return out.astype(np.float32, copy=False)
+    return Constrained(out.astype(np.float32, copy=False), sel)
 
 
 def _surface_z(cells: np.ndarray, m: np.ndarray, sigma: float = 1.5, max_slope: float = 2.0) -> np.ndarray:

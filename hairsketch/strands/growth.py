@@ -485,17 +485,18 @@ def _assemble(n, recs, reached, min_vertices) -> Traced:
 
 # -- public entry points ---------------------------------------------------------
 def grow_from_points(
-    field, starts, directions=None, bust=None, config: GrowthConfig | None = None
+    field, starts, directions=None, bust=None, config: GrowthConfig | None = None, guide=None
 ) -> Strands:
     """One polyline per start point along the field: no second pass, nothing dropped.
 
     starts : (S, 3) world; directions : (S, 3) unit lift directions, followed while a
       start is in an invalid cell (None: such a start gives a 1-vertex strand)
     bust : vertices keep ``config.bust_offset`` cells from it when given
+    guide : an :class:`~hairsketch.strands.growth_volume.ImageGuide`, as :func:`grow_strands`'s
     returns : Strands, S strands, the i-th starting at ``starts[i]``
     """
     config = config or GrowthConfig(second_pass=None)
-    vol = Volume(field, bust)
+    vol = Volume(field, bust, guide)
     starts = np.asarray(starts, dtype=np.float64).reshape(-1, 3)
     dirs = np.zeros_like(starts) if directions is None else np.asarray(directions, dtype=np.float64)
     collider = None if bust is None else Collider(bust, config.bust_offset * vol.box.cell)
@@ -503,7 +504,7 @@ def grow_from_points(
     return Strands(grown.points, grown.offsets)
 
 
-def grow_strands(field, bust=None, config: GrowthConfig | None = None, first=None) -> Strands:
+def grow_strands(field, bust=None, config: GrowthConfig | None = None, first=None, guide=None) -> Strands:
     """Strands grown from the scalp along an orientation field (paper §4.3), both passes.
 
     field : OrientationField or (3, D, H, W) float array over FULL or HALF
@@ -513,6 +514,8 @@ def grow_strands(field, bust=None, config: GrowthConfig | None = None, first=Non
     first : (K, 3) world points whose cells the second pass seeds first, each that no strand
       reached yet, keeping those that trace back to the scalp without a guide too (the input
       view's strokes: :func:`~hairsketch.pipeline.build_from_orientation`); None: none
+    guide : an :class:`~hairsketch.strands.growth_volume.ImageGuide`: in its cells every pass
+      follows its map's (x, y) at the map's own resolution (the input view's; None: the field only)
     returns : Strands, each starting at a scalp root; empty when the field has no valid cell
     """
     config = config or GrowthConfig()
@@ -523,7 +526,7 @@ def grow_strands(field, bust=None, config: GrowthConfig | None = None, first=Non
     roots, normals = scalp_start(bust, config)
     if config.scalp_reach is not None:
         field = scalp_fill(field, bust, roots, config.scalp_reach, config.root_lift)
-    vol = Volume(field, bust)
+    vol = Volume(field, bust, guide)
     if not vol.valid.any():
         return Strands.empty()
     collider = Collider(bust, config.bust_offset * vol.box.cell)

@@ -4,18 +4,27 @@
 fourth channel, so one trilinear gather per point serves both; ``Collider``
 keeps grown vertices outside the bust; ``scalp_fill`` gives the empty cells
 on the scalp under the hair a direction. Used by ``growth.py``.
+
+Beyond §4.3, a ``Volume`` may carry an :class:`ImageGuide`: the input view's dense 2D map at
+its own resolution (128 px, two pixels a cell of the 64-cell field) and the cells it steers
+(the contour's visible cells, :func:`~hairsketch.models.contour.constrain`). In those cells
+the field's ``(x, y)`` direction is the map's, bilinear between pixel centres, keeping the
+trilinear field's ``z`` and length: strands in the visible layer follow the strokes and the
+map between the cells' centres, where the cell-mean direction of the field alone smooths a
+stroke's turns over 2 x 2 pixels.
 """
 
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 
 from hairsketch.core.field import OrientationField
 from hairsketch.core.frame import FULL, Box, box_for_grid
 
-__all__ = ["ROOT_OFFSET", "Collider", "GrowthError", "Volume", "scalp_fill"]
+__all__ = ["ROOT_OFFSET", "Collider", "GrowthError", "ImageGuide", "Volume", "scalp_fill"]
 
 #: Roots are pushed out to at least this signed distance (world units).
 ROOT_OFFSET = 1e-5
@@ -48,6 +57,58 @@ def _checked_field(field) -> tuple[np.ndarray, Box]:
     return np.asarray(a, dtype=np.float32), box
 
 
+class ImageGuide(NamedTuple):
+    """The input view's map at its own resolution, for the cells it steers (module doc)."""
+
+    orientation: np.ndarray
+    """(2, S, S) float: the map's x and y (world axes, y up; row 0 at the top), zero off the hair;
+    ``S`` a multiple of the field's ``W``."""
+    cells: np.ndarray
+    """(D, H, W) bool: the cells whose ``(x, y)`` direction the map gives."""
+
+
+#: Where the bilinear map is shorter than this (a parting, the outline's edge) the field keeps its own.
+GUIDE_MIN = 0.25
+
+
+class _Guide:
+    """An :class:`ImageGuide` laid out for :meth:`Volume.sample` (padded grids, one gather)."""
+
+    def __init__(self, guide: ImageGuide, dims: np.ndarray):
+        o = np.asarray(guide.orientation, np.float32)
+        cells = np.asarray(guide.cells, bool)
+        D, H, W = (int(x) for x in dims)
+        if o.ndim != 3 or o.shape[0] != 2 or o.shape[1] != o.shape[2] or o.shape[1] % W or H != W:
+            raise GrowthError(f"an image guide's map must be (2, S, S), S a multiple of {W}; got {o.shape}")
+        if cells.shape != (D, H, W):
+            raise GrowthError(f"an image guide's cells must be {(D, H, W)}, got {cells.shape}")
+        if not np.isfinite(o).all():
+            raise GrowthError("an image guide's map holds NaN or infinite values")
+        self.size = o.shape[1]
+        self.k = np.float32(self.size / W)  # pixels per cell
+        self.cells = np.pad(cells, 2).ravel()  # flat as Volume's padded cells
+        table = np.zeros((self.size + 2, self.size + 2, 2), np.float32)  # zero beyond the image
+        table[1:-1, 1:-1] = np.moveaxis(o, 0, -1)
+        self.table = table.reshape(-1, 2).view(np.complex64).ravel()
+        self.stride = self.size + 2
+
+    def steer(self, g: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """g (2, N): padded grid (h, w) of the points; xy (2, N) the field's -> the steered xy."""
+        px = (g - np.float32(1.5)) * self.k + np.float32(0.5)  # pixel centres at integers, +1 pad
+        np.clip(px, 0.0, np.float32(self.size + 1 - 1e-3), out=px)
+        f = np.floor(px)
+        t = px - f
+        i = (f[0] * self.stride + f[1]).astype(np.int64)
+        c = self.table[np.stack([i, i + 1, i + self.stride, i + self.stride + 1])]  # (4, N)
+        c = c.view(np.float32).reshape(4, -1, 2)
+        top = c[0] + (c[1] - c[0]) * t[1][:, None]
+        bot = c[2] + (c[3] - c[2]) * t[1][:, None]
+        m = (top + (bot - top) * t[0][:, None]).T  # (2, N)
+        norm = np.sqrt(np.einsum("ij,ij->j", m, m))
+        length = np.sqrt(np.einsum("ij,ij->j", xy, xy))
+        return np.where(norm > GUIDE_MIN, m * (length / np.maximum(norm, 1e-6)), xy)
+
+
 def _grid_map(box: Box) -> tuple[np.ndarray, np.ndarray]:
     """The frame's affine world -> grid map of ``box``: ``grid = M @ world + c`` (M (3, 3), c (3,))."""
     c = box.world_to_grid(np.zeros(3))
@@ -59,9 +120,10 @@ class Volume:
 
     field : OrientationField or (3, D, H, W) float array (FULL or HALF grid)
     bust : sampled as a 4th channel at the field's cell centres; None: far everywhere
+    guide : an :class:`ImageGuide` (module doc), or None
     """
 
-    def __init__(self, field, bust=None):
+    def __init__(self, field, bust=None, guide: ImageGuide | None = None):
         data, box = _checked_field(field)
         self.data, self.box, self.bust = data, box, bust
         D, H, W = box.grid_shape
@@ -85,6 +147,7 @@ class Volume:
         self._corners = np.array([i * s[0] + j * s[1] + k for i in (0, 1) for j in (0, 1) for k in (0, 1)])[
             :, None
         ]
+        self._guide = None if guide is None else _Guide(guide, self.dims)
 
     def sample(self, points: np.ndarray, clip: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The field and bust distance at world points (3, N) float32.
@@ -106,7 +169,12 @@ class Volume:
         c = c[0::2] + (c[1::2] - c[0::2]) * t[2]  # along w
         c = c[0::2] + (c[1::2] - c[0::2]) * t[1]  # along h
         np.clip(near, 0, self._valid_pad.size - 1, out=near)
-        return c[0] + (c[1] - c[0]) * t[0], near  # along d
+        out = c[0] + (c[1] - c[0]) * t[0]  # along d
+        if self._guide is not None:
+            hit = np.flatnonzero(self._guide.cells[near])
+            if hit.size:
+                out[:2, hit] = self._guide.steer(g[1:, hit], out[:2, hit])
+        return out, near
 
     def padded_cells(self, points: np.ndarray) -> np.ndarray:
         """(N,) int64 nearest cell of world points (3, N) float32, flat in the grid padded by 2.
