@@ -110,6 +110,27 @@ def test_compare_outputs_names_what_moved():
     assert State().sketch is None
 
 
+def test_compare_outputs_of_a_cut_allow_a_strand_at_the_stroke_within_the_count_tolerance():
+    rng = np.random.default_rng(0)
+    keep = rng.integers(2, 30, 500)
+    idx = np.flatnonzero(rng.random(500) < 0.3)
+    a = {"keep": keep, "cut_index": idx, "cut_t": rng.random(len(idx)), "n_cut": len(idx), "n_removed": 0}
+    assert all(f.ok for f in compare_outputs(a, a))
+    one = {**a, "keep": keep.copy(), "cut_index": idx[1:], "cut_t": a["cut_t"][1:]}  # one strand not cut
+    one["keep"][idx[0]] += 3
+    figs = {f.name: f for f in compare_outputs(a, one)}
+    assert figs["strands cut differently"].value == pytest.approx(1 / 500)
+    assert all(f.ok for f in figs.values())
+    many = {**one, "keep": keep + (np.arange(500) < 20)}  # 20 strands keep another vertex count
+    assert [f.name for f in compare_outputs(a, many) if not f.ok] == ["strands cut differently"]
+    moved = {**a, "cut_t": a["cut_t"] + 0.01}
+    assert [f.name for f in compare_outputs(a, moved) if not f.ok] == ["cut_t max error"]
+    removed = {**a, "n_removed": 30}
+    assert [f.name for f in compare_outputs(a, removed) if not f.ok] == ["n_removed change"]
+    short = {**a, "keep": keep[:-1]}
+    assert [f.name for f in compare_outputs(a, short) if not f.ok] == ["keep shape"]
+
+
 def test_save_load_round_trip_and_journal_recovery(tmp_path):
     s = Session({"title": "t"}, journal=tmp_path / "auto.journal")
     s.do("sketch", {"sketch": _sketch().to_dict()})

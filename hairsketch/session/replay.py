@@ -17,6 +17,12 @@ compared with the stored one:
   strand shows; the largest colour difference of their resampled vertex colours, so
   per-vertex colours count (``Tolerances.colors``) and
   relative width difference (``Tolerances.widths``) of matched strands;
+* a cut or a trim (``keep``, ``cut_index``, ``cut_t``, ``n_cut``, ``n_removed``):
+  the fraction of strands cut differently (another vertex count kept, or cut at a new point on
+  one side only), and the difference of ``n_cut`` and ``n_removed`` over the strand count, within
+  ``Tolerances.count``; ``cut_t`` of the strands cut alike within ``Tolerances.array``. A strand
+  whose vertex lies within float noise of the stroke or the lasso (the build upstream moved it
+  by 1e-6) may fall on the other side: that is no regression, as a strand count within 1% is none;
 * an output recorded but not recomputed, or the reverse (deleted strands
   too): a failure;
 * anything else: exact equality (timings are never compared).
@@ -42,6 +48,7 @@ from hairsketch.session.operations import KINDS, OperationError, State, strands_
 __all__ = ["Figure", "OpReport", "Tolerances", "compare_outputs", "replay", "strand_distance"]
 
 _STRAND_KEYS = ("points", "offsets", "colors", "widths")
+_CUT_KEYS = ("keep", "cut_index", "cut_t", "n_cut", "n_removed")
 _IGNORED = ("timings",)
 
 
@@ -178,11 +185,40 @@ def _strand_figures(stored: dict, new: dict, tol: Tolerances) -> list[Figure]:
     return figs
 
 
+def _cut_figures(stored: dict, new: dict, tol: Tolerances) -> list[Figure]:
+    """A cut's or a trim's figures (module doc); [] unless both sides hold all its outputs."""
+    if not all(k in stored and k in new for k in _CUT_KEYS):
+        return []
+    ka, kb = (np.asarray(o["keep"], np.int64).ravel() for o in (stored, new))
+    if ka.shape != kb.shape:
+        return [Figure("keep shape", float("inf"), 0.0)]
+    n = len(ka)
+    cut_a, cut_b = np.zeros(n, bool), np.zeros(n, bool)
+    t_a, t_b = np.zeros(n), np.zeros(n)
+    for cut, t, o in ((cut_a, t_a, stored), (cut_b, t_b, new)):
+        idx = np.asarray(o["cut_index"], np.int64).ravel()
+        ts = np.asarray(o["cut_t"], np.float64).ravel()
+        if idx.shape != ts.shape or ((idx < 0) | (idx >= n)).any():
+            return [Figure("cut_index shape", float("inf"), 0.0)]
+        cut[idx], t[idx] = True, ts
+    alike = (ka == kb) & (cut_a == cut_b)
+    figs = [Figure("strands cut differently", float((~alike).sum() / max(n, 1)), tol.count)]
+    both = alike & cut_a
+    figs.append(
+        Figure("cut_t max error", float(np.abs(t_a - t_b)[both].max()) if both.any() else 0.0, tol.array)
+    )
+    for k in ("n_cut", "n_removed"):
+        figs.append(Figure(f"{k} change", abs(int(stored[k]) - int(new[k])) / max(n, 1), tol.count))
+    return figs
+
+
 def compare_outputs(stored: dict, new: dict, tol: Tolerances = Tolerances()) -> list[Figure]:
     """The figures of one operation (see the module doc)."""
     figs = _strand_figures(stored, new, tol)
+    cut = _cut_figures(stored, new, tol)
+    figs += cut
     for k in sorted(set(stored) | set(new)):
-        if k in _STRAND_KEYS or k in _IGNORED:
+        if k in _STRAND_KEYS or k in _IGNORED or (cut and k in _CUT_KEYS):
             continue
         if k not in stored or k not in new:
             figs.append(
