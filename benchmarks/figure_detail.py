@@ -16,16 +16,14 @@ renderer). Each label gives the strokes' agreement inside the outline (the all-v
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
+from samples_args import sample_parser, samples
 
 from hairsketch.core.bust import Bust
-from hairsketch.core.frame import FULL, IMAGE_SIZE, View
+from hairsketch.core.frame import FULL, IMAGE_SIZE
 from hairsketch.core.images import save_png, side_by_side
 from hairsketch.core.raster import hair_maps
 from hairsketch.core.render import RenderConfig, render
-from hairsketch.dataset.reader import Dataset
 from hairsketch.eval.all_views import VIEWS, stroke_angle
 from hairsketch.models.contour import ContourConfig
 from hairsketch.pipeline import build_from_maps
@@ -50,20 +48,10 @@ def _around(image: np.ndarray, mask: np.ndarray, n: int) -> np.ndarray:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", default="/work/data/v2")
-    parser.add_argument("--split", default="val")
-    parser.add_argument("--index", type=int, action="append", help="sample of --split (repeatable)")
-    parser.add_argument("--size", type=int, default=256)
-    parser.add_argument("-o", "--out", default="docs/images/detail.png")
-    args = parser.parse_args()
-    ds = Dataset(args.data, args.split)
+    args = sample_parser(__doc__, "docs/images/detail.png").parse_args()
     bust = Bust.default()
     rows = []
-    for i in args.index or [22]:
-        s = ds[i]
-        rec = s["record"]
-        view = View.from_dict(rec["view"])
+    for ds, i, s, rec, view in samples(args, [22]):
         drawn = np.asarray(s["sketch_mask"], bool)
         cfg = ds.manifest["config"]
         true, _ = generate_style(rec["family"], rec["seed"], cfg["n_strands"], cfg["n_vertices"], bust)

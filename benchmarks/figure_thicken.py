@@ -12,16 +12,14 @@ figure, :func:`hairsketch.eval.all_views.thin_hair`, in each label).
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import replace
 
 import numpy as np
+from samples_args import sample_parser, samples
 
 from hairsketch.core.bust import Bust
-from hairsketch.core.frame import View
 from hairsketch.core.images import save_png, side_by_side, tint
 from hairsketch.core.render import RenderConfig, render
-from hairsketch.dataset.reader import Dataset
 from hairsketch.eval.all_views import VIEWS, render_views, thin_pixels
 from hairsketch.pipeline import build_from_maps
 from hairsketch.strands.growth import GrowthConfig
@@ -38,20 +36,10 @@ def _row(strands, bust, label: str, size: int) -> np.ndarray:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", default="/work/data/v2")
-    parser.add_argument("--split", default="val")
-    parser.add_argument("--index", type=int, action="append", help="sample of --split (repeatable)")
-    parser.add_argument("--size", type=int, default=256)
-    parser.add_argument("-o", "--out", default="docs/images/thicken.png")
-    args = parser.parse_args()
-    ds = Dataset(args.data, args.split)
+    args = sample_parser(__doc__, "docs/images/thicken.png").parse_args()
     bust = Bust.default()
     rows = []
-    for i in args.index or [44]:
-        s = ds[i]
-        rec = s["record"]
-        view = View.from_dict(rec["view"])
+    for _, i, s, rec, view in samples(args, [44]):
         for label, growth in (("without", replace(GrowthConfig(), thicken=None)), ("with", GrowthConfig())):
             built = build_from_maps(s["sketch"], s["sketch_mask"], view, bust, growth=growth)
             rows.append(_row(built.strands, bust, f"#{i} {rec['family']} {label}", args.size))
