@@ -202,7 +202,7 @@ def test_replay_check_passes_and_fails(hair, fake_build):
     assert all(r.ok for r in reports), [r.line() for r in reports]
     assert state.strands.equals(s.state.strands)
     changes = [
-        (1, "keep", lambda a: a - (np.arange(len(a)) == 7)),
+        (1, "keep", lambda a: a - ((np.arange(len(a)) % 10 == 7) & (a > 0))),  # a tenth of the strands
         (2, "selection", lambda a: ~a),
         (3, "cut_t", lambda a: a * 0.5),
         (4, "colors", lambda a: np.clip(a + 0.05, 0, 1)),
@@ -215,7 +215,8 @@ def test_replay_check_passes_and_fails(hair, fake_build):
         ops[i] = {**ops[i], "outputs": out}
         reports, _, _ = replay({**doc, "operations": ops})
         bad = [r for r in reports if not r.ok]
-        name = {"colors": "strand colour", "points": "strand distance"}.get(key, key)
+        names = {"colors": "strand colour", "points": "strand distance", "keep": "strands cut differently"}
+        name = names.get(key, key)
         assert bad and bad[0].index == i and name in bad[0].line() and "MOVED" in bad[0].line()
 
 
