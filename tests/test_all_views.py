@@ -232,17 +232,20 @@ def test_eval_pipeline_all_views_command(train_data, tmp_path, capsys):
     )
     text = capsys.readouterr().out
     assert "bare scalp back" in text and "see-through side" in text and "| all | 2 |" in text
+    assert "[the true hair's]" in text
     ev = json.loads(out.read_text())
     assert len(ev["rows"]) == 2 and set(ev["groups"]) >= {"all", "bucket=front"}
     row = ev["rows"][0]
     assert row["kind"] in ("traced", "hand", "partial") and 0.0 <= row["back|iou"] <= 1.0
     keys = ("front|bare_scalp", "side|see_through", "back|hem_steps", "curvature_ratio", "tip_lock")
     more = ("stroke|strands", "stroke|strands_drawn", "stroke|outside", "input|iou_drawn", "input|iou_sketch")
+    more += ("stroke|true_drawn",)
     for k in (*keys, *more):
         assert k in row
     for r in ev["rows"]:  # a traced sketch's mask is the true hair's: following it scores 1
         assert 0.0 <= r["input|iou_sketch"] <= 1.0
         assert r["kind"] != "traced" or r["input|iou_sketch"] > 0.99
+        assert 0.0 <= r["stroke|true_drawn"] <= 180.0
 
 
 def test_eval_pipeline_all_views_refuses_a_bad_limit(train_data, capsys):

@@ -259,8 +259,9 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     sketch's mask), ``input|iou_sketch`` (the sketch's mask itself against the true hair: what
     following the outline exactly would score) and ``stroke|map``, ``stroke|field``,
     ``stroke|strands``, ``stroke|strands_drawn``
-    (the strokes inside the drawn outline only) and ``stroke|outside`` (the fraction of stroke
-    pixels outside it).
+    (the strokes inside the drawn outline only), ``stroke|true_drawn`` (the true hair's own
+    render there: what a build that matched the truth would score) and ``stroke|outside`` (the
+    fraction of stroke pixels outside it).
     ``true_views``: :func:`render_views` of ``true`` (computed when None)."""
     from hairsketch.pipeline import current_maps
 
@@ -290,6 +291,8 @@ def score_build(built, true: Strands, bust, true_views: dict[str, ViewImages] | 
     row["stroke|strands"] = stroke_angle(built.sketch_map, mine.orientation)
     # a hand's strokes overshoot its outline (the build keeps to the outline): those inside it
     row["stroke|strands_drawn"] = stroke_angle(built.sketch_map, mine.orientation, drawn)
+    # what the true hair itself scores there: a hand's strokes follow the hair's flow, not its curls
+    row["stroke|true_drawn"] = stroke_angle(built.sketch_map, theirs.orientation, drawn)
     strokes = np.any(np.asarray(built.sketch_map) != 0, axis=0)
     row["stroke|outside"] = float((strokes & ~drawn).sum() / strokes.sum()) if strokes.any() else float("nan")
     cell = box_for_grid(built.field.shape[1:]).cell

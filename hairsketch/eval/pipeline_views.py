@@ -119,7 +119,7 @@ _AGREEMENT = [
     ("input IoU (drawn) [the sketch's own]", None, None),
     ("input angle", "input|angle", "{:.1f}°"),
     ("strokes: map / field / strands", None, None),
-    ("strokes inside the outline: strands (outside share)", None, None),
+    ("strokes inside the outline: strands (outside share) [the true hair's]", None, None),
     ("VIEW angle / IoU", None, None),
 ]
 
@@ -135,7 +135,8 @@ def _cells(m: dict, table) -> list[str]:
             own = f" [{_f(m['input|iou_sketch'], '{:.3f}')}]" if "input|iou_sketch" in m else ""
             out.append(f"{_f(m['input|iou'], '{:.3f}')} ({_f(m['input|iou_drawn'], '{:.3f}')}){own}")
         elif head.startswith("strokes inside"):
-            out.append(f"{_f(m['stroke|strands_drawn'], '{:.1f}°')} ({_f(m['stroke|outside'], '{:.2f}')})")
+            true = f" [{_f(m['stroke|true_drawn'], '{:.1f}°')}]" if "stroke|true_drawn" in m else ""
+            out.append(f"{_f(m['stroke|strands_drawn'], '{:.1f}°')} ({_f(m['stroke|outside'], '{:.2f}')}){true}")
         elif head.startswith("strokes"):
             out.append(" / ".join(_f(m[f"stroke|{k}"], "{:.1f}°") for k in ("map", "field", "strands")))
         elif head.endswith("(true)") and "VIEW" in head:  # the build's figure (the truth's)
