@@ -136,7 +136,8 @@ def _cells(m: dict, table) -> list[str]:
             out.append(f"{_f(m['input|iou'], '{:.3f}')} ({_f(m['input|iou_drawn'], '{:.3f}')}){own}")
         elif head.startswith("strokes inside"):
             true = f" [{_f(m['stroke|true_drawn'], '{:.1f}°')}]" if "stroke|true_drawn" in m else ""
-            out.append(f"{_f(m['stroke|strands_drawn'], '{:.1f}°')} ({_f(m['stroke|outside'], '{:.2f}')}){true}")
+            share = _f(m["stroke|outside"], "{:.2f}")
+            out.append(f"{_f(m['stroke|strands_drawn'], '{:.1f}°')} ({share}){true}")
         elif head.startswith("strokes"):
             out.append(" / ".join(_f(m[f"stroke|{k}"], "{:.1f}°") for k in ("map", "field", "strands")))
         elif head.endswith("(true)") and "VIEW" in head:  # the build's figure (the truth's)
