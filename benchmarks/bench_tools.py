@@ -1,4 +1,4 @@
-"""Timings of the six editing tools on a full head of hair (the issue's speed targets).
+"""Timings of the seven editing tools on a full head of hair (the issue's speed targets).
 
     .venv/bin/python benchmarks/bench_tools.py [--strands 10000] [--vertices 100] [--runs 5]
 
@@ -10,9 +10,11 @@ a mask trim of the lower third (lasso form), the scalp selection of a region
 and the strand-sketch selection of a traced strand, the deform of a
 1,000-strand wisp (the factorization on press, then one solve per drag
 update, over ``--runs`` drag targets), lengthen by 1.5 and shorten by 0.7
-of every strand, and a root-to-tip colour gradient and a scalp texture on
-all hair. Prints a markdown table with the issue's targets: wall seconds, and
-the CPU seconds of this process (what the call costs when the machine is shared).
+of every strand, a root-to-tip colour gradient and a scalp texture on
+all hair, and a curl of all hair (6 mm ringlets, a turn per 25 mm; no target
+was set: it is a one-shot Apply, like lengthen). Prints a markdown table with
+the issue's targets: wall seconds, and the CPU seconds of this process (what
+the call costs when the machine is shared).
 """
 
 from __future__ import annotations
@@ -129,6 +131,10 @@ def main() -> None:
         row("texture from a 256 px image, all", lambda: texture_strands(hair, tex), "<= 0.2")
     except ImportError:
         rows.append(("colour (tools/color.py missing)", (float("nan"), float("nan")), "<= 0.2"))
+    from hairsketch.tools.curl import curl_strands
+
+    n_curled = curl_strands(hair, 0.006, 0.025).n_points
+    row(f"curl all, 6 mm / 25 mm ({n_curled:,} vertices)", lambda: curl_strands(hair, 0.006, 0.025), "–")
     print(
         f"{len(hair):,} strands, {hair.n_points:,} vertices (long_wavy seed 0); median of {args.runs} runs\n"
     )

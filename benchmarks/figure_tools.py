@@ -7,7 +7,7 @@ Reads the session's recorded states (no recomputation) and draws, for each
 tool, the hair before and after in the view the tool was used in, with the
 stroke, lasso or drag drawn over the "before" picture. A selection is shown
 by tinting the selected strands; the lengthen panel shows the back selected
-(before) and lengthened (after).
+(before) and lengthened (after), the curl panel a side selected and curled.
 """
 
 from __future__ import annotations
@@ -110,6 +110,10 @@ def main() -> None:
     if "color" in kinds:
         i = kinds.index("color")
         pair(i - 1, i, View(30.0), "colour the ends")
+    if "curl" in kinds:
+        i = kinds.index("curl")
+        r, period = ops[i]["params"]["radius"] * 1000, ops[i]["params"]["period"] * 1000
+        pair(i - 1, i, View(-30.0), f"curl the selected side ({r:g} mm, a turn {period:g} mm)")
     half = len(panels) // 2
     rows = [side_by_side(panels[:half], labels[:half]), side_by_side(panels[half:], labels[half:])]
     save_png(args.out, np.concatenate(rows, axis=0))

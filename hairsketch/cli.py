@@ -952,7 +952,8 @@ def _replay(args):
 
 def _configure_edit(p):
     p.add_argument("source", help="a .hairsession (the tool is recorded) or a strands file")
-    p.add_argument("tool", choices=["cut", "trim", "select", "deform", "lengthen", "color"], help="the tool")
+    tools = ["cut", "trim", "select", "deform", "lengthen", "color", "curl"]
+    p.add_argument("tool", choices=tools, help="the tool")
     p.add_argument(
         "--input",
         metavar="JSON",
@@ -966,6 +967,9 @@ def _configure_edit(p):
     p.add_argument("--root", type=_rgb, help="color: the root colour r,g,b in [0, 1]")
     p.add_argument("--tip", type=_rgb, help="color: the tip colour r,g,b (a root-to-tip gradient)")
     p.add_argument("--texture", help="color: an image (PNG) mapped on the scalp by the roots' UV")
+    p.add_argument("--curl-radius", type=float, metavar="MM", help="curl: the curl's radius, millimetres")
+    p.add_argument("--curl-period", type=float, metavar="MM", help="curl: one turn's length, millimetres")
+    p.add_argument("--roundness", type=float, help="curl: 1 a helix (default), 0 a planar wave")
     p.add_argument("-o", "--out", required=True, help="output: a .hairsession or a strands file")
 
 
@@ -979,14 +983,16 @@ def _rgb(text: str) -> list[float]:
     return vals
 
 
-@command("edit", "apply an editing tool (cut, trim, select, deform, lengthen, color) from the command line",
-         _configure_edit)  # fmt: skip
+@command("edit", "apply an editing tool (cut, trim, select, deform, lengthen, color, curl) from the "
+         "command line", _configure_edit)  # fmt: skip
 def _edit(args):
     from hairsketch.session.edit_file import edit_file, load_input
 
     params = load_input(args.input)
     flags = {"front_only": args.front_only or None, "mode": args.mode, "factor": args.factor,
-             "root": args.root, "tip": args.tip}  # fmt: skip
+             "root": args.root, "tip": args.tip, "roundness": args.roundness}  # fmt: skip
+    for key, mm in (("radius", args.curl_radius), ("period", args.curl_period)):
+        flags[key] = None if mm is None else mm / 1000.0
     params.update({k: v for k, v in flags.items() if v is not None})
     if args.texture:
         from hairsketch.core.images import load_rgb

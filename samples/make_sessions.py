@@ -14,8 +14,9 @@
   bangs cut at the brows (front layer only), the flared ends trimmed off the
   silhouette, a wisp over the right temple selected on the scalp in the side
   view and deformed forward, the back selected from behind and lengthened by
-  1.3, and the ends coloured (the hair's brown at the roots to copper
-  at the tips, on all hair).
+  1.3, the ends coloured (the hair's brown at the roots to copper
+  at the tips, on all hair), and the hair over the left temple selected
+  from the front and curled (5 mm ringlets, a turn per 22 mm).
   The strokes and lassos are ``EDITS`` below (sketch.json pixels, 512 x 512).
 """
 
@@ -110,6 +111,8 @@ EDITS = [
     ("lengthen", {"factor": 1.3}),
     ("select", {"mode": "clear"}),
     ("color", {"root": [0.085, 0.05, 0.028], "tip": [0.3, 0.16, 0.06]}),
+    ("select", {"how": "scalp", "lasso": _box(130, 60, 250, 190), **_F}),
+    ("curl", {"radius": 0.005, "period": 0.022, "roundness": 1.0}),
 ]
 
 

@@ -728,6 +728,27 @@ def test_edit_tools_cut_select_deform_in_the_window(app, display):
     assert app.session.state.strands.equals(cut)
 
 
+def test_curl_in_the_window_records_an_undoable_operation(app):
+    from test_app_tools import SAMPLE
+
+    assert app.open_path(SAMPLE)
+    before = app.session.state.strands
+    app.set_tool("curl")
+    app.set_edit_option("curl_radius", 5.0)
+    app.set_edit_option("curl_period", 20.0)
+    assert app.apply_edit(), app.errors
+    op = app.session.operations[app.session.cursor - 1]
+    assert op["kind"] == "curl" and op["params"] == {"radius": 0.005, "period": 0.02, "roundness": 1.0}
+    curled = app.session.state.strands
+    assert len(curled) == len(before) and curled.n_points > 2 * before.n_points
+    assert app.strand_panel.strands is curled and "curl: all" in app.messages[-1][1]
+    app.set_edit_option("curl_radius", 500.0)  # the field clamps; set directly past it: a clear error
+    assert not app.apply_edit() and "radius must be" in app.errors[-1]
+    app.close_message()
+    app.undo()
+    assert app.session.state.strands.equals(before)
+
+
 # -- no lost work: per-instance journals ------------------------------------------------------------
 
 

@@ -105,7 +105,7 @@ def test_bad_input_raises_a_clear_message_and_starts_nothing(session):
         with pytest.raises(ToolError, match="no hair yet"):
             empty.press(10, 10)
         assert not empty.active
-    for tool in ("lengthen", "color"):
+    for tool in ("lengthen", "color", "curl"):
         empty.set_tool(tool)
         with pytest.raises(ToolError, match="no hair yet"):
             empty.apply()
@@ -121,6 +121,12 @@ def test_bad_input_raises_a_clear_message_and_starts_nothing(session):
             t.apply()
     t.factor = 1.5
     assert t.apply() == EditOp("lengthen", {"factor": 1.5})
+    t.set_tool("curl")
+    assert t.apply() == EditOp("curl", {"radius": 0.006, "period": 0.025, "roundness": 1.0})
+    t.curl_radius = 0.0
+    with pytest.raises(ToolError, match="must be > 0 mm"):
+        t.apply()
+    t.curl_radius = 6.0
     t.set_tool("color")
     t.root_rgb = (1.2, 0.0, 0.0)
     with pytest.raises(ToolError, match="root colour must be three values in"):

@@ -70,8 +70,10 @@ class EditActions:
 
     def set_edit_option(self, name: str, value) -> None:
         """``front_only`` (cut), ``mode`` (selection), ``factor`` (lengthen), ``root_rgb`` / ``tip_rgb``
-        (colour, linear rgb in [0, 1]; ``tip_rgb`` None: one colour)."""
-        if name not in ("front_only", "mode", "factor", "root_rgb", "tip_rgb"):
+        (colour, linear rgb in [0, 1]; ``tip_rgb`` None: one colour), ``curl_radius`` /
+        ``curl_period`` (curl, mm) and ``roundness`` (curl, 0 to 1)."""
+        curl = ("curl_radius", "curl_period", "roundness")
+        if name not in ("front_only", "mode", "factor", "root_rgb", "tip_rgb", *curl):
             raise ValueError(f"unknown edit option {name!r}")
         setattr(self.sketch_panel.edit, name, value)
 
@@ -123,7 +125,7 @@ class EditActions:
         return True
 
     def apply_edit(self, texture: np.ndarray | None = None) -> bool:
-        """The Apply button of lengthen and colour (``texture``: (H, W, 3) in [0, 1] for a texture)."""
+        """The Apply button of lengthen, colour and curl (``texture``: (H, W, 3) in [0, 1] for a texture)."""
         try:
             op = self.sketch_panel.edit.apply(texture)
         except ToolError as e:
@@ -170,4 +172,8 @@ def _summary(op: EditOp, before: tuple, state) -> str:
         return f"deform: moved {which} by ({d[0]:+.0f}, {d[1]:+.0f}) px"
     if op.kind == "lengthen":
         return f"lengthen: {which} scaled by {op.params['factor']:g} ({pts - before[1]:+,} vertices)"
+    if op.kind == "curl":
+        p = op.params
+        shape = "curled" if p["roundness"] >= 0.5 else "waved"
+        return f"curl: {which} {shape}, radius {p['radius'] * 1000:g} mm, a turn {p['period'] * 1000:g} mm"
     return f"colour: {which} recoloured" + (" from the texture" if "texture" in op.params else "")

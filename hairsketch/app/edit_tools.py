@@ -1,10 +1,11 @@
-"""The sketch panel's hair-editing tools as pure state machines: cut, trim, select, deform, lengthen, colour.
+"""The sketch panel's hair-editing tools as pure state machines: cut, trim, select, deform, lengthen, colour,
+curl.
 
 No GUI here, as in :mod:`hairsketch.app.sketch_tools`: an :class:`EditTools`
 is fed ``press(x, y)``, ``drag(x, y)`` and ``release(x, y)`` in **panel
 pixels** and answers with an :class:`EditOp` (a session operation's kind and
 params) for the window to record with ``session.do``, or None when the
-gesture did nothing. Lengthen and colour are not gestures: :meth:`EditTools.apply`
+gesture did nothing. Lengthen, colour and curl are not gestures: :meth:`EditTools.apply`
 returns their operation from the current settings. User mistakes (no hair
 yet, nothing selected, a factor <= 0, a colour out of range) raise
 :class:`~hairsketch.tools.errors.ToolError` with a one-line message and leave
@@ -50,7 +51,7 @@ __all__ = [
     "SELECT_MODES",
 ]
 
-EDIT_TOOLS = ("cut", "trim", "select", "select_stroke", "deform", "lengthen", "color")
+EDIT_TOOLS = ("cut", "trim", "select", "select_stroke", "deform", "lengthen", "color", "curl")
 GESTURE_TOOLS = ("cut", "trim", "select", "select_stroke", "deform")
 SELECT_MODES = ("replace", "add", "subtract")
 BRUSH_RANGE = (2.0, 120.0)
@@ -94,6 +95,12 @@ class EditTools(Gesture):
     radius: float = 60.0
     mode: str = "replace"
     factor: float = 1.25
+    curl_radius: float = 6.0
+    """The curl tool's radius, millimetres."""
+    curl_period: float = 25.0
+    """The curl tool's length of one turn, millimetres."""
+    roundness: float = 1.0
+    """The curl tool's shape: 1 a helix (ringlets), 0 a planar wave."""
     root_rgb: tuple = (0.3, 0.12, 0.05)
     tip_rgb: tuple | None = (0.75, 0.55, 0.3)
     preview_strands: object = None
@@ -207,16 +214,22 @@ class EditTools(Gesture):
 
     # -- one-shot tools -------------------------------------------------------------------
     def apply(self, texture: np.ndarray | None = None, tool: str | None = None) -> EditOp:
-        """The ``lengthen`` or ``color`` operation of the current settings (on the selection, or all).
+        """The ``lengthen``, ``color`` or ``curl`` operation of the current settings (on the
+        selection, or all).
 
         texture : (H, W, 3) float image in [0, 1]: a texture colouring (``color`` whatever the tool)
-        tool : ``lengthen`` or ``color`` (default: the active tool)
+        tool : ``lengthen``, ``color`` or ``curl`` (default: the active tool)
         """
         tool = "color" if texture is not None else tool or self.tool
-        if tool not in ("lengthen", "color"):
+        if tool not in ("lengthen", "color", "curl"):
             raise ValueError(f"{tool} is a gesture tool: drag in the sketch panel")
         if self.strands is None or len(self.strands) == 0:
             raise ToolError(NO_HAIR.format(tool=tool))
+        if tool == "curl":
+            r, period, rnd = (float(v) for v in (self.curl_radius, self.curl_period, self.roundness))
+            if not (np.isfinite(r) and np.isfinite(period) and r > 0 and period > 0):
+                raise ToolError(f"curl: the radius and a turn's length must be > 0 mm, got {r:g}, {period:g}")
+            return EditOp("curl", {"radius": r / 1000.0, "period": period / 1000.0, "roundness": rnd})
         if tool == "lengthen":
             f = float(self.factor)
             if not np.isfinite(f) or f <= 0:

@@ -362,6 +362,24 @@ def _edit_row(app) -> None:
                 callback=lambda s, v: app.set_edit_option("factor", float(v)),
             )
             dpg.add_button(label="Apply", callback=lambda: app.apply_edit())
+        with dpg.group(horizontal=True, show=False) as app._edit_groups["curl"]:
+            curl = (("curl_radius", "radius mm", 0.5, 50.0), ("curl_period", "turn mm", 4.0, 300.0))
+            for name, label, lo, hi in (*curl, ("roundness", "round", 0.0, 1.0)):
+                w[name] = dpg.add_input_float(
+                    label=label,
+                    default_value=getattr(e, name),
+                    min_value=lo,
+                    max_value=hi,
+                    min_clamped=True,
+                    max_clamped=True,
+                    width=90,
+                    step=0.1 if name == "roundness" else 1.0,
+                    format="%.1f",
+                    callback=lambda s, v, u: app.set_edit_option(u, float(v)),
+                    user_data=name,
+                )
+            _tip(app, w["roundness"], "1: helical curls (ringlets); 0: flat waves")
+            dpg.add_button(label="Apply", callback=lambda: app.apply_edit())
         with dpg.group(horizontal=True, show=False) as app._edit_groups["color"]:
             for name, label in (("root_rgb", "root"), ("tip_rgb", "tip")):
                 w[name] = dpg.add_color_edit(
@@ -410,6 +428,7 @@ EDIT_TOOLS = {
     "deform": ("Deform", "D", "Drag the selected wisp: strands near the handle follow; roots stay."),
     "lengthen": ("Lengthen", "L", "Scale the length of the selected strands (or all) by a factor."),
     "color": ("Colour", "K", "Dye the selected strands (or all): root and tip colours, or a texture."),
+    "curl": ("Curl", "U", "Curl the selected strands (or all): ringlets or waves, of a radius and a turn."),
 }
 EDIT_HINTS = {
     "cut": "Cut: draw a stroke across the strands to cut (front layer only: hidden strands stay)",
@@ -419,6 +438,7 @@ EDIT_HINTS = {
     "deform": "Deform: drag the selected wisp from a handle point ([ ] handle radius); roots stay",
     "lengthen": "Lengthen: set the factor (below 1 shortens) and Apply, to the selection or all",
     "color": "Colour: pick root and tip colours and Apply, or colour from a texture by the root UV",
+    "curl": "Curl: set the radius and one turn's length (mm), round 1 for ringlets or 0 for waves, and Apply",
 }
 HINTS = {
     "mask_add": "Mask +: drag a loop around where the hair should be",

@@ -2,8 +2,9 @@
 
 The tool's input is a small JSON mapping in the sketch.json pixel frame: the
 operation's params (``tool_ops.py``), e.g. ``{"image_size": [512, 512],
-"stroke": [[x, y], ...]}`` for a cut or ``{"handle": [x, y], "target": [x, y],
-"radius": 40}`` for a deform; ``view`` defaults to the session's current view
+"stroke": [[x, y], ...]}`` for a cut, ``{"handle": [x, y], "target": [x, y],
+"radius": 40}`` for a deform or ``{"radius": 0.006, "period": 0.025}`` for a
+curl (metres); ``view`` defaults to the session's current view
 (the front view for a strands file). A ``.hairsession`` source gets the
 operation recorded (undoable, replayable) and is written to the output
 session; a strands file gets the tool applied and the strands written.
@@ -21,11 +22,11 @@ from hairsketch.tools.errors import ToolError
 
 __all__ = ["TOOLS", "PARAM_KEYS", "load_input", "edit_file"]
 
-TOOLS = ("cut", "trim", "select", "deform", "lengthen", "color")
+TOOLS = ("cut", "trim", "select", "deform", "lengthen", "color", "curl")
 #: Keys an input file may hold.
 PARAM_KEYS = frozenset(
     {"image_size", "view", "stroke", "lasso", "paint", "radius", "how", "mode", "threshold", "grow",
-     "front_only", "handle", "target", "factor", "root", "tip"}
+     "front_only", "handle", "target", "factor", "root", "tip", "period", "roundness", "seed"}
 )  # fmt: skip
 
 

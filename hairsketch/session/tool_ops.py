@@ -1,4 +1,4 @@
-"""The editing tools as session operations: cut, trim, select, deform, lengthen, color.
+"""The editing tools as session operations: cut, trim, select, deform, lengthen, color, curl.
 
 Each is a ``compute``/``apply`` pair like the other kinds (``operations.py``).
 ``params`` hold what the user did, in the sketch.json pixel frame of a view:
@@ -10,8 +10,8 @@ compactly, enough for ``apply`` to rebuild the hair exactly without the tool:
   strands that end at a new point and ``cut_t`` (C,) its parameter on the
   crossed segment (``tools.cut.apply_cut``), ``n_cut``, ``n_removed``;
 * select: ``selection`` (S,) bool;
-* deform, lengthen, color: the strands they changed (the selection, or all
-  for lengthen and color without one), in order, as a strands record
+* deform, lengthen, color, curl: the strands they changed (the selection, or
+  all for lengthen, color and curl without one), in order, as a strands record
   (``points``, ``offsets``, ``colors``, ``widths``); replay compares it like a
   build's strands, so a strand one vertex longer after a float-level change
   upstream (the number of vertices a lengthen adds is discrete) is no regression.
@@ -293,6 +293,23 @@ def _color_apply(state: State, params: dict, outputs: dict) -> State:
     return _apply_wisp(state, "color", outputs, allow_none=True)
 
 
+def _curl_compute(state: State, params: dict, progress=None) -> dict:
+    from hairsketch.tools.curl import curl_strands
+
+    strands = _hair(state, "curl")
+    sel = _selection(state, strands, "curl", allow_none=True)
+    roundness, seed = params.get("roundness", 1.0), params.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ToolError(f"curl: seed must be an integer, got {seed!r}")
+    radius, period = _need(params, "radius", "curl"), _need(params, "period", "curl")
+    out = curl_strands(strands, radius, period, state.selection, roundness=roundness, seed=seed)
+    return _wisp_outputs(out, np.flatnonzero(sel))
+
+
+def _curl_apply(state: State, params: dict, outputs: dict) -> State:
+    return _apply_wisp(state, "curl", outputs, allow_none=True)
+
+
 def _kinds():
     from hairsketch.session.operations import OpKind
 
@@ -303,6 +320,7 @@ def _kinds():
         OpKind("deform", _deform_apply, _deform_compute),
         OpKind("lengthen", _lengthen_apply, _lengthen_compute),
         OpKind("color", _color_apply, _color_compute),
+        OpKind("curl", _curl_apply, _curl_compute),
     ]
 
 
