@@ -31,10 +31,10 @@ import numpy as np
 
 from hairsketch.core.frame import View
 from hairsketch.session.operations import OperationError, State, strands_from, strands_outputs
-from hairsketch.strands.strands import Strands
+from hairsketch.strands.strands import Strands, splice
 from hairsketch.tools.errors import ToolError
 
-__all__ = ["TOOL_KINDS", "DEFAULT_IMAGE_SIZE", "splice_strands"]
+__all__ = ["TOOL_KINDS", "DEFAULT_IMAGE_SIZE"]
 
 #: The image a tool's 2D input refers to when params give no ``image_size`` (the app's sketch size).
 DEFAULT_IMAGE_SIZE = (512, 512)
@@ -185,32 +185,6 @@ def _select_apply(state: State, params: dict, outputs: dict) -> State:
 
 
 # -- deform, lengthen, color: the selected strands change ------------------------
-def splice_strands(strands: Strands, idx, wisp: Strands) -> Strands:
-    """``strands`` with its strands ``idx`` (K,) replaced, in order, by the K strands of ``wisp``
-    (their vertices, colours and widths; per-vertex colours on either side make the result per vertex)."""
-    idx = np.asarray(idx, dtype=np.int64)
-    new_counts = strands.counts.copy()
-    new_counts[idx] = wisp.counts
-    offsets = np.concatenate([[0], np.cumsum(new_counts)])
-    changed = np.zeros(len(strands), dtype=bool)
-    changed[idx] = True
-    keep_new = np.repeat(~changed, new_counts)
-    keep_old = np.repeat(~changed, strands.counts)
-    out = np.empty((offsets[-1], 3), np.float32)
-    out[keep_new] = strands.points[keep_old]
-    out[~keep_new] = wisp.points
-    if strands.per_vertex_colors or wisp.per_vertex_colors:
-        col = np.empty((offsets[-1], 3), np.float32)
-        col[keep_new] = strands.vertex_colors[keep_old]
-        col[~keep_new] = wisp.vertex_colors
-    else:
-        col = np.array(strands.colors)
-        col[idx] = wisp.colors
-    widths = np.array(strands.widths)
-    widths[idx] = wisp.widths
-    return Strands(out, offsets, col, widths)
-
-
 def _wisp_outputs(out: Strands, idx: np.ndarray) -> dict:
     """The changed strands ``idx`` of the tool's result, as a strands record (compared by replay
     like a build's strands: count, matched vertex distance, colour)."""
@@ -223,7 +197,7 @@ def _apply_wisp(state: State, kind: str, outputs: dict, allow_none: bool) -> Sta
     wisp = strands_from(outputs)
     if len(wisp) != len(idx):
         raise OperationError(f"{kind}: the recorded {len(wisp)} strands do not fit the {len(idx)} selected")
-    return replace(state, strands=splice_strands(strands, idx, wisp))
+    return replace(state, strands=splice(strands, idx, wisp))
 
 
 def _selection(state: State, strands: Strands, tool: str, allow_none: bool) -> np.ndarray:

@@ -19,7 +19,7 @@ import numpy as np
 
 from hairsketch.core.frame import FULL, Box, View
 
-__all__ = ["Strands", "DEFAULT_COLOR", "DEFAULT_WIDTH"]
+__all__ = ["Strands", "DEFAULT_COLOR", "DEFAULT_WIDTH", "splice"]
 
 #: A neutral dark-brown hair color, linear RGB in [0, 1] (medium brown).
 DEFAULT_COLOR = (0.085, 0.05, 0.028)
@@ -371,3 +371,32 @@ def _per_strand(values, n: int, width: int | None, default, name: str) -> np.nda
     else:
         a = a.copy()
     return a
+
+
+def splice(strands: Strands, idx, wisp: Strands) -> Strands:
+    """``strands`` with its strands ``idx`` (K,), increasing, replaced in order by the K strands of
+    ``wisp`` (their vertices, colours and widths; per-vertex colours on either side make the result
+    per vertex)."""
+    idx = np.asarray(idx, dtype=np.int64)
+    if len(idx) != len(wisp) or (np.diff(idx) <= 0).any():
+        raise ValueError(f"splice: {len(idx)} increasing indices need as many strands, got {len(wisp)}")
+    new_counts = strands.counts.copy()
+    new_counts[idx] = wisp.counts
+    offsets = np.concatenate([[0], np.cumsum(new_counts)])
+    changed = np.zeros(len(strands), dtype=bool)
+    changed[idx] = True
+    keep_new = np.repeat(~changed, new_counts)
+    keep_old = np.repeat(~changed, strands.counts)
+    out = np.empty((offsets[-1], 3), np.float32)
+    out[keep_new] = strands.points[keep_old]
+    out[~keep_new] = wisp.points
+    if strands.per_vertex_colors or wisp.per_vertex_colors:
+        col = np.empty((offsets[-1], 3), np.float32)
+        col[keep_new] = strands.vertex_colors[keep_old]
+        col[~keep_new] = wisp.vertex_colors
+    else:
+        col = np.array(strands.colors)
+        col[idx] = wisp.colors
+    widths = np.array(strands.widths)
+    widths[idx] = wisp.widths
+    return Strands(out, offsets, col, widths)

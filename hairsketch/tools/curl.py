@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from hairsketch.core.bust import Bust
-from hairsketch.strands.strands import Strands
+from hairsketch.strands.strands import Strands, splice
 from hairsketch.strands.styles.groom import curl_offsets, rmf_frames
 from hairsketch.tools.checks import check_hair, check_number, check_selection, push_out_of_bust
 from hairsketch.tools.errors import ToolError
@@ -86,27 +86,13 @@ def curl_strands(
         strands.counts[idx], np.ceil(strands.lengths[idx] * PER_TURN / period).astype(np.int64) + 1
     )
     wanted = -(-wanted // _COUNT_STEP) * _COUNT_STEP
-    parts, order = [], []
+    curled = []
     for n in np.unique(wanted):
-        rows = idx[wanted == n]
         k = np.flatnonzero(wanted == n)
-        parts.append(
-            _curled(
-                strands.subset(rows).resampled(int(n)),
-                radius,
-                period * hand[k],
-                phase[k],
-                roundness,
-                start,
-                bust,
-            )
-        )
-        order.append(rows)
-    rest = np.flatnonzero(~sel)
-    merged = Strands.concatenate([*parts, strands.subset(rest)])
-    place = np.empty(len(strands), np.int64)
-    place[np.concatenate([*order, rest])] = np.arange(len(strands))
-    return merged.subset(place)
+        wisp = strands.subset(idx[k]).resampled(int(n))
+        curled.append((k, _curled(wisp, radius, period * hand[k], phase[k], roundness, start, bust)))
+    order = np.argsort(np.concatenate([k for k, _ in curled]))  # the groups back in the strands' order
+    return splice(strands, idx, Strands.concatenate([w for _, w in curled]).subset(order))
 
 
 def _in_range(value: float, bounds: tuple[float, float], what: str) -> float:

@@ -251,15 +251,22 @@ def rmf_frames(curves: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarr
     alt = np.cross(tan[:, 0], np.array([1.0, 0.0, 0.0]))
     r[bad] = alt[bad]
     nrm[:, 0] = r = _unit(r)
+    # everything but the normal's own reflections at once, component-major (contiguous per step)
+    v1 = np.ascontiguousarray(seg.transpose(1, 2, 0))  # (M - 1, 3, C)
+    t0 = tan[:, :-1].transpose(1, 2, 0)
+    a1 = 2.0 / ((v1 * v1).sum(1) + 1e-30)  # (M - 1, C)
+    t_l = t0 - (a1 * (v1 * t0).sum(1))[:, None] * v1
+    v2 = tan[:, 1:].transpose(1, 2, 0) - t_l
+    a2 = 2.0 / ((v2 * v2).sum(1) + 1e-30)
+    out = np.empty((m, 3, c))
+    out[0] = r = np.ascontiguousarray(r.T)
     for i in range(m - 1):
-        v1 = seg[:, i]
-        c1 = np.sum(v1 * v1, axis=1, keepdims=True) + 1e-30
-        r_l = r - (2.0 / c1) * np.sum(v1 * r, axis=1, keepdims=True) * v1
-        t_l = tan[:, i] - (2.0 / c1) * np.sum(v1 * tan[:, i], axis=1, keepdims=True) * v1
-        v2 = tan[:, i + 1] - t_l
-        c2 = np.sum(v2 * v2, axis=1, keepdims=True) + 1e-30
-        r = _unit(r_l - (2.0 / c2) * np.sum(v2 * r_l, axis=1, keepdims=True) * v2)
-        nrm[:, i + 1] = r
+        x, y = v1[i], v2[i]
+        r = r - (a1[i] * (x[0] * r[0] + x[1] * r[1] + x[2] * r[2])) * x
+        r = r - (a2[i] * (y[0] * r[0] + y[1] * r[1] + y[2] * r[2])) * y
+        r = r / np.maximum(np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 1e-12)
+        out[i + 1] = r
+    nrm[:] = out.transpose(2, 0, 1)
     return tan, nrm, np.cross(tan, nrm)
 
 
