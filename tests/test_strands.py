@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hairsketch.core.frame import View
-from hairsketch.strands.strands import Strands
+from hairsketch.strands.strands import Strands, splice
 
 
 def helix(n=50, turns=2.0, radius=0.02, pitch=0.1):
@@ -90,3 +90,17 @@ def test_bad_construction_is_rejected():
     with pytest.raises(ValueError, match="colors"):
         Strands(np.zeros((3, 3)), [0, 3], colors=np.zeros((2, 3)))
     assert len(Strands.empty()) == 0 and Strands.empty().resampled(4).n_points == 0
+
+
+def test_splice_replaces_strands_in_place_and_refuses_indices_out_of_order():
+    s = Strands.from_list([np.zeros((2, 3)), np.ones((3, 3)), np.full((2, 3), 2.0)], colors=[[1, 0, 0]] * 3)
+    wisp = Strands.from_list([np.full((4, 3), 7.0), np.full((5, 3), 9.0)], colors=[[0, 1, 0]] * 2)
+    out = splice(s, [0, 2], wisp)
+    np.testing.assert_array_equal(out.counts, [4, 3, 5])
+    np.testing.assert_array_equal(out.strand(1), s.strand(1))
+    assert out.strand(0)[0, 0] == 7.0 and out.strand(2)[0, 0] == 9.0
+    np.testing.assert_array_equal(out.colors[:, 1], [1, 0, 1])
+    with pytest.raises(ValueError, match="increasing"):
+        splice(s, [2, 0], wisp)
+    with pytest.raises(ValueError, match="increasing"):
+        splice(s, [0], wisp)
