@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hairsketch.core.frame import FULL, HALF
-from hairsketch.models.contour import ContourConfig, contour_field, trim_to_contour
+from hairsketch.models.contour import ContourConfig, constrain, trim_to_contour
 from hairsketch.strands.strands import Strands
 
 D, H, W = HALF.grid_shape
@@ -32,7 +32,7 @@ def _front(bust_z, beside=-np.inf):
 
 def test_carve_empties_only_cells_that_would_show_outside_the_contour():
     raw, mask, ori, bust_z = _scene()
-    out = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(steer=False))
+    out = constrain(raw, 0.5, mask, ori, bust_z, ContourConfig(steer=False)).field
     occ = (out**2).sum(0) > 0.5
     front = _front(bust_z)
     left, right = np.s_[:, :, : W // 2], np.s_[:, :, W // 2 :]
@@ -46,11 +46,11 @@ def test_fill_lowers_the_threshold_in_front_within_the_contour():
     raw, mask, ori, bust_z = _scene(length=0.5)  # |v|^2 = 0.25, below the threshold 0.5
     front = _front(bust_z, beside=HALF.center[2])  # beside the bust: the front half of the box
     cfg = ContourConfig(fill=0.4, steer=False, fill_depth=None)
-    occ = (contour_field(raw, 0.5, mask, ori, bust_z, cfg) ** 2).sum(0) > 0.5
+    occ = (constrain(raw, 0.5, mask, ori, bust_z, cfg).field ** 2).sum(0) > 0.5
     left = np.zeros((D, H, W), bool)
     left[:, :, : W // 2] = True
     assert (occ == (left & front)).all()
-    none = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=1.0, steer=False))
+    none = constrain(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=1.0, steer=False)).field
     assert not none.any()
 
 
@@ -62,7 +62,7 @@ def test_fill_stops_at_the_bust_profile_no_visor():
     bust_z[nose_row, 10] = FULL.center[2] + 2 * HALF.cell
     z = HALF.grid_to_world(np.stack([np.arange(D), np.zeros(D), np.zeros(D)], -1))[:, 2]
     cfg = ContourConfig(fill=0.4, steer=False, fill_depth=3.0)
-    occ = (contour_field(raw, 0.5, mask, ori, bust_z, cfg) ** 2).sum(0) > 0.5
+    occ = (constrain(raw, 0.5, mask, ori, bust_z, cfg).field ** 2).sum(0) > 0.5
     for row, top in (
         (0, FULL.center[2]),
         (nose_row, FULL.center[2] + 2 * HALF.cell),
@@ -72,7 +72,7 @@ def test_fill_stops_at_the_bust_profile_no_visor():
         assert col.any() and z[col].max() <= top + 3 * HALF.cell + 1e-9  # within the profile
         assert z[col].max() > top + 2 * HALF.cell  # ...and out to it
         assert not occ[z > top + 3 * HALF.cell + 1e-9, row].any()
-    wide = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=0.4, steer=False, fill_depth=None))
+    wide = constrain(raw, 0.5, mask, ori, bust_z, ContourConfig(fill=0.4, steer=False, fill_depth=None)).field
     assert ((wide**2).sum(0) > 0.5)[-1, 0, 0]  # without the profile: to the box's front
 
 
@@ -80,7 +80,7 @@ def test_steer_gives_visible_cells_the_maps_direction_and_keeps_z():
     raw, mask, ori, bust_z = _scene()
     raw[2] = 0.54  # raw (0, -0.72, 0.54): the unit direction (0, -0.8, 0.6)
     raw[1] = -0.72
-    out = contour_field(raw, 0.5, mask, ori, bust_z, ContourConfig())
+    out = constrain(raw, 0.5, mask, ori, bust_z, ContourConfig()).field
     front = _front(bust_z)
     cell = out[:, front.argmax(0)[0, 0], 0, 0]
     assert (_front(bust_z, HALF.center[2])[:, H - 1, 0] != front[:, H - 1, 0]).any()
@@ -102,13 +102,13 @@ def test_surface_steer_follows_the_slope_of_the_hairs_front_layer():
     ori[1] = -1.0
     no_bust = np.full((H, W), -np.inf)
     cfg = ContourConfig(fill=1.0, fill_depth=None, surface=True)
-    out = contour_field(raw, 0.5, mask, ori, no_bust, cfg)
+    out = constrain(raw, 0.5, mask, ori, no_bust, cfg).field
     row, col = 20, W // 2
     top = 24 + row // 2
     v = out[:, top, row, col]
     np.testing.assert_allclose(np.linalg.norm(v), 1.0, atol=1e-5)
     assert v[1] < 0 and v[2] / -v[1] == pytest.approx(0.5, abs=0.05)
-    flat = contour_field(raw, 0.5, mask, ori, no_bust, ContourConfig(fill=1.0, fill_depth=None))
+    flat = constrain(raw, 0.5, mask, ori, no_bust, ContourConfig(fill=1.0, fill_depth=None)).field
     np.testing.assert_allclose(flat[:, top, row, col], [0.0, -1.0, 0.0], atol=1e-6)
 
 

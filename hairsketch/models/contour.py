@@ -59,7 +59,7 @@ from hairsketch.core.gaps import gap_pixels
 from hairsketch.strands.growth_volume import ImageGuide
 from hairsketch.strands.strands import Strands
 
-__all__ = ["Constrained", "ContourConfig", "constrain", "contour_field", "trim_to_contour"]
+__all__ = ["Constrained", "ContourConfig", "constrain", "trim_to_contour"]
 
 
 @dataclass(frozen=True)
@@ -162,19 +162,6 @@ class Constrained(NamedTuple):
         resolution there (:attr:`ContourConfig.detail`)."""
         o = np.where(np.asarray(mask, bool), np.asarray(orientation, np.float32), 0.0)
         return ImageGuide(o.astype(np.float32), self.steered)
-
-
-def contour_field(
-    raw: np.ndarray,
-    threshold: float,
-    mask: np.ndarray,
-    orientation: np.ndarray,
-    bust_z: np.ndarray,
-    config: ContourConfig = ContourConfig(),
-) -> np.ndarray:
-    """A raw network field constrained by the contour (module doc); unit cells, zero elsewhere
-    (:func:`constrain`'s field)."""
-    return constrain(raw, threshold, mask, orientation, bust_z, config).field
 
 
 def constrain(
