@@ -729,6 +729,7 @@ def test_edit_tools_cut_select_deform_in_the_window(app, display):
 
 
 def test_curl_in_the_window_records_an_undoable_operation(app):
+    import dearpygui.dearpygui as dpg
     from test_app_tools import SAMPLE
 
     assert app.open_path(SAMPLE)
@@ -736,6 +737,7 @@ def test_curl_in_the_window_records_an_undoable_operation(app):
     app.set_tool("curl")
     app.set_edit_option("curl_radius", 5.0)
     app.set_edit_option("curl_period", 20.0)
+    assert dpg.get_value(app._edit_widgets["curl_radius"]) == pytest.approx(5.0)
     assert app.apply_edit(), app.errors
     op = app.session.operations[app.session.cursor - 1]
     assert op["kind"] == "curl" and op["params"] == {"radius": 0.005, "period": 0.02, "roundness": 1.0}

@@ -76,6 +76,8 @@ class EditActions:
         if name not in ("front_only", "mode", "factor", "root_rgb", "tip_rgb", *curl):
             raise ValueError(f"unknown edit option {name!r}")
         setattr(self.sketch_panel.edit, name, value)
+        if name in ("factor", *curl) and name in self._edit_widgets:  # the field shows what is set
+            dpg.set_value(self._edit_widgets[name], float(value))
 
     # -- events and operations --------------------------------------------------------------
     def _take(self, result) -> None:
