@@ -245,12 +245,11 @@ def rmf_frames(curves: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarr
     tan[:, :-1] = seg
     tan[:, -1] = seg[:, -1]
     tan = _unit(tan)
-    nrm = np.empty_like(curves)
     r = up - np.sum(up * tan[:, 0], axis=1, keepdims=True) * tan[:, 0]
     bad = np.linalg.norm(r, axis=1) < 1e-6
     alt = np.cross(tan[:, 0], np.array([1.0, 0.0, 0.0]))
     r[bad] = alt[bad]
-    nrm[:, 0] = r = _unit(r)
+    r = _unit(r)
     # everything but the normal's own reflections at once, component-major (contiguous per step)
     v1 = np.ascontiguousarray(seg.transpose(1, 2, 0))  # (M - 1, 3, C)
     t0 = tan[:, :-1].transpose(1, 2, 0)
@@ -266,7 +265,7 @@ def rmf_frames(curves: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarr
         r = r - (a2[i] * (y[0] * r[0] + y[1] * r[1] + y[2] * r[2])) * y
         r = r / np.maximum(np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 1e-12)
         out[i + 1] = r
-    nrm[:] = out.transpose(2, 0, 1)
+    nrm = np.ascontiguousarray(out.transpose(2, 0, 1))
     return tan, nrm, np.cross(tan, nrm)
 
 
