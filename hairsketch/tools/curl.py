@@ -85,14 +85,22 @@ def curl_strands(
     wanted = np.maximum(
         strands.counts[idx], np.ceil(strands.lengths[idx] * PER_TURN / period).astype(np.int64) + 1
     )
-    wanted = -(-wanted // _COUNT_STEP) * _COUNT_STEP
-    curled = []
-    for n in np.unique(wanted):
-        k = np.flatnonzero(wanted == n)
+    counts = -(-wanted // _COUNT_STEP) * _COUNT_STEP
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    points = np.empty((int(offsets[-1]), 3))
+    colors = np.empty((len(points), 3), np.float32) if strands.per_vertex_colors else strands.colors[idx]
+    b = bust if bust is not None else Bust.default()
+    for n in np.unique(counts):  # strands resampled to one count curl together
+        k = np.flatnonzero(counts == n)
         wisp = strands.subset(idx[k]).resampled(int(n))
-        curled.append((k, _curled(wisp, radius, period * hand[k], phase[k], roundness, start, bust)))
-    order = np.argsort(np.concatenate([k for k, _ in curled]))  # the groups back in the strands' order
-    return splice(strands, idx, Strands.concatenate([w for _, w in curled]).subset(order))
+        rows = (offsets[k][:, None] + np.arange(n)).ravel()
+        points[rows] = _curled(wisp, radius, period * hand[k], phase[k], roundness, start, b)
+        if strands.per_vertex_colors:
+            colors[rows] = wisp.colors
+    moved = np.ones(len(points), bool)
+    moved[offsets[:-1]] = False  # the roots stay
+    points = push_out_of_bust(points, b, moved)
+    return splice(strands, idx, Strands(points, offsets, colors, strands.widths[idx]))
 
 
 def _in_range(value: float, bounds: tuple[float, float], what: str) -> float:
@@ -118,20 +126,16 @@ def _clump_phases(roots: np.ndarray, clump: float, seed: int) -> tuple[np.ndarra
 
 def _curled(
     s: Strands, radius: float, period: np.ndarray, phase: np.ndarray, roundness, start, bust
-) -> Strands:
-    """``s`` (C strands of M vertices each) displaced by the curl (module doc, steps 2-4)."""
+) -> np.ndarray:
+    """(C * M, 3) float64: the vertices of ``s`` (C strands of M vertices each) displaced by the
+    curl (module doc, steps 2 and 3)."""
     c = len(s)
     m = s.n_points // c
     p = s.points.astype(np.float64).reshape(c, m, 3)
-    b = bust if bust is not None else Bust.default()
-    _, nrm, bi = rmf_frames(p, b.sdf_gradient(p[:, 0]))  # the scalp's outward direction at the root
-    arc = s.arclength.reshape(c, m)
+    _, nrm, bi = rmf_frames(p, bust.sdf_gradient(p[:, 0]))  # the scalp's outward direction at the root
     full = np.full(c, 1.0)
     off = curl_offsets(
-        nrm, bi, arc, radius * full, period, phase, roundness * full, 0.0 * full, start * full, np.abs(period)
-    )
-    q = (p + off).reshape(-1, 3)
-    moved = np.ones(len(q), bool)
-    moved[s.offsets[:-1]] = False  # the roots stay
-    q = push_out_of_bust(q, bust, moved)
-    return Strands(q, s.offsets, s.colors, s.widths)
+        nrm, bi, s.arclength.reshape(c, m), radius * full, period, phase, roundness * full, 0.0 * full,
+        start * full, np.abs(period),
+    )  # fmt: skip
+    return (p + off).reshape(-1, 3)
