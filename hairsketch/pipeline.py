@@ -254,7 +254,7 @@ def _growth_field(net, raw: np.ndarray, mask, orientation, bust: Bust, view: Vie
         return unit_field(net, raw), None
     front = bust.front_z(view, raw.shape[-1], box_for_grid(raw.shape[1:]))
     c = constrain(raw, net.occupancy, mask, orientation, front, contour)
-    guide = c.guide(orientation, mask) if contour.steer and contour.detail and c.steered.any() else None
+    guide = c.guide(orientation, mask) if contour.detail and c.steered.any() else None  # none without steer
     return c.field, guide
 
 

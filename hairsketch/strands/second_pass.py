@@ -62,7 +62,7 @@ from scipy.spatial import cKDTree
 
 from hairsketch.strands.strands import Strands
 
-__all__ = ["second_pass", "grow_candidates", "vertex_curvature", "vertex_tangents"]
+__all__ = ["second_pass", "grow_candidates", "nth_true", "settle", "vertex_curvature", "vertex_tangents"]
 
 _NEIGHBOURS = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
 
@@ -364,7 +364,7 @@ def second_pass(vol, good: Strands, cells, root_id, roots, config, collider, fir
                 guides, cand.subset(idx), guide[idx], join_i[idx], join_j[idx], tree, sp, cell, r
             )
             if len(new):
-                got.append(_settle(vol, collider, new, guided, 1.5 * config.step * cell))
+                got.append(settle(vol, collider, new, guided, 1.5 * config.step * cell))
         new = Strands.concatenate(got) if got else Strands.empty()
         if len(new) == 0:
             continue
@@ -455,7 +455,7 @@ def _subdivide(strands: Strands, flags: np.ndarray, longest: float) -> tuple[Str
     return new, np.where(j == 0, np.asarray(flags, bool)[src], True)
 
 
-def _settle(vol, collider, strands: Strands, guided: np.ndarray, longest: float, rounds: int = 2) -> Strands:
+def settle(vol, collider, strands: Strands, guided: np.ndarray, longest: float, rounds: int = 2) -> Strands:
     """Connected strands with no segment longer than ``longest`` (:func:`_subdivide`) and their
     ``guided`` vertices (N,) bool out of the bust (:func:`_keep_out`): pushing a displaced
     vertex out can stretch its segments (by up to a few cells where the guide crossed the

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from hairsketch.core.raster import distinct_counts
-from hairsketch.strands.second_pass import _settle, nth_true
+from hairsketch.strands.second_pass import nth_true, settle
 from hairsketch.strands.strands import Strands
 
 __all__ = ["ThickenConfig", "crossings", "thicken"]
@@ -153,4 +153,4 @@ def thicken(
     n_keep = n_keep[n_keep > 0]
     clones = Strands(p[rows].astype(np.float32), np.concatenate([[0], np.cumsum(n_keep)]))
     guided = local[rows] > 0  # displaced vertices, not the roots
-    return _settle(vol, collider, clones, guided, 1.5 * step * cell)
+    return settle(vol, collider, clones, guided, 1.5 * step * cell)
