@@ -112,6 +112,14 @@ def test_bad_settings_are_one_line_errors(sample, kw, what):
         curl_strands(sample, **kw)
 
 
+def test_a_curl_past_the_points_limit_is_refused_before_anything_is_made(sample, monkeypatch):
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(sample.n_points + 10))
+    with pytest.raises(ToolError, match="HAIRSKETCH_MAX_POINTS"):
+        curl_strands(sample, 0.01, 0.03)
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(50 * sample.n_points))
+    assert len(curl_strands(sample, 0.01, 0.03)) == len(sample)
+
+
 def test_curl_from_the_command_line_records_an_undoable_operation(tmp_path, capsys):
     out = tmp_path / "curled.hairsession"
     src = "samples/sessions/single_view.hairsession"

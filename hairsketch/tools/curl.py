@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from hairsketch.core.bust import Bust
+from hairsketch.limits import limit, over
 from hairsketch.strands.strands import Strands, splice
 from hairsketch.strands.styles.groom import curl_offsets, rmf_frames
 from hairsketch.tools.checks import check_hair, check_number, check_selection, push_out_of_bust
@@ -86,6 +87,9 @@ def curl_strands(
         strands.counts[idx], np.ceil(strands.lengths[idx] * PER_TURN / period).astype(np.int64) + 1
     )
     counts = -(-wanted // _COUNT_STEP) * _COUNT_STEP
+    total = strands.n_points - int(strands.counts[idx].sum()) + int(counts.sum())
+    if total > limit("points"):  # before anything is allocated: a session could not read it back
+        raise ToolError(f"curl: {over('points', total, 'the curled hair')}")
     offsets = np.concatenate([[0], np.cumsum(counts)])
     points = np.empty((int(offsets[-1]), 3))
     colors = np.empty((len(points), 3), np.float32) if strands.per_vertex_colors else strands.colors[idx]
