@@ -155,3 +155,13 @@ def test_a_cut_on_a_chord_that_dips_into_the_bust_is_pushed_out(bust):
     out = lengthen_strands(s, 0.75, bust=bust)
     check_valid(out, s, bust)
     np.testing.assert_allclose(out.lengths, 0.75 * s.lengths, rtol=0.02)
+
+
+def test_a_lengthen_past_the_points_limit_is_refused_before_anything_is_made(sample, monkeypatch):
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(sample.n_points + 10))
+    with pytest.raises(ToolError, match="HAIRSKETCH_MAX_POINTS"):
+        lengthen_strands(sample, 3.0)
+    shorter = lengthen_strands(sample, 0.5)  # shortening never adds a point
+    assert shorter.n_points < sample.n_points
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(10 * sample.n_points))
+    assert lengthen_strands(sample, 3.0).n_points > 2 * sample.n_points

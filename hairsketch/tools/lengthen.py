@@ -34,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from hairsketch.core.bust import Bust
+from hairsketch.limits import limit, over
 from hairsketch.strands.strands import Strands
 from hairsketch.tools.checks import BUST_OFFSET, check_hair, check_number, check_selection, push_out_of_bust
 from hairsketch.tools.errors import ToolError
@@ -190,6 +191,9 @@ def _lengthen(strands: Strands, factor: float, sel: np.ndarray, bust: Bust | Non
     step = np.maximum(step, 1e-6)
     # n steps of ``step``, the last one between 0.3 and 1.3 steps long, summing to ``extra`` exactly
     n = np.maximum(np.floor(extra / step + 0.7).astype(np.int64), 1)
+    total = strands.n_points + int(n.sum())
+    if total > limit("points"):  # before the extensions are allocated: a session could not read it back
+        raise ToolError(f"lengthen: {over('points', total, 'the lengthened hair')}")
     h = np.repeat(step[:, None], int(n.max()), axis=1)
     k = np.arange(h.shape[1])[None, :]
     h[k >= (n - 1)[:, None]] = 0.0
