@@ -911,7 +911,13 @@ def _configure_replay(p):
     p.add_argument("--check", action="store_true", help="compare every recomputed output with the stored one")
     p.add_argument("--export", metavar="OUT", help=f"write the final strands: {_HAIR_FORMATS}")
     p.add_argument(
-        "--update", action="store_true", help="rewrite the stored outputs with the recomputed ones"
+        "--update", action="store_true", help="rewrite the stored outputs with the recomputed ones (a re-run)"
+    )
+    p.add_argument(
+        "--chained",
+        action="store_true",
+        help="with --check: start each operation from the recomputed one before it (a re-run), not from "
+        "the recorded one, so differences within tolerance carry on downstream",
     )
 
 
@@ -926,7 +932,10 @@ def _replay(args):
     print(f"{args.session}: {n} operations, cursor at {doc['cursor']}")
     t0 = time.perf_counter()
     try:
-        reports, ops, state = replay(doc, check=args.check, on_op=lambda r: print(r.line(), flush=True))
+        chained = args.chained or args.update or not args.check  # rewritten outputs must follow each other
+        reports, ops, state = replay(
+            doc, check=args.check, on_op=lambda r: print(r.line(), flush=True), chained=chained
+        )
     except OperationError as e:
         raise SessionFileError(args.session, str(e)) from None
     failed = [r for r in reports if not r.ok]

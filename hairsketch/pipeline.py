@@ -13,7 +13,9 @@ through V2VNet, and strands grow again from the updated field. The new
 sketch may cover only part of the hair: outside what it draws, the
 network is shown the current hair's own silhouette and directions
 (:func:`current_maps`), so that part stays as it was. Cutting hair away is
-the scissor tool's job, not a sketch's.
+the scissor tool's job, not a sketch's. The regrown strands keep the hair's colours
+and widths (each takes its nearest old root's: :func:`~hairsketch.strands.strands.carry_looks`);
+shape edits (a cut, a curl, a deform) live on in the field only as far as its voxels hold them.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from hairsketch.models.inference import (
     unit_field,
 )
 from hairsketch.strands.growth import GrowthConfig, grow_strands
-from hairsketch.strands.strands import Strands
+from hairsketch.strands.strands import Strands, carry_looks
 
 __all__ = [
     "BuildError",
@@ -404,6 +406,6 @@ def update_from_maps(
         raw = raw_update_field(v2v_net, rotated, orientation, depth)
         fld, guide = _growth_field(v2v_net, raw, net_mask, orientation, bust, view, contour)
     with stage("growth", "growth"):
-        out = _grow(fld, bust, view, growth, _trim(net_mask, contour), guide=guide)
+        out = carry_looks(_grow(fld, bust, view, growth, _trim(net_mask, contour), guide=guide), strands)
     t = stage.times
     return Update(view, sketch_map, net_mask, orientation, depth, fld, out, t, rotated, drawn)

@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hairsketch.core.sketch import Sketch
@@ -55,3 +56,23 @@ def test_the_update_keeps_to_the_new_views_outline_and_strokes(scenario):
         shown[name] = (outside.mean(), stroke_angle(sketch_map, maps.orientation, drawn))
     assert shown["with"][0] <= 0.002 and shown["with"][0] < 0.5 * shown["without"][0]  # 0.0009, 0.011
     assert shown["with"][1] < shown["without"][1] - 2.0  # degrees: 1.6 against 7.9
+
+
+def test_the_update_keeps_the_colours_the_user_gave_the_hair(scenario):
+    """Coloured with a gradient before the side sketch's Update: the regrown hair has it too."""
+    from hairsketch.session.session import Session
+
+    s, side_sketch = Session.from_doc(scenario["session"].to_doc()), scenario["sketch"]  # the fixture's stays
+    while s.state.view != s.state.field_view or s.state.edited:  # back to the first build
+        s.undo()
+    root, tip = [0.02, 0.01, 0.005], [0.6, 0.45, 0.2]
+    s.do("color", {"root": root, "tip": tip})
+    s.do("view", side_sketch.view.to_dict())
+    s.do("sketch", {"sketch": side_sketch.to_dict()})
+    s.do("edit", {"roots": 4000})
+    after = s.state.strands
+    assert s.operations[-1]["kind"] == "edit" and after.per_vertex_colors
+    np.testing.assert_allclose(after.colors[after.offsets[:-1]], np.repeat([root], len(after), 0), atol=1e-3)
+    np.testing.assert_allclose(
+        after.colors[after.offsets[1:] - 1], np.repeat([tip], len(after), 0), atol=1e-3
+    )

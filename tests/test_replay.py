@@ -62,6 +62,40 @@ def test_an_altered_output_is_named(tmp_path, capsys):
     assert "MOVED" in captured.out
 
 
+def test_check_judges_each_operation_on_the_recorded_state_before_it(monkeypatch):
+    """A build that comes out a strand apart (within tolerance, as on another CPU) does not move the
+    edit's input under --check; chained (a plain re-run) it does."""
+    from dataclasses import replace
+
+    from hairsketch.session import operations
+
+    doc = load_session(next(p for p in SESSIONS if p.stem == "two_view"))
+    build = next(op for op in doc["operations"] if op["kind"] == "build")
+    edit = next(op for op in doc["operations"] if op["kind"] == "edit")
+
+    def noisy_build(state, params, progress=None):  # the recorded build, its first strand 5 mm off
+        out = dict(build["outputs"])
+        points = np.array(out["points"])
+        points[: out["offsets"][1]] += [0.005, 0.0, 0.0]
+        return {**out, "points": points}
+
+    seen = []
+
+    def edit_seen(state, params, progress=None):
+        seen.append(np.array(state.strands.points))
+        return edit["outputs"]
+
+    kinds = dict(operations.KINDS)
+    kinds["build"] = replace(kinds["build"], compute=noisy_build)
+    kinds["edit"] = replace(kinds["edit"], compute=edit_seen)
+    monkeypatch.setattr("hairsketch.session.replay.KINDS", kinds)
+    reports, _, _ = replay(doc)
+    assert all(r.ok for r in reports), [r.line() for r in reports]
+    np.testing.assert_array_equal(seen[-1], build["outputs"]["points"])
+    replay(doc, chained=True)
+    assert np.abs(seen[-1] - build["outputs"]["points"]).max() == pytest.approx(0.005, abs=1e-6)
+
+
 def test_replay_exports_and_updates(tmp_path, capsys):
     copy = tmp_path / "s.hairsession"
     copy.write_bytes(SESSIONS[0].read_bytes())

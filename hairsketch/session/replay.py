@@ -2,7 +2,14 @@
 
 ``replay(doc)`` folds the log from the empty state, recomputing each
 operation's outputs from the state the recomputed log has reached (a true
-re-run, as after a code change). With ``check``, each recomputed output is
+re-run, as after a code change). With ``check``, each operation is recomputed
+from the state the *recorded* log reaches before it (``chained=True``: from the
+recomputed log's, as a plain re-run), so each one is judged on its own input: a
+difference within the tolerances upstream cannot fail a later operation, and a
+regression is named at the operation that made it. (Chained, the two-view sample
+failed on another CPU: its build, within tolerance, moved one strand 9 mm, which
+moved a cell of the edit's R(Y) by 0.07 and flipped a cell of its field; judged on
+the recorded build, the edit's field is within 1e-6.) Each recomputed output is
 compared with the stored one:
 
 * arrays (maps, fields): the largest absolute difference, within
@@ -242,20 +249,25 @@ def replay(
     check: bool = True,
     tolerances: Tolerances = Tolerances(),
     on_op: Callable[[OpReport], None] | None = None,
+    chained: bool | None = None,
 ) -> tuple[list[OpReport], list[dict], State]:
     """Re-run ``doc``'s operations; returns the reports, the recomputed operations and
-    the state at the document's cursor (recomputed)."""
+    the state at the document's cursor (its operation recomputed). ``chained`` (default: not
+    ``check``): each operation starts from the recomputed log's state, else from the recorded
+    log's (module doc)."""
     import time
 
-    state = State()
+    chained = not check if chained is None else chained
+    state = recorded = State()
     at_cursor = state
     reports, ops = [], []
     for i, op in enumerate(doc["operations"]):
         check_op(op, f"operation {i}")
         kind = KINDS[op["kind"]]
+        start = state if chained else recorded
         t0 = time.perf_counter()
         try:
-            outputs = kind.compute(state, op["params"])
+            outputs = kind.compute(start, op["params"])
         except OperationError as e:
             raise OperationError(f"operation {i} ({op['kind']}): {e}") from None
         rep = OpReport(i, op["kind"], seconds=time.perf_counter() - t0)
@@ -265,7 +277,9 @@ def replay(
             except OperationError as e:
                 raise OperationError(f"operation {i} ({op['kind']}): the recorded outputs: {e}") from None
         try:
-            state = kind.apply(state, op["params"], outputs)
+            state = kind.apply(start, op["params"], outputs)
+            if not chained:
+                recorded = kind.apply(recorded, op["params"], op["outputs"])
         except OperationError as e:
             raise OperationError(f"operation {i} ({op['kind']}): {e}") from None
         ops.append({"kind": op["kind"], "params": op["params"], "outputs": outputs})

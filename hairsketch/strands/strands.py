@@ -19,7 +19,7 @@ import numpy as np
 
 from hairsketch.core.frame import FULL, Box, View
 
-__all__ = ["Strands", "DEFAULT_COLOR", "DEFAULT_WIDTH", "splice"]
+__all__ = ["Strands", "DEFAULT_COLOR", "DEFAULT_WIDTH", "carry_looks", "splice"]
 
 #: A neutral dark-brown hair color, linear RGB in [0, 1] (medium brown).
 DEFAULT_COLOR = (0.085, 0.05, 0.028)
@@ -400,3 +400,31 @@ def splice(strands: Strands, idx, wisp: Strands) -> Strands:
     widths = np.array(strands.widths)
     widths[idx] = wisp.widths
     return Strands(out, offsets, col, widths)
+
+
+def carry_looks(grown: Strands, before: Strands) -> Strands:
+    """``grown`` with the colours and widths of ``before`` (another hair on the same scalp): each
+    grown strand takes those of the strand whose root is nearest its own; per-vertex colours are
+    read at the same fraction of the strand's length (linear between vertices), so a root-to-tip
+    gradient or a texture stays as it was along the new strands. What an Update regrows keeps the
+    colours the user gave the hair (``pipeline.update_from_maps``)."""
+    if len(grown) == 0 or len(before) == 0:
+        return grown
+    from scipy.spatial import cKDTree
+
+    near = cKDTree(before.roots.astype(np.float64)).query(grown.roots.astype(np.float64))[1]
+    widths = before.widths[near]
+    if not before.per_vertex_colors:
+        return Strands(grown.points, grown.offsets, before.colors[near], widths)
+    frac = lambda s: s.arclength / np.maximum(s.lengths, 1e-12)[s.strand_index]  # noqa: E731
+    src = near[grown.strand_index]  # the source strand of every grown vertex
+    key_before = before.strand_index + np.clip(frac(before), 0.0, 1.0)  # increasing: strand, then fraction
+    key = src + np.clip(frac(grown), 0.0, 1.0)
+    first, last = before.offsets[src], before.offsets[src + 1] - 1
+    hi = np.clip(np.searchsorted(key_before, key, side="left"), first, last)
+    lo = np.maximum(hi - 1, first)
+    span = key_before[hi] - key_before[lo]
+    t = np.where(span > 0, (key - key_before[lo]) / np.where(span > 0, span, 1.0), 0.0)[:, None]
+    c = before.colors.astype(np.float64)
+    colors = (c[lo] * (1.0 - t) + c[hi] * t).astype(np.float32)
+    return Strands(grown.points, grown.offsets, colors, widths)
