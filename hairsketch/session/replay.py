@@ -9,7 +9,9 @@ difference within the tolerances upstream cannot fail a later operation, and a
 regression is named at the operation that made it. (Chained, the two-view sample
 failed on another CPU: its build, within tolerance, moved one strand 9 mm, which
 moved a cell of the edit's R(Y) by 0.07 and flipped a cell of its field; judged on
-the recorded build, the edit's field is within 1e-6.) Each recomputed output is
+the recorded build, the edit's field is within 1e-6.) Where a recorded output no
+longer fits the recorded state before it (an output altered upstream), the replay
+goes on from the recomputed state. Each recomputed output is
 compared with the stored one:
 
 * arrays (maps, fields): the largest absolute difference, within
@@ -278,10 +280,13 @@ def replay(
                 raise OperationError(f"operation {i} ({op['kind']}): the recorded outputs: {e}") from None
         try:
             state = kind.apply(start, op["params"], outputs)
-            if not chained:
-                recorded = kind.apply(recorded, op["params"], op["outputs"])
         except OperationError as e:
             raise OperationError(f"operation {i} ({op['kind']}): {e}") from None
+        if not chained:
+            try:
+                recorded = kind.apply(recorded, op["params"], op["outputs"])
+            except OperationError:  # the log no longer fits its own recorded state (a regression
+                recorded = state  # upstream, reported there): go on from the recomputed one
         ops.append({"kind": op["kind"], "params": op["params"], "outputs": outputs})
         reports.append(rep)
         if on_op:
