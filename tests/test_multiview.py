@@ -76,3 +76,32 @@ def test_the_update_keeps_the_colours_the_user_gave_the_hair(scenario):
     np.testing.assert_allclose(
         after.colors[after.offsets[1:] - 1], np.repeat([tip], len(after), 0), atol=1e-3
     )
+
+
+def test_the_update_curls_again_what_the_user_curled(scenario):
+    """A field's voxels cannot hold a curl: the strands an Update regrows where the hair was curled
+    are curled again, with the same settings; where it was not, they are not."""
+    from scipy.spatial import cKDTree
+
+    from hairsketch.eval.all_views import mean_curvature
+    from hairsketch.session.session import Session
+
+    s, side_sketch = Session.from_doc(scenario["session"].to_doc()), scenario["sketch"]
+    while s.state.view != s.state.field_view or s.state.edited:
+        s.undo()
+    s.do("select", {"how": "scalp", "lasso": [[0, 0], [256, 0], [256, 512], [0, 512]]})  # a side
+    before, sel = s.state.strands, s.state.selection
+    s.do("curl", {"radius": 0.006, "period": 0.025})
+    s.do("view", side_sketch.view.to_dict())
+    s.do("sketch", {"sketch": side_sketch.to_dict()})
+    s.do("edit", {"roots": 4000})
+    after, plain = s.state.strands, scenario["after"]  # the same Update without the curl
+    roots = s.state.curls[0][1]
+    curled = cKDTree(roots).query(after.roots)[0] < 1e-7
+    assert 0 < curled.sum() < len(after)
+    was = sel[cKDTree(before.roots).query(plain.roots)[1]]  # plain's strands nearest a selected root
+    part = lambda h, m: mean_curvature(h.subset(np.flatnonzero(m)))  # noqa: E731
+    assert part(after, curled) > 5 * part(plain, was)
+    np.testing.assert_allclose(part(after, ~curled), part(plain, ~was), rtol=0.15)
+    again = Session.from_doc(s.to_doc())  # loading folds the same curls
+    np.testing.assert_array_equal(again.state.curls[0][1], roots)

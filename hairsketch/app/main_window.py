@@ -509,7 +509,10 @@ class App(DocumentActions, EditActions, PortraitActions):
             self.session.record(ev.op)
             n = len(self.session.state.strands)
             verb = "updated to" if ev.op["kind"] == "edit" else "built"
-            self.status(f"{verb} {n:,} strands in {ev.elapsed:.1f} s")
+            curls = self.session.state.curls if ev.op["kind"] == "edit" else ()
+            again = sum(len(r) for _, r in curls)
+            kept = f"; {again:,} curled again as before" if again else ""
+            self.status(f"{verb} {n:,} strands in {ev.elapsed:.1f} s{kept}")
             self._refresh(defer_backdrop=True)  # the strand view first, the sketch backdrop next frame
             self._took_up = True
             self._build_label(busy=False)

@@ -65,6 +65,10 @@ class State:
     """(S,) bool over the current strands: the selected wisp (``select``), or None for nothing."""
     portraits: tuple[tuple[View, dict], ...] = ()
     """(view, portrait) pairs: the photo placed in that view (see ``portrait`` below)."""
+    curls: tuple[tuple[dict, np.ndarray], ...] = ()
+    """The ``curl`` operations in effect since the last ``build``, in order: (params, (K, 3) roots
+    of the strands each curled). An ``edit`` regrows the hair from a field, whose voxels cannot
+    hold a curl, so it curls again the regrown strands whose nearest old root was curled."""
 
     @property
     def portrait(self) -> dict | None:
@@ -187,13 +191,47 @@ def _build_apply(state: State, params: dict, outputs: dict) -> State:
             strands=strands_from(outputs),
             edited=False,
             selection=None,
+            curls=(),
         )
     except KeyError as e:
         raise OperationError(f"build: the recorded outputs lack {e}") from None
 
 
 def _edit_apply(state: State, params: dict, outputs: dict) -> State:
-    return replace(_build_apply(state, params, outputs), edited=True)
+    out = _build_apply(state, params, outputs)
+    curls = tuple(
+        (p, np.array(out.strands.roots[sel], np.float32))
+        for (p, _), sel in zip(state.curls, _curled(state, out.strands), strict=True)
+    )
+    return replace(out, edited=True, curls=curls)
+
+
+def _curled(state: State, grown: Strands) -> list[np.ndarray]:
+    """For each of ``state.curls``: (S,) bool over the ``grown`` strands of an ``edit`` whose nearest
+    root in the hair before it (``state.strands``) is one that curl curled."""
+    if not state.curls:
+        return []
+    from scipy.spatial import cKDTree
+
+    old = state.strands.roots.astype(np.float64)
+    nearest = old[cKDTree(old).query(grown.roots.astype(np.float64))[1]] if len(grown) else old[:0]
+    out = []
+    for _, roots in state.curls:
+        sel = np.zeros(len(grown), bool)
+        if len(roots) and len(grown):
+            sel = cKDTree(np.asarray(roots, np.float64)).query(nearest)[0] <= 1e-7
+        out.append(sel)
+    return out
+
+
+def _curled_again(state: State, grown: Strands) -> Strands:
+    """The regrown hair of an ``edit`` with ``state.curls`` done again, in order (:func:`_curled`)."""
+    from hairsketch.session.tool_ops import curl_with
+
+    for (params, _), sel in zip(state.curls, _curled(state, grown), strict=True):
+        if sel.any():
+            grown = curl_with(grown, params, sel)
+    return grown
 
 
 # -- edit (V2VNet) ------------------------------------------------------------------
@@ -219,6 +257,7 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
         res = update_from_maps(state.strands, sketch_map, mask, sketch.view, given=ori, **nets)
     else:
         res = update_view(state.strands, sketch, **nets)
+    res.strands = _curled_again(state, res.strands)
     return {
         "orientation": res.orientation.astype(np.float32),
         "rotated": res.rotated.astype(np.float32),

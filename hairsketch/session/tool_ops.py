@@ -34,7 +34,7 @@ from hairsketch.session.operations import OperationError, State, strands_from, s
 from hairsketch.strands.strands import Strands, splice
 from hairsketch.tools.errors import ToolError
 
-__all__ = ["TOOL_KINDS", "DEFAULT_IMAGE_SIZE"]
+__all__ = ["TOOL_KINDS", "DEFAULT_IMAGE_SIZE", "curl_with"]
 
 #: The image a tool's 2D input refers to when params give no ``image_size`` (the app's sketch size).
 DEFAULT_IMAGE_SIZE = (512, 512)
@@ -267,21 +267,31 @@ def _color_apply(state: State, params: dict, outputs: dict) -> State:
     return _apply_wisp(state, "color", outputs, allow_none=True)
 
 
-def _curl_compute(state: State, params: dict, progress=None) -> dict:
+def curl_with(strands: Strands, params: dict, selection) -> Strands:
+    """``strands`` curled as the ``curl`` operation's ``params`` say (radius, period, roundness,
+    seed), the ``selection`` (S,) bool or None (all); an ``edit`` calls it to curl again."""
     from hairsketch.tools.curl import curl_strands
 
-    strands = _hair(state, "curl")
-    sel = _selection(state, strands, "curl", allow_none=True)
+    if not isinstance(params, dict):
+        raise ToolError("curl: params must be a mapping")
     roundness, seed = params.get("roundness", 1.0), params.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise ToolError(f"curl: seed must be an integer, got {seed!r}")
     radius, period = _need(params, "radius", "curl"), _need(params, "period", "curl")
-    out = curl_strands(strands, radius, period, state.selection, roundness=roundness, seed=seed)
-    return _wisp_outputs(out, np.flatnonzero(sel))
+    return curl_strands(strands, radius, period, selection, roundness=roundness, seed=seed)
+
+
+def _curl_compute(state: State, params: dict, progress=None) -> dict:
+    strands = _hair(state, "curl")
+    sel = _selection(state, strands, "curl", allow_none=True)
+    return _wisp_outputs(curl_with(strands, params, state.selection), np.flatnonzero(sel))
 
 
 def _curl_apply(state: State, params: dict, outputs: dict) -> State:
-    return _apply_wisp(state, "curl", outputs, allow_none=True)
+    out = _apply_wisp(state, "curl", outputs, allow_none=True)
+    sel = _changed_base(state, "curl", allow_none=True)[1]
+    roots = np.array(state.strands.roots[sel], np.float32)  # before the curl: the roots stay
+    return replace(out, curls=(*state.curls, (dict(params), roots)))
 
 
 def _kinds():
