@@ -26,10 +26,10 @@ from timing import run_times
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL
 from hairsketch.core.raster import voxelize
-from hairsketch.strands.eval_growth import HELD_OUT_SEED
 from hairsketch.strands.growth import GrowthConfig, grow_strands
 from hairsketch.strands.simple_grower import reference_grow, simple_grow_strands
 from hairsketch.strands.styles import generate_style
+from hairsketch.strands.styles.held_out import HELD_OUT_SEED
 
 #: (family, seed offset): a long style (the worst case: long strands, many steps) and a bob.
 STYLES = (("long_wavy", 7), ("bob", 3))

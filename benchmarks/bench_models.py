@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from hairsketch.eval.models import forward_times
 from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
 from hairsketch.models.s2onet import S2OConfig, S2OGenerator
 from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
-from hairsketch.training.evaluate import forward_times
 
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "sketches" / "front_bob.json"
 
@@ -99,7 +99,7 @@ def main() -> None:
         return
     from hairsketch.core.frame import View
     from hairsketch.core.raster import hair_maps
-    from hairsketch.eval_multiview import lengthened_sketch
+    from hairsketch.eval.multiview import lengthened_sketch
     from hairsketch.pipeline import update_view
 
     hair = build_single_view(sketch).strands

@@ -6,7 +6,7 @@
 For each held-out style (seed ``HELD_OUT_SEED``) a synthetic portrait
 (:mod:`hairsketch.tools.portrait.synthetic`) goes through ``portrait_maps``;
 its root-to-tip map is scored against the true map over the pixels both masks
-share (:func:`~hairsketch.tools.portrait.evaluate.map_errors`: the share of
+share (:func:`~hairsketch.eval.portrait.map_errors`: the share of
 pixels whose sign agrees, the directed error). Then ``k`` strokes stand for
 the user's: traced on the *true* map inside the automatic mask
 (:func:`hairsketch.core.trace.trace_sketch`, as the dataset's traced
@@ -30,9 +30,9 @@ def main() -> None:
     args = parser.parse_args()
     from hairsketch.core.sketch import draw_strokes
     from hairsketch.core.trace import TraceConfig, trace_sketch
-    from hairsketch.strands.eval_growth import HELD_OUT_SEED
+    from hairsketch.eval.portrait import map_errors
+    from hairsketch.strands.styles.held_out import HELD_OUT_SEED
     from hairsketch.tools.portrait.build import portrait_maps
-    from hairsketch.tools.portrait.evaluate import map_errors
     from hairsketch.tools.portrait.orientation import sign_from_strokes
     from hairsketch.tools.portrait.synthetic import synthetic_portrait
 

@@ -21,7 +21,7 @@ from timing import run_times
 from hairsketch.core.field import FieldSampler, sample_field
 from hairsketch.core.frame import FULL
 from hairsketch.core.raster import hair_maps, voxelize
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 HEAD_CENTER = np.array([0.0, 1.75, 0.0])
 HEAD_RADIUS = 0.11

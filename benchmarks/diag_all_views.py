@@ -32,11 +32,11 @@ from hairsketch.core.bust import Bust, scalp_mask
 from hairsketch.core.frame import View
 from hairsketch.core.raster import hair_maps
 from hairsketch.core.render import RenderConfig, render
+from hairsketch.core.strands import Strands
 from hairsketch.dataset.reader import Dataset
 from hairsketch.models.contour import ContourConfig
 from hairsketch.pipeline import build_from_maps, build_from_orientation
 from hairsketch.strands.growth import GrowthConfig
-from hairsketch.strands.strands import Strands
 from hairsketch.strands.styles import generate_style
 
 VIEWS = {"front": View(), "side": View(90.0, 0.0, 0.0), "back": View(180.0, 0.0, 0.0)}

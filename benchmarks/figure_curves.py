@@ -12,7 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
-from hairsketch.plot import line_plot
+from hairsketch.core.plot import line_plot
 
 S2O = {
     "S2ONet": "s2oP-full",

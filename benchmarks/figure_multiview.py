@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/figure_multiview.py [--sketch samples/sketches/front_bob.json]
         [--extra 20] [-o docs/images/multiview.png]
 
-Runs :func:`hairsketch.eval_multiview.longer_from_the_side` with the shipped
+Runs :func:`hairsketch.eval.multiview.longer_from_the_side` with the shipped
 weights and 10,000 roots, prints its figures as a table and draws: the
 side sketch (mask and strokes over the old silhouette), the hair from the
 side before and after the update, and from the front before and after.
@@ -20,7 +20,7 @@ from hairsketch.core.frame import View
 from hairsketch.core.images import orientation_to_rgb, save_png, side_by_side
 from hairsketch.core.render import RenderConfig, render
 from hairsketch.core.sketch import Sketch
-from hairsketch.eval_multiview import longer_from_the_side
+from hairsketch.eval.multiview import longer_from_the_side
 
 
 def main() -> None:

@@ -526,7 +526,7 @@ def _train(args):
             export_weights(os.path.join(out, "checkpoint.pt"), args.export, best=args.best, data=args.data)
             print(f"wrote {args.export}")
             if args.network in ("o2v", "v2v"):
-                from hairsketch.training.evaluate import calibrate_weights
+                from hairsketch.eval.models import calibrate_weights
 
                 t = calibrate_weights(args.export, args.data)
                 print(f"occupancy threshold calibrated on the val split: |v|^2 >= {t}")
@@ -576,7 +576,7 @@ _EVAL_GROWTH_HELP = "grow from the voxelized field of held-out styles; ours besi
 @eval_target("growth", _EVAL_GROWTH_HELP, _configure_eval_growth)
 def _eval_growth(args):
     from hairsketch.core.frame import box_for
-    from hairsketch.strands.eval_growth import evaluate_growth, format_table
+    from hairsketch.eval.growth import evaluate_growth, format_table
 
     if args.styles < 1 or args.strands < 1 or args.vertices < 2:
         raise ValueError("--styles and --strands must be positive and --vertices at least 2")
@@ -625,8 +625,8 @@ def _weights_path(folder: str | None, name: str) -> str:
 def _eval_models(args):
     import torch
 
+    from hairsketch.eval.models import evaluate_o2v, evaluate_s2o, format_models_table, inference_time
     from hairsketch.models.inference import load_generator
-    from hairsketch.training.evaluate import evaluate_o2v, evaluate_s2o, format_models_table, inference_time
 
     torch.set_num_threads(2)
     nets = {
@@ -686,9 +686,9 @@ _V2V_ROWS = [("Delanoy-style 2D update", "v2v_2d"), ("V2VNet", "v2v")]
 def _eval_v2v(args):
     import torch
 
+    from hairsketch.eval.models import inference_time
+    from hairsketch.eval.v2v import evaluate_v2v, format_v2v_table
     from hairsketch.models.inference import load_generator
-    from hairsketch.training.eval_v2v import evaluate_v2v, format_v2v_table
-    from hairsketch.training.evaluate import inference_time
 
     torch.set_num_threads(2)
     o2v = load_generator(_weights_path(args.weights, "o2v_no_proj"), "torch")
@@ -723,7 +723,7 @@ def _configure_eval_pipeline(p):
     "pipeline", "sketch -> S2ONet -> O2VNet -> strands on held-out styles, rendered", _configure_eval_pipeline
 )
 def _eval_pipeline(args):
-    from hairsketch.eval_pipeline import evaluate_pipeline, format_pipeline_table
+    from hairsketch.eval.pipeline import evaluate_pipeline, format_pipeline_table
 
     if args.all_views:
         return _eval_pipeline_all_views(args)
@@ -780,7 +780,7 @@ def _configure_eval_portrait(p):
     _configure_eval_portrait,
 )
 def _eval_portrait(args):
-    from hairsketch.tools.portrait.evaluate import evaluate_portraits, format_portrait_table
+    from hairsketch.eval.portrait import evaluate_portraits, format_portrait_table
 
     if args.portraits < 1:
         raise ValueError("--portraits must be positive")

@@ -14,7 +14,7 @@ sketch may cover only part of the hair: outside what it draws, the
 network is shown the current hair's own silhouette and directions
 (:func:`current_maps`), so that part stays as it was. Cutting hair away is
 the scissor tool's job, not a sketch's. The regrown strands keep the hair's colours
-and widths (each takes its nearest old root's: :func:`~hairsketch.strands.strands.carry_looks`);
+and widths (each takes its nearest old root's: :func:`~hairsketch.core.strands.carry_looks`);
 shape edits (a cut, a deform) live on in the field only as far as its voxels hold them (the
 session's ``edit`` curls again what was curled: ``session/operations.py``).
 """
@@ -31,6 +31,7 @@ from hairsketch.core.bust import Bust
 from hairsketch.core.field import OCCUPIED
 from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, box_for_grid
 from hairsketch.core.sketch import Sketch
+from hairsketch.core.strands import Strands, carry_looks
 from hairsketch.models.contour import ContourConfig, constrain, trim_to_contour
 from hairsketch.models.inference import (
     load_generator,
@@ -40,7 +41,6 @@ from hairsketch.models.inference import (
     unit_field,
 )
 from hairsketch.strands.growth import GrowthConfig, grow_strands
-from hairsketch.strands.strands import Strands, carry_looks
 
 __all__ = [
     "BuildError",
@@ -307,7 +307,7 @@ class Update(SingleView):
 def current_maps(rotated: np.ndarray, size: int = IMAGE_SIZE) -> tuple[np.ndarray, np.ndarray]:
     """The current hair as a map in its view: R(Y) (3, D, H, W) -> (orientation (2, S, S),
     mask (S, S)), from each pixel column's front-most occupied cell (nearest upsampling)."""
-    from hairsketch.training.metrics import front_layer
+    from hairsketch.core.metrics import front_layer
 
     h, w = rotated.shape[2:]
     if size % w or size % h:

@@ -30,7 +30,7 @@ import numpy as np
 from hairsketch.core.frame import View
 from hairsketch.core.raster import hair_maps
 from hairsketch.core.sketch import Sketch
-from hairsketch.eval_multiview import lengthened_sketch
+from hairsketch.eval.multiview import lengthened_sketch
 from hairsketch.session.session import Session
 
 HERE = Path(__file__).resolve().parent

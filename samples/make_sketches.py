@@ -15,8 +15,8 @@ from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
 from hairsketch.core.raster import hair_maps
 from hairsketch.core.trace import TraceConfig, trace_to_sketch
-from hairsketch.strands.eval_growth import HELD_OUT_SEED
 from hairsketch.strands.styles import generate_style
+from hairsketch.strands.styles.held_out import HELD_OUT_SEED
 
 HERE = Path(__file__).resolve().parent / "sketches"
 SKETCHES = {

@@ -24,8 +24,8 @@ COLOR = (0.5, 0.2, 0.05)  #: linear RGB given to every strand
 
 
 def exports(out: Path):
+    from hairsketch.core.strands import Strands
     from hairsketch.strands.io import load_strands, save_strands
-    from hairsketch.strands.strands import Strands
 
     s = load_strands(ROOT / "samples" / "hair" / "wavy.data")
     s = s.subset(np.arange(0, len(s), 20))  # 200 strands

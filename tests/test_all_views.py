@@ -9,6 +9,7 @@ from hairsketch.cli import main
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL, HALF, IMAGE_SIZE
 from hairsketch.core.raster import hair_maps, strand_mask
+from hairsketch.core.strands import Strands
 from hairsketch.eval.all_views import (
     VIEWS,
     bare_scalp,
@@ -24,7 +25,6 @@ from hairsketch.eval.all_views import (
     thin_hair,
     tip_lock,
 )
-from hairsketch.strands.strands import Strands
 
 
 @pytest.fixture(scope="module")

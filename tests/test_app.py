@@ -19,10 +19,10 @@ import pytest
 from hairsketch.app.worker import Worker
 from hairsketch.core.frame import FULL, View
 from hairsketch.core.sketch import fill_polygons
+from hairsketch.core.strands import Strands
 from hairsketch.session import operations
 from hairsketch.session.operations import OpKind, strands_outputs
 from hairsketch.session.session import Session
-from hairsketch.strands.strands import Strands
 
 WEIGHTS = Path(operations.__file__).resolve().parents[1] / "models" / "weights"
 HAIR_Z = 0.2  # the fake hair stands in front of the face
@@ -1355,8 +1355,8 @@ def test_side_photo_placed_by_hand_drives_the_update(app, tmp_path):
     from hairsketch.core.bust import Bust
     from hairsketch.core.images import save_png
     from hairsketch.core.render import RenderConfig, render
-    from hairsketch.strands.eval_growth import HELD_OUT_SEED
     from hairsketch.strands.styles import generate_style
+    from hairsketch.strands.styles.held_out import HELD_OUT_SEED
 
     pytest.importorskip("dlib")
     bust, side = Bust.default(), View(90.0)

@@ -199,7 +199,7 @@ def test_deform_previews_each_drag_and_records_the_release(session):
 def _fan(n=6):
     """n vertical strands in front of the face, roots at the top; per-vertex colours red at the root, blue at
     the tip."""
-    from hairsketch.strands.strands import Strands
+    from hairsketch.core.strands import Strands
 
     t = np.linspace(0, 1, 12)[:, None]
     lines = [

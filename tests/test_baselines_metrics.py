@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from hairsketch.core.metrics import angle_deg, field_metrics, map_metrics, occupied
 from hairsketch.models.laplace import diffuse_strokes
-from hairsketch.training.metrics import angle_deg, field_metrics, map_metrics, occupied
 
 
 def _square_mask(n=32, lo=4, hi=28):

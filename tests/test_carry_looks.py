@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from hairsketch.strands.strands import Strands, carry_looks
+from hairsketch.core.strands import Strands, carry_looks
 
 
 def comb(roots_x, n=5, length=0.2, dx=0.0):

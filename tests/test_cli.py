@@ -7,8 +7,8 @@ import pytest
 
 from hairsketch.cli import main
 from hairsketch.core.images import load_rgb
+from hairsketch.core.strands import Strands
 from hairsketch.strands.io import load_strands, save_strands
-from hairsketch.strands.strands import Strands
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "samples" / "hair" / "wavy.data"

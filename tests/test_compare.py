@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from hairsketch.core.strands import Strands
 from hairsketch.dataset.compare import compare, compare_plot, format_compare, load_collection, style_distance
 from hairsketch.strands.io import write_data
-from hairsketch.strands.strands import Strands
 from hairsketch.strands.styles import generate_style
 
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from hairsketch.core.frame import FULL, HALF
+from hairsketch.core.strands import Strands
 from hairsketch.models.contour import ContourConfig, constrain, trim_to_contour
-from hairsketch.strands.strands import Strands
 
 D, H, W = HALF.grid_shape
 

@@ -3,14 +3,14 @@ import pytest
 
 from hairsketch.cli import main
 from hairsketch.core.frame import HALF
-from hairsketch.strands.eval_growth import (
+from hairsketch.core.strands import Strands
+from hairsketch.eval.growth import (
     HELD_OUT_SEED,
     THRESHOLDS,
     held_out_styles,
     resample_spacing,
     score_growth,
 )
-from hairsketch.strands.strands import Strands
 
 C = HALF.cell
 

@@ -6,10 +6,10 @@ import sys
 import numpy as np
 import pytest
 
+from hairsketch.core.strands import DEFAULT_COLOR, DEFAULT_WIDTH, Strands
 from hairsketch.strands.formats.alembic import GROOM_VERSION, groom_root_uv
 from hairsketch.strands.formats.usd import METERS_PER_UNIT
 from hairsketch.strands.io import StrandFileError, StrandFileNotFoundError, load_strands, save_strands
-from hairsketch.strands.strands import DEFAULT_COLOR, DEFAULT_WIDTH, Strands
 
 USD_EXTS = [".usda", ".usdc", ".usd"]
 

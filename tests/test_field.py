@@ -11,7 +11,7 @@ from hairsketch.core.field import (
     sample_field,
 )
 from hairsketch.core.frame import FULL, HALF
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 
 def random_field(box=HALF, seed=0, density=1.0):

@@ -6,6 +6,7 @@ from hairsketch.core.bust import Bust
 from hairsketch.core.field import FieldSampler, OrientationField
 from hairsketch.core.frame import FULL, HALF
 from hairsketch.core.raster import voxelize
+from hairsketch.core.strands import Strands
 from hairsketch.strands.growth import (
     Collider,
     GrowthConfig,
@@ -20,7 +21,6 @@ from hairsketch.strands.growth import (
 )
 from hairsketch.strands.io import load_strands
 from hairsketch.strands.simple_grower import reference_grow, simple_config, simple_grow_strands
-from hairsketch.strands.strands import Strands
 
 ONE_PASS = GrowthConfig(second_pass=None)
 

@@ -8,9 +8,9 @@ import pytest
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import HALF
 from hairsketch.core.raster import voxelize
+from hairsketch.core.strands import Strands
 from hairsketch.strands.growth import GrowthConfig, GrowthError, grow_strands, scalp_start
 from hairsketch.strands.growth_volume import _padded_distance, scalp_fill
-from hairsketch.strands.strands import Strands
 
 
 @pytest.fixture(scope="module")

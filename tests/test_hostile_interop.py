@@ -13,10 +13,10 @@ import pytest
 from hostile_util import ROOT, cli
 
 from hairsketch.core.frame import FULL
+from hairsketch.core.strands import DEFAULT_WIDTH, Strands
 from hairsketch.session.operations import strands_outputs
 from hairsketch.session.replay import Tolerances, compare_outputs, strand_distance
 from hairsketch.strands.io import load_strands, save_strands
-from hairsketch.strands.strands import DEFAULT_WIDTH, Strands
 
 WAVY = ROOT / "samples" / "hair" / "wavy.data"
 

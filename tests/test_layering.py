@@ -1,4 +1,5 @@
-"""The core never imports GUI or GL packages; only hairsketch.app may."""
+"""The core never imports GUI or GL packages; only hairsketch.app may. The lower floors never
+import the upper ones (docs/ARCHITECTURE.md)."""
 
 import ast
 import subprocess
@@ -46,3 +47,62 @@ def test_importing_every_core_module_loads_no_gui_package():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+#: The floors, bottom up: a module may import its own floor's package and the floors below it.
+FLOORS = (
+    ("__init__", "limits", "fileio", "safe_npz", "progress"),
+    ("core",),
+    ("strands",),
+    ("models",),
+    ("dataset",),
+    ("pipeline",),
+    ("training",),
+    ("tools",),
+    ("session",),
+    ("eval",),
+    ("app", "cli_checks"),
+    ("cli",),
+    ("__main__",),
+)
+RANK = {unit: i for i, floor in enumerate(FLOORS) for unit in floor}
+
+
+def _unit(parts: tuple[str, ...]) -> str:
+    """The floor's unit of a module path under hairsketch: its subpackage or top-level module."""
+    return parts[0] if parts else "__init__"
+
+
+def _hairsketch_imports(path: Path) -> set[tuple[str, ...]]:
+    """Every hairsketch module ``path`` imports, at the top or inside a function, as parts after
+    ``hairsketch`` (``from hairsketch import x`` counts as ``x`` when it is a module)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    out = set()
+    for node in ast.walk(tree):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module]
+            if node.module == "hairsketch":  # a submodule, or a name of the package's __init__
+                names = [f"hairsketch.{a.name}" for a in node.names if _is_module(a.name)] or ["hairsketch"]
+        out.update(tuple(n.split(".")[1:]) for n in names if n.split(".")[0] == "hairsketch")
+    return out
+
+
+def _is_module(name: str) -> bool:
+    return (PKG / name).is_dir() or (PKG / f"{name}.py").is_file()
+
+
+def test_every_module_has_a_floor():
+    units = {_unit(p.relative_to(PKG).with_suffix("").parts) for p in PKG.rglob("*.py")}
+    assert units <= set(RANK), f"modules on no floor: {sorted(units - set(RANK))}"
+
+
+@pytest.mark.parametrize("path", sorted(PKG.rglob("*.py")), ids=lambda p: str(p.relative_to(PKG)))
+def test_no_module_imports_a_floor_above_its_own(path):
+    here = _unit(path.relative_to(PKG).with_suffix("").parts)
+    up = sorted(
+        ".".join(("hairsketch", *m)) for m in _hairsketch_imports(path) if RANK[_unit(m)] > RANK[here]
+    )
+    assert not up, f"{path.relative_to(PKG)} (floor {here}) imports the floors above it: {up}"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hairsketch.core.sketch import Sketch
-from hairsketch.eval_multiview import longer_from_the_side
+from hairsketch.eval.multiview import longer_from_the_side
 
 SKETCH = Path(__file__).resolve().parents[1] / "samples" / "sketches" / "front_bob.json"
 

@@ -83,8 +83,8 @@ def test_gabor_orientation_of_stripes(degrees):
 def test_sign_propagation_on_rendered_hair():
     from hairsketch.core.bust import Bust
     from hairsketch.core.raster import hair_maps
-    from hairsketch.strands.eval_growth import held_out_styles
     from hairsketch.strands.styles import generate_style
+    from hairsketch.strands.styles.held_out import held_out_styles
 
     family, seed = next(s for s in held_out_styles(17) if s[0] == "shoulder_straight")
     strands, _ = generate_style(family, seed, 800, 40)
@@ -256,8 +256,8 @@ def side_photo():
     from hairsketch.core.bust import Bust
     from hairsketch.core.raster import hair_maps
     from hairsketch.core.render import RenderConfig, render
-    from hairsketch.strands.eval_growth import HELD_OUT_SEED
     from hairsketch.strands.styles import generate_style
+    from hairsketch.strands.styles.held_out import HELD_OUT_SEED
 
     bust, side = Bust.default(), View(90.0)
     strands, _ = generate_style("shoulder_straight", HELD_OUT_SEED, 3000, 100, bust)

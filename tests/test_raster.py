@@ -3,7 +3,7 @@ import pytest
 
 from hairsketch.core.frame import FULL, HALF
 from hairsketch.core.raster import HairMaps, hair_maps, strand_counts, strand_mask, voxelize
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 
 # -- independent references -------------------------------------------------------
@@ -291,7 +291,7 @@ def test_bad_arguments():
 def test_voxelize_does_not_depend_on_how_finely_a_line_is_sampled():
     from hairsketch.core.frame import FULL
     from hairsketch.core.raster import voxelize
-    from hairsketch.strands.strands import Strands
+    from hairsketch.core.strands import Strands
 
     a, b = np.array([-0.21, 1.31, -0.17]), np.array([0.19, 1.83, 0.2])
     coarse = Strands.from_list([np.stack([a, b])])

@@ -3,7 +3,7 @@ import numpy as np
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL, View
 from hairsketch.core.render import RenderConfig, render
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 CFG = RenderConfig(size=96, supersample=2, shadow=0.0, scalp_tint=0.0)
 

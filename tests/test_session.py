@@ -3,10 +3,10 @@ import pytest
 
 from hairsketch.core.frame import View
 from hairsketch.core.sketch import Sketch
+from hairsketch.core.strands import Strands
 from hairsketch.session.operations import OperationError, State, make_op, strands_outputs
 from hairsketch.session.replay import Tolerances, compare_outputs, strand_distance
 from hairsketch.session.session import Session
-from hairsketch.strands.strands import Strands
 
 
 def _sketch(view=View(), shift=0.0):

@@ -9,7 +9,7 @@ import pytest
 
 from hairsketch.app.camera import OrbitCamera, gl_bytes
 from hairsketch.app.viewer import OrbitControl, load_for_view
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 # -- camera, no GL -----------------------------------------------------------------------
 

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from hairsketch.core.strands import DEFAULT_COLOR, DEFAULT_WIDTH, Strands
 from hairsketch.strands.io import (
     StrandFileError,
     decode_data,
@@ -20,7 +21,6 @@ from hairsketch.strands.io import (
     save_strands,
     supported_extensions,
 )
-from hairsketch.strands.strands import DEFAULT_COLOR, DEFAULT_WIDTH, Strands
 
 F32 = dict(width=32, allow_nan=False, allow_infinity=False)
 

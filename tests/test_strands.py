@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hairsketch.core.frame import View
-from hairsketch.strands.strands import Strands, splice
+from hairsketch.core.strands import Strands, splice
 
 
 def helix(n=50, turns=2.0, radius=0.02, pitch=0.1):

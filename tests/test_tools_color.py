@@ -5,11 +5,11 @@ import pytest
 
 from hairsketch.core.frame import View
 from hairsketch.core.render import RenderConfig, render
+from hairsketch.core.strands import DEFAULT_COLOR, Strands
 from hairsketch.session.operations import strands_from, strands_outputs
 from hairsketch.strands.formats import alembic
 from hairsketch.strands.formats.common import StrandFileError
 from hairsketch.strands.io import load_strands, save_strands
-from hairsketch.strands.strands import DEFAULT_COLOR, Strands
 from hairsketch.tools import color as color_mod
 from hairsketch.tools.color import color_strands, srgb_decode, srgb_encode, texture_strands
 from hairsketch.tools.errors import ToolError

@@ -5,8 +5,8 @@ import pytest
 
 from hairsketch.cli import main
 from hairsketch.core.bust import Bust
+from hairsketch.core.strands import Strands
 from hairsketch.strands.io import load_strands
-from hairsketch.strands.strands import Strands
 from hairsketch.tools.curl import curl_strands
 from hairsketch.tools.errors import ToolError
 

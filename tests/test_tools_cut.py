@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hairsketch.core.frame import FULL, View
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 from hairsketch.tools.cut import apply_cut, cut_strands
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.project import project_points, unproject

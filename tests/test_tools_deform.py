@@ -5,8 +5,8 @@ import pytest
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
+from hairsketch.core.strands import Strands
 from hairsketch.strands.io import load_strands
-from hairsketch.strands.strands import Strands
 from hairsketch.tools import deform as deform_mod
 from hairsketch.tools.deform import WispDeform, deform_wisp, falloff, uniform_laplacian
 from hairsketch.tools.errors import ToolError

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from hairsketch.core.bust import Bust
+from hairsketch.core.strands import Strands
 from hairsketch.strands.io import load_strands
-from hairsketch.strands.strands import Strands
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.lengthen import SNAP, lengthen_strands
 

@@ -6,7 +6,7 @@ import pytest
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL, View
 from hairsketch.core.raster import hair_maps
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.project import pixel_scale, project_points, unproject
 

@@ -8,8 +8,8 @@ from scipy.spatial import cKDTree
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL, View
+from hairsketch.core.strands import Strands
 from hairsketch.strands.io import load_strands
-from hairsketch.strands.strands import Strands
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.project import project_points
 from hairsketch.tools.select import combine_selection, paint_mask, select_by_stroke, select_on_scalp

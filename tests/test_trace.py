@@ -6,8 +6,8 @@ from scipy.spatial import cKDTree
 
 from hairsketch.core.frame import FULL, View
 from hairsketch.core.sketch import Sketch
+from hairsketch.core.strands import Strands
 from hairsketch.core.trace import TraceConfig, random_selection_strokes, trace_sketch, trace_to_sketch
-from hairsketch.strands.strands import Strands
 
 N = 96
 V, U = np.mgrid[0:N, 0:N] + 0.5  # pixel centres (v, u)

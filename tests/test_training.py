@@ -214,9 +214,9 @@ def test_train_command(train_data, tmp_path, capsys):
 
 
 def test_eval_tables_score_every_method(train_data):
+    from hairsketch.eval.models import evaluate_o2v, evaluate_s2o, format_models_table
     from hairsketch.models.o2vnet import O2VConfig, O2VGenerator
     from hairsketch.models.s2onet import S2OConfig, S2OGenerator
-    from hairsketch.training.evaluate import evaluate_o2v, evaluate_s2o, format_models_table
 
     # the networks at the data's real sizes (cpu preset), random weights: the numbers are poor, the table real
     torch.manual_seed(0)

@@ -7,16 +7,16 @@ import pytest
 
 from hairsketch.cli import main
 from hairsketch.core.frame import View
+from hairsketch.core.metrics import occupied
+from hairsketch.core.strands import Strands
 from hairsketch.dataset.build import DatasetError
 from hairsketch.dataset.reader import Dataset
 from hairsketch.dataset.v2v_pairs import V2VBuildConfig, build_v2v_pairs, crop_columns, new_views
+from hairsketch.eval.v2v import evaluate_v2v, format_v2v_table, score_update
 from hairsketch.models.inference import load_generator, update_field
 from hairsketch.pipeline import BuildError, current_maps, update_from_maps
 from hairsketch.session.session import Session
-from hairsketch.strands.strands import Strands
-from hairsketch.training.eval_v2v import evaluate_v2v, format_v2v_table, score_update
 from hairsketch.training.loop import TrainConfig, export_weights, train
-from hairsketch.training.metrics import occupied
 
 
 def _pairs_config(source) -> V2VBuildConfig:
@@ -33,7 +33,7 @@ def v2v_data(train_data, tmp_path_factory):
 @pytest.fixture(scope="module")
 def tiny_v2v(v2v_data, tmp_path_factory):
     """Tiny-preset V2VNet weights trained a few steps on the pairs, calibrated."""
-    from hairsketch.training.evaluate import calibrate_weights
+    from hairsketch.eval.models import calibrate_weights
 
     run = tmp_path_factory.mktemp("v2v_run")
     cfg = TrainConfig(

@@ -121,7 +121,7 @@ def _prepare_hair(kind: str, outputs) -> None:
     (:func:`~hairsketch.app.strand_gl.prepare_upload`), so the frame that shows it only uploads."""
     if kind in ("build", "edit") and isinstance(outputs, dict) and "points" in outputs:
         from hairsketch.app.strand_gl import prepare_upload
-        from hairsketch.strands.strands import Strands
+        from hairsketch.core.strands import Strands
 
         prepare_upload(Strands(outputs["points"], outputs["offsets"]))  # the arrays the session's hair wraps
 

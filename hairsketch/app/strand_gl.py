@@ -21,7 +21,7 @@ import numpy as np
 
 from hairsketch.app.camera import OrbitCamera, gl_bytes
 from hairsketch.app.shaders import BUST_FS, BUST_VS, STRAND_FS, STRAND_VS, TEX_WIDTH
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = [
     "StrandStyle",

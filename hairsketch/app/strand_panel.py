@@ -27,7 +27,7 @@ import numpy as np
 from hairsketch.app.camera import OrbitCamera
 from hairsketch.app.input_queue import LEFT, MIDDLE, RIGHT, PointerTracker
 from hairsketch.app.viewer import SLOW_FRAME_MS, OrbitControl
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = ["FAST_SCALE", "StrandPanel"]
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hairsketch.app.camera import OrbitCamera
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = ["OrbitControl", "load_for_view", "run_viewer", "viewer_control"]
 

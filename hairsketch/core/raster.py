@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hairsketch.core.frame import FULL, IMAGE_SIZE, Box
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = [
     "HairMaps",

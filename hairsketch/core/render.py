@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hairsketch.core.frame import FULL, Box, View
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = ["RenderConfig", "render"]
 

@@ -48,7 +48,7 @@ from scipy import ndimage
 
 from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, world_to_pixel_dirs
 from hairsketch.core.sketch import Sketch, mask_to_polygons
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = ["TraceConfig", "trace_sketch", "trace_to_sketch", "random_selection_strokes"]
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = ["Collection", "load_collection", "compare", "format_compare", "compare_plot", "style_distance"]
 
@@ -186,7 +186,7 @@ def compare_plot(r: dict, path: str | os.PathLike | None = None, bins: int = 24)
     """Histograms of length, curliness, drape and nearest-style distance, A and B overlaid."""
     from PIL import Image, ImageDraw
 
-    from hairsketch.plot import PALETTE
+    from hairsketch.core.plot import PALETTE
 
     panels = [
         ("strand length (units)", *r["lengths"], None),

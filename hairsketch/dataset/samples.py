@@ -16,8 +16,8 @@ from hairsketch.core.frame import Box, View
 from hairsketch.core.handdrawn import hand_sketch
 from hairsketch.core.raster import hair_maps, voxelize
 from hairsketch.core.sketch import draw_strokes
+from hairsketch.core.strands import Strands
 from hairsketch.core.trace import TraceConfig, random_selection_strokes, trace_sketch
-from hairsketch.strands.strands import Strands
 
 __all__ = [
     "SampleConfig",

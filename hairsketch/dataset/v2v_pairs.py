@@ -106,7 +106,7 @@ def crop_columns(
     (halved radius, at most 4 times) or left out. Returns the cropped copy and the (H, W)
     bool mask of the columns cut (all False when the draw made no crop).
     """
-    from hairsketch.training.metrics import occupied
+    from hairsketch.core.metrics import occupied
 
     _, _, h, w = field.shape
     cols = occupied(field).any(0)

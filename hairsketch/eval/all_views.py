@@ -42,7 +42,7 @@ true hair; ``hairsketch eval pipeline --all-views`` runs it over a dataset.
   sketch's strokes and a built map (S2ONet's, the field's front layer, the
   grown strands' render) over the stroke pixels, degrees; 90 where the map
   is empty, 180 for a stroke the build reversed.
-* **angle, IoU** in each view: :func:`~hairsketch.eval_pipeline.compare_maps`.
+* **angle, IoU** in each view: :func:`~hairsketch.eval.pipeline.compare_maps`.
 """
 
 from __future__ import annotations
@@ -53,11 +53,10 @@ from scipy.signal import savgol_filter
 
 from hairsketch.core.frame import FULL, IMAGE_SIZE, Box, View, box_for_grid
 from hairsketch.core.gaps import MAX_GAP, gap_pixels
+from hairsketch.core.metrics import angle_deg, mask_iou
 from hairsketch.core.raster import hair_maps, strand_counts
-from hairsketch.eval_pipeline import compare_maps
-from hairsketch.strands.eval_growth import resample_spacing
-from hairsketch.strands.strands import Strands
-from hairsketch.training.metrics import angle_deg, mask_iou
+from hairsketch.core.strands import Strands, resample_spacing
+from hairsketch.eval.pipeline import compare_maps
 
 __all__ = [
     "HEM_SIZE",

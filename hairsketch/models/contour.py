@@ -56,8 +56,8 @@ from scipy.ndimage import binary_dilation, distance_transform_edt, maximum_filte
 
 from hairsketch.core.frame import Box, box_for_grid
 from hairsketch.core.gaps import gap_pixels
+from hairsketch.core.strands import Strands
 from hairsketch.strands.growth_volume import ImageGuide
-from hairsketch.strands.strands import Strands
 
 __all__ = ["Constrained", "ContourConfig", "constrain", "trim_to_contour"]
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from hairsketch.core.frame import View
 from hairsketch.core.sketch import Sketch
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = ["KINDS", "OpKind", "OperationError", "State", "make_op", "strands_outputs", "strands_from"]
 

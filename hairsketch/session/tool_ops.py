@@ -30,8 +30,8 @@ from dataclasses import replace
 import numpy as np
 
 from hairsketch.core.frame import View
+from hairsketch.core.strands import Strands, splice
 from hairsketch.session.operations import OperationError, State, strands_from, strands_outputs
-from hairsketch.strands.strands import Strands, splice
 from hairsketch.tools.errors import ToolError
 
 __all__ = ["TOOL_KINDS", "DEFAULT_IMAGE_SIZE", "curl_with"]

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from hairsketch.core.frame import FULL, Box
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = ["strand_frame_problems", "field_frame_problems", "fit_to_frame", "MIN_INSIDE", "MAX_ROOT_DISTANCE"]
 

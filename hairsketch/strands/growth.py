@@ -66,8 +66,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hairsketch.core.strands import Strands
 from hairsketch.strands.growth_volume import ROOT_OFFSET, Collider, GrowthError, Volume, scalp_fill
-from hairsketch.strands.strands import Strands
 from hairsketch.strands.thicken import ThickenConfig, thicken
 
 __all__ = [

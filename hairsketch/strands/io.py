@@ -29,6 +29,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from hairsketch.core.strands import Strands
 from hairsketch.strands.formats import (
     StrandFileError,
     StrandFileNotFoundError,
@@ -47,7 +48,6 @@ from hairsketch.strands.formats import (
 )
 from hairsketch.strands.formats.alembic import read_abc, write_abc
 from hairsketch.strands.formats.usd import read_usd, write_usd
-from hairsketch.strands.strands import Strands
 
 __all__ = [
     "FORMATS",

@@ -60,7 +60,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = ["second_pass", "grow_candidates", "nth_true", "settle", "vertex_curvature", "vertex_tangents"]
 

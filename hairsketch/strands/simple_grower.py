@@ -19,6 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from hairsketch.core.strands import Strands
 from hairsketch.strands.growth import (
     AB2_ANGLE,
     Collider,
@@ -28,7 +29,6 @@ from hairsketch.strands.growth import (
     grow_strands,
     scalp_start,
 )
-from hairsketch.strands.strands import Strands
 
 __all__ = ["SIMPLE_STOP_ANGLE", "reference_grow", "simple_config", "simple_grow_strands"]
 

@@ -30,8 +30,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from hairsketch.core.raster import distinct_counts
+from hairsketch.core.strands import Strands
 from hairsketch.strands.second_pass import nth_true, settle
-from hairsketch.strands.strands import Strands
 
 __all__ = ["ThickenConfig", "crossings", "thicken"]
 

@@ -12,8 +12,8 @@ import numpy as np
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL
+from hairsketch.core.strands import Strands
 from hairsketch.strands.growth_volume import Collider
-from hairsketch.strands.strands import Strands
 from hairsketch.tools.errors import ToolError
 
 __all__ = ["BUST_OFFSET", "check_hair", "check_selection", "check_rgb", "check_number", "push_out_of_bust"]

@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from hairsketch.core.strands import Strands
 from hairsketch.strands.formats.alembic import groom_root_uv
 from hairsketch.strands.formats.common import linear_to_srgb, srgb_to_linear
-from hairsketch.strands.strands import Strands
 from hairsketch.tools.checks import check_hair, check_rgb, check_selection
 from hairsketch.tools.errors import ToolError
 

@@ -29,8 +29,8 @@ from __future__ import annotations
 import numpy as np
 
 from hairsketch.core.bust import Bust
+from hairsketch.core.strands import Strands, splice
 from hairsketch.limits import limit, over
-from hairsketch.strands.strands import Strands, splice
 from hairsketch.strands.styles.groom import curl_offsets, rmf_frames
 from hairsketch.tools.checks import check_hair, check_number, check_selection, push_out_of_bust
 from hairsketch.tools.errors import ToolError

@@ -35,7 +35,7 @@ import numpy as np
 from scipy import ndimage
 
 from hairsketch.core.frame import FULL, View
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.project import check_image_size, project_points
 

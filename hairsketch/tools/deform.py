@@ -48,7 +48,7 @@ from scipy.sparse import linalg as splinalg
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import FULL, Box, View
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 from hairsketch.tools.checks import check_hair, check_number, check_selection, push_out_of_bust
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.project import check_image_size, project_points, unproject

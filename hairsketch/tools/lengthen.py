@@ -34,8 +34,8 @@ from __future__ import annotations
 import numpy as np
 
 from hairsketch.core.bust import Bust
+from hairsketch.core.strands import Strands
 from hairsketch.limits import limit, over
-from hairsketch.strands.strands import Strands
 from hairsketch.tools.checks import BUST_OFFSET, check_hair, check_number, check_selection, push_out_of_bust
 from hairsketch.tools.errors import ToolError
 

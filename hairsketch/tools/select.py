@@ -30,7 +30,7 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from hairsketch.core.frame import FULL, View
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 from hairsketch.tools.cut import check_polyline
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.project import check_image_size, mask_lookup, project_points

@@ -28,7 +28,7 @@ import numpy as np
 
 from hairsketch.core.frame import View
 from hairsketch.core.sketch import fill_polygons
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 from hairsketch.tools.cut import MIN_PIECE, CutResult, apply_cut, check_polyline
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.project import check_image_size, mask_lookup, project_points

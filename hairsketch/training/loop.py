@@ -227,7 +227,7 @@ def _validate(task: Task, gen, val: dict, device, bs: int) -> dict[str, float]:
 
 def plot_history(history: dict, path: str | os.PathLike, title: str) -> None:
     """Generator and critic losses, and the validation figures, side by side."""
-    from hairsketch.plot import line_plot
+    from hairsketch.core.plot import line_plot
 
     log = history["log"]
     steps = [r["step"] for r in log]

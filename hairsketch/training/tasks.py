@@ -33,6 +33,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from hairsketch.core.metrics import field_metrics, map_metrics
 from hairsketch.models.losses import critic_loss, s2o_generator_loss
 from hairsketch.models.o2v_losses import (
     laplacian_loss,
@@ -45,7 +46,6 @@ from hairsketch.models.o2vnet import O2VConfig, O2VCritic, O2VGenerator
 from hairsketch.models.s2onet import S2OConfig, S2OCritic, S2OGenerator
 from hairsketch.models.v2v_losses import invisible_index, ori_loss, v2v_generator_loss
 from hairsketch.models.v2vnet import Delanoy2DConfig, Delanoy2DGenerator, V2VConfig, V2VGenerator
-from hairsketch.training.metrics import field_metrics, map_metrics
 
 __all__ = ["TASKS", "Task", "S2OTask", "O2VTask", "make_task", "PRESETS"]
 

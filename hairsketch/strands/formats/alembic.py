@@ -48,6 +48,7 @@ import shutil
 
 import numpy as np
 
+from hairsketch.core.strands import Strands
 from hairsketch.strands.formats.common import (
     StrandFileError,
     StrandFileNotFoundError,
@@ -58,7 +59,6 @@ from hairsketch.strands.formats.common import (
     locate,
     write_file,
 )
-from hairsketch.strands.strands import Strands
 
 __all__ = ["read_abc", "write_abc", "groom_root_uv", "GROOM_VERSION", "ABC_PACKAGE"]
 

@@ -6,8 +6,8 @@ import errno
 
 import numpy as np
 
+from hairsketch.core.strands import Strands
 from hairsketch.fileio import PathError
-from hairsketch.strands.strands import Strands
 
 __all__ = [
     "StrandFileError",

@@ -35,6 +35,7 @@ import struct
 
 import numpy as np
 
+from hairsketch.core.strands import DEFAULT_COLOR, DEFAULT_WIDTH, Strands
 from hairsketch.strands.formats.common import (
     StrandFileError,
     check_counts,
@@ -46,7 +47,6 @@ from hairsketch.strands.formats.common import (
     read_file,
     write_file,
 )
-from hairsketch.strands.strands import DEFAULT_COLOR, DEFAULT_WIDTH, Strands
 
 __all__ = ["decode_hair", "encode_hair", "read_hair", "write_hair", "HEADER_SIZE"]
 

@@ -38,6 +38,7 @@ import warnings
 
 import numpy as np
 
+from hairsketch.core.strands import DEFAULT_COLOR, Strands
 from hairsketch.strands.formats.common import (
     StrandFileError,
     check_counts,
@@ -49,7 +50,6 @@ from hairsketch.strands.formats.common import (
     srgb_to_linear,
     write_file,
 )
-from hairsketch.strands.strands import DEFAULT_COLOR, Strands
 
 __all__ = ["decode_obj", "encode_obj", "read_obj", "write_obj"]
 

@@ -3,7 +3,7 @@
 Layout, all little-endian: int32 strand count ``S``; then per strand an int32
 vertex count ``n`` followed by ``n x 3`` float32 coordinates. Nothing else:
 colors and widths are not stored (reading gives the defaults of
-:class:`~hairsketch.strands.strands.Strands`).
+:class:`~hairsketch.core.strands.Strands`).
 
 Reading is strict: a negative count, a count that needs more bytes than
 remain, a non-finite coordinate, or bytes after the last strand raise
@@ -23,6 +23,7 @@ import struct
 
 import numpy as np
 
+from hairsketch.core.strands import Strands
 from hairsketch.strands.formats.common import (
     StrandFileError,
     check_counts,
@@ -33,7 +34,6 @@ from hairsketch.strands.formats.common import (
     read_file,
     write_file,
 )
-from hairsketch.strands.strands import Strands
 
 __all__ = ["decode_data", "encode_data", "read_data", "write_data"]
 

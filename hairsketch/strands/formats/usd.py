@@ -59,6 +59,7 @@ import re
 
 import numpy as np
 
+from hairsketch.core.strands import Strands
 from hairsketch.strands.formats.alembic import (
     check_curves,
     check_readable,
@@ -68,7 +69,6 @@ from hairsketch.strands.formats.alembic import (
     write_via_temp_file,
 )
 from hairsketch.strands.formats.common import StrandFileError, check_counts, first_non_finite, locate
-from hairsketch.strands.strands import Strands
 
 __all__ = ["read_usd", "write_usd", "to_canonical", "METERS_PER_UNIT", "USD_PACKAGE"]
 

@@ -12,7 +12,7 @@ import zlib
 import numpy as np
 
 from hairsketch.core.frame import FULL
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 from hairsketch.strands.styles.families import FAMILIES, sample_params
 from hairsketch.strands.styles.groom import clip_to_box
 

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from hairsketch.core.frame import FULL, Box
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands
 
 __all__ = [
     "Growth",

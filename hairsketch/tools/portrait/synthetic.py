@@ -2,7 +2,7 @@
 look like photos, for measuring the portrait path (``hairsketch eval portrait``).
 
 A portrait of style ``(family, seed)`` (seeds from
-:data:`~hairsketch.strands.eval_growth.HELD_OUT_SEED` up, beyond every
+:data:`~hairsketch.strands.styles.held_out.HELD_OUT_SEED` up, beyond every
 training seed) is drawn in the front view by :func:`hairsketch.core.render.render`
 at :data:`RENDER_SIZE` px with a skin-coloured bust and a random key light,
 composited over a cluttered background (gradient, rectangles, ellipses and

@@ -33,9 +33,9 @@ import numpy as np
 from hairsketch.core.frame import FULL, IMAGE_SIZE, View
 from hairsketch.core.raster import hair_maps
 from hairsketch.core.sketch import Sketch, mask_to_polygons
-from hairsketch.eval_pipeline import compare_maps
+from hairsketch.core.strands import Strands
+from hairsketch.eval.pipeline import compare_maps
 from hairsketch.session.session import Session
-from hairsketch.strands.strands import Strands
 
 __all__ = ["longer_from_the_side", "lengthened_sketch"]
 

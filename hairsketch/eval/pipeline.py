@@ -10,7 +10,7 @@ z-buffered rasterizer (bust as occluder) in the input view, from the side
   over the pixels where both have hair;
 * IoU: the two hair masks.
 
-The field error is :func:`~hairsketch.training.metrics.field_metrics` of the
+The field error is :func:`~hairsketch.core.metrics.field_metrics` of the
 predicted field against the stored true field. Stage times are per style.
 """
 
@@ -23,13 +23,13 @@ import numpy as np
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
+from hairsketch.core.metrics import angle_deg, field_metrics, mask_iou
 from hairsketch.core.raster import hair_maps
 from hairsketch.dataset.reader import Dataset
 from hairsketch.models.contour import ContourConfig
 from hairsketch.pipeline import build_from_maps
 from hairsketch.progress import Progress
 from hairsketch.strands.styles import generate_style
-from hairsketch.training.metrics import angle_deg, field_metrics, mask_iou
 
 __all__ = [
     "VIEWS",

@@ -23,7 +23,7 @@ calibrated occupancy threshold, as unit vectors), per pair, then averaged:
 * ``iou``: the new-view silhouette (columns with any occupied voxel) against
   the true mask.
 * ``field angle`` / ``field iou``: against the true field Y* of the view
-  (:func:`~hairsketch.training.metrics.field_metrics`).
+  (:func:`~hairsketch.core.metrics.field_metrics`).
 """
 
 from __future__ import annotations
@@ -33,10 +33,10 @@ import os
 import numpy as np
 import torch
 
+from hairsketch.core.metrics import angle_deg, field_metrics, front_layer, mask_iou
 from hairsketch.models.inference import orientation_to_field, update_field
 from hairsketch.progress import Progress
 from hairsketch.training.data import load_split
-from hairsketch.training.metrics import angle_deg, field_metrics, front_layer, mask_iou
 from hairsketch.training.tasks import _fit
 
 __all__ = ["FIGURES", "evaluate_v2v", "format_v2v_table", "score_update"]

@@ -1,6 +1,6 @@
 """``hairsketch eval portrait``: the portrait path on synthetic portraits with truth.
 
-For each held-out style (:func:`~hairsketch.strands.eval_growth.held_out_styles`,
+For each held-out style (:func:`~hairsketch.strands.styles.held_out.held_out_styles`,
 seeds beyond the training range) a synthetic portrait (:mod:`.synthetic`) goes
 through :func:`~.build.portrait_maps` and the image path
 (:func:`~.build.build_from_portrait`). Reported, averaged over the portraits
@@ -48,14 +48,14 @@ def evaluate_portraits(
     """Score the portrait path on ``n`` synthetic portraits (module doc)."""
     from hairsketch.core.bust import Bust
     from hairsketch.core.frame import box_for_grid
+    from hairsketch.core.metrics import field_metrics
     from hairsketch.core.raster import voxelize
-    from hairsketch.eval_pipeline import score_views
-    from hairsketch.strands.eval_growth import held_out_styles
+    from hairsketch.eval.pipeline import score_views
     from hairsketch.strands.growth import GrowthConfig
+    from hairsketch.strands.styles.held_out import held_out_styles
     from hairsketch.tools.portrait.align import bust_landmarks_px
     from hairsketch.tools.portrait.build import WORK_SIZE, build_from_portrait, portrait_maps
     from hairsketch.tools.portrait.synthetic import synthetic_portrait
-    from hairsketch.training.metrics import field_metrics
 
     bust = Bust.default()
     rows, missed = [], []
@@ -93,7 +93,7 @@ def evaluate_portraits(
 
 
 def format_portrait_table(ev: dict) -> str:
-    from hairsketch.eval_pipeline import views_and_field_lines
+    from hairsketch.eval.pipeline import views_and_field_lines
 
     m = ev["mean"]
     lines = [

@@ -5,10 +5,7 @@ field (ours and the simple grower, the same roots), and score the grown
 strands against the truth. ``hairsketch eval growth`` prints the mean over
 the styles as one table.
 
-**Held-out styles.** Style ``i`` of an evaluation with ``seed`` is family
-``sorted(FAMILIES)[i % F]`` with seed ``HELD_OUT_SEED + 1000 * seed + i``.
-:data:`HELD_OUT_SEED` is ``2**32``: training sets draw 32-bit style seeds
-(``SeedSequence.generate_state``), so they never meet these.
+**Held-out styles**: :func:`~hairsketch.strands.styles.held_out.held_out_styles`.
 
 **Scores** (lengths in cells of the box):
 
@@ -39,7 +36,8 @@ from scipy.spatial import cKDTree
 
 from hairsketch.core.frame import FULL, Box
 from hairsketch.core.raster import voxelize
-from hairsketch.strands.strands import Strands
+from hairsketch.core.strands import Strands, resample_spacing
+from hairsketch.strands.styles.held_out import HELD_OUT_SEED, held_out_styles
 
 __all__ = [
     "HELD_OUT_SEED",
@@ -51,36 +49,8 @@ __all__ = [
     "score_growth",
 ]
 
-#: Held-out evaluation styles use seeds from here up (beyond every 32-bit training seed).
-HELD_OUT_SEED = 2**32
 #: (distance in cells, angle in degrees) of the strand precision / recall.
 THRESHOLDS = ((1.0, 20.0), (2.0, 30.0), (3.0, 40.0))
-
-
-def resample_spacing(strands: Strands, spacing: float) -> Strands:
-    """Every strand resampled at equal arc length, at most ``spacing`` apart (world units).
-
-    Strands of one vertex or zero length are dropped.
-    """
-    s = strands.subset(np.flatnonzero((strands.counts > 1) & (strands.lengths > 0)))
-    if len(s) == 0:
-        return Strands.empty()
-    lengths = s.lengths
-    n = np.maximum(np.ceil(lengths / spacing).astype(np.int64) + 1, 2)
-    owner = np.repeat(np.arange(len(s)), n)
-    local = np.arange(owner.size) - np.repeat(np.cumsum(n) - n, n)
-    target = local / (n[owner] - 1) * lengths[owner]
-    big = float(lengths.max()) * 2.0 + 1.0
-    key = s.strand_index * big + s.arclength
-    hi = np.searchsorted(key, owner * big + target, side="right")
-    first, last = s.offsets[:-1][owner], s.offsets[1:][owner] - 1
-    hi = np.clip(hi, first + 1, last)
-    lo = hi - 1
-    seg = s.arclength[hi] - s.arclength[lo]
-    f = np.clip((target - s.arclength[lo]) / np.where(seg > 0, seg, 1.0), 0.0, 1.0)[:, None]
-    p = s.points.astype(np.float64)
-    offsets = np.concatenate([[0], np.cumsum(n)])
-    return Strands(p[lo] * (1.0 - f) + p[hi] * f, offsets, s.strand_colors, s.widths)
 
 
 def _occupied(field_: np.ndarray) -> np.ndarray:
@@ -153,19 +123,6 @@ def score_growth(
     out["curvature"] = _mean_curvature(rg, cell)
     out["curvature_true"] = _mean_curvature(rt, cell)
     return out
-
-
-def held_out_styles(n_styles: int, seed: int = 0, families=None) -> list[tuple[str, int]]:
-    """The (family, seed) of each held-out style (see the module doc).
-
-    families : the families to cycle through, sorted; by default generator 1's
-        (``V1_FAMILIES``), so that the figures measured before generator 2's
-        families existed stay reproducible; pass ``FAMILIES`` for all of them
-    """
-    from hairsketch.strands.styles.families_v2 import V1_FAMILIES
-
-    fams = sorted(V1_FAMILIES if families is None else families)
-    return [(fams[i % len(fams)], HELD_OUT_SEED + 1000 * int(seed) + i) for i in range(int(n_styles))]
 
 
 @dataclass

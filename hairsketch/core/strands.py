@@ -19,7 +19,7 @@ import numpy as np
 
 from hairsketch.core.frame import FULL, Box, View
 
-__all__ = ["Strands", "DEFAULT_COLOR", "DEFAULT_WIDTH", "carry_looks", "splice"]
+__all__ = ["Strands", "DEFAULT_COLOR", "DEFAULT_WIDTH", "carry_looks", "resample_spacing", "splice"]
 
 #: A neutral dark-brown hair color, linear RGB in [0, 1] (medium brown).
 DEFAULT_COLOR = (0.085, 0.05, 0.028)
@@ -428,3 +428,29 @@ def carry_looks(grown: Strands, before: Strands) -> Strands:
     c = before.colors.astype(np.float64)
     colors = (c[lo] * (1.0 - t) + c[hi] * t).astype(np.float32)
     return Strands(grown.points, grown.offsets, colors, widths)
+
+
+def resample_spacing(strands: Strands, spacing: float) -> Strands:
+    """Every strand resampled at equal arc length, at most ``spacing`` apart (world units).
+
+    Strands of one vertex or zero length are dropped.
+    """
+    s = strands.subset(np.flatnonzero((strands.counts > 1) & (strands.lengths > 0)))
+    if len(s) == 0:
+        return Strands.empty()
+    lengths = s.lengths
+    n = np.maximum(np.ceil(lengths / spacing).astype(np.int64) + 1, 2)
+    owner = np.repeat(np.arange(len(s)), n)
+    local = np.arange(owner.size) - np.repeat(np.cumsum(n) - n, n)
+    target = local / (n[owner] - 1) * lengths[owner]
+    big = float(lengths.max()) * 2.0 + 1.0
+    key = s.strand_index * big + s.arclength
+    hi = np.searchsorted(key, owner * big + target, side="right")
+    first, last = s.offsets[:-1][owner], s.offsets[1:][owner] - 1
+    hi = np.clip(hi, first + 1, last)
+    lo = hi - 1
+    seg = s.arclength[hi] - s.arclength[lo]
+    f = np.clip((target - s.arclength[lo]) / np.where(seg > 0, seg, 1.0), 0.0, 1.0)[:, None]
+    p = s.points.astype(np.float64)
+    offsets = np.concatenate([[0], np.cumsum(n)])
+    return Strands(p[lo] * (1.0 - f) + p[hi] * f, offsets, s.strand_colors, s.widths)

@@ -7,7 +7,7 @@ orientation map and the bust depth, and are scored on the field the
 product uses (:func:`~hairsketch.models.inference.orientation_to_field`:
 cells above the model's calibrated occupancy threshold, as unit vectors).
 S2ONet methods are scored on their raw output. Figures are from
-:mod:`hairsketch.training.metrics`, averaged per sample.
+:mod:`hairsketch.core.metrics`, averaged per sample.
 """
 
 from __future__ import annotations
@@ -19,11 +19,11 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from hairsketch.core.metrics import angle_deg, field_metrics, mask_iou
 from hairsketch.models.inference import orientation_to_field, s2o_input
 from hairsketch.models.laplace import diffuse_strokes
 from hairsketch.progress import Progress
 from hairsketch.training.data import load_split
-from hairsketch.training.metrics import angle_deg, field_metrics, mask_iou
 from hairsketch.training.tasks import _fit
 
 __all__ = [
@@ -153,8 +153,8 @@ def calibrate_occupancy(
     ``val`` split (never the test split); returns it and the IoU per threshold.
     An update network (:func:`~hairsketch.models.inference.is_update`) reads
     the pairs' ``rotated`` R(Y) too."""
+    from hairsketch.core.metrics import occupied
     from hairsketch.models.inference import is_update, raw_update
-    from hairsketch.training.metrics import occupied
 
     update = is_update(model)
     keys = ("orientation", "depth", "field", *(("rotated",) if update else ()))
