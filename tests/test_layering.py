@@ -61,7 +61,7 @@ FLOORS = (
     ("tools",),
     ("session",),
     ("eval",),
-    ("app", "cli_checks"),
+    ("app",),
     ("cli",),
     ("__main__",),
 )
