@@ -21,6 +21,25 @@ def train_data(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="session")
+def bust():
+    """The default bust (read-only: nothing a test does may change it)."""
+    from hairsketch.core.bust import Bust
+
+    return Bust.default()
+
+
+@pytest.fixture(scope="session")
+def wavy_tenth():
+    """Every tenth strand of samples/hair/wavy.data: real grown hair, quick to edit."""
+    import numpy as np
+
+    from hairsketch.strands.io import load_strands
+
+    s = load_strands("samples/hair/wavy.data")
+    return s.subset(np.arange(0, len(s), 10))
+
+
 #: Test modules that open the app's dearpygui window in their process.
 WINDOW_MODULES = ("test_app.py", "test_app_tools.py")
 

@@ -10,11 +10,6 @@ from hairsketch.core.mesher import closest_points_on_triangles, mesh_sdf_grid, s
 
 
 @pytest.fixture(scope="module")
-def bust():
-    return Bust.default()
-
-
-@pytest.fixture(scope="module")
 def roots(bust):
     return bust.scalp_roots(4000, seed=0)
 

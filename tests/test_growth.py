@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 
 from hairsketch.cli import main
-from hairsketch.core.bust import Bust
 from hairsketch.core.field import FieldSampler, OrientationField
 from hairsketch.core.frame import FULL, HALF
 from hairsketch.core.raster import voxelize
@@ -23,11 +22,6 @@ from hairsketch.strands.io import load_strands
 from hairsketch.strands.simple_grower import reference_grow, simple_config, simple_grow_strands
 
 ONE_PASS = GrowthConfig(second_pass=None)
-
-
-@pytest.fixture(scope="module")
-def bust():
-    return Bust.default()
 
 
 def flow_field(box, fn):

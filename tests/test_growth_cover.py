@@ -5,17 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hairsketch.core.bust import Bust
 from hairsketch.core.frame import HALF
 from hairsketch.core.raster import voxelize
 from hairsketch.core.strands import Strands
 from hairsketch.strands.growth import GrowthConfig, GrowthError, grow_strands, scalp_start
 from hairsketch.strands.growth_volume import _padded_distance, scalp_fill
-
-
-@pytest.fixture(scope="module")
-def bust():
-    return Bust.default()
 
 
 @pytest.fixture(scope="module")

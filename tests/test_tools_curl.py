@@ -4,22 +4,9 @@ import numpy as np
 import pytest
 
 from hairsketch.cli import main
-from hairsketch.core.bust import Bust
 from hairsketch.core.strands import Strands
-from hairsketch.strands.io import load_strands
 from hairsketch.tools.curl import curl_strands
 from hairsketch.tools.errors import ToolError
-
-
-@pytest.fixture(scope="module")
-def bust():
-    return Bust.default()
-
-
-@pytest.fixture(scope="module")
-def sample():
-    s = load_strands("samples/hair/wavy.data")
-    return s.subset(np.arange(0, len(s), 10))
 
 
 def hanging(x=0.0, z=0.3, length=0.3, n=40, top=1.95):
@@ -87,14 +74,14 @@ def test_only_the_selection_changes_in_order_and_locks_curl_together(bust):
     assert not np.allclose(other.strand(0), out.strand(0))
 
 
-def test_curled_hair_stays_out_of_the_bust_and_keeps_its_roots(sample, bust):
-    out = curl_strands(sample, 0.01, 0.03, bust=bust)
-    assert len(out) == len(sample) and np.isfinite(out.points).all()
-    np.testing.assert_array_equal(out.roots, sample.roots)
+def test_curled_hair_stays_out_of_the_bust_and_keeps_its_roots(wavy_tenth, bust):
+    out = curl_strands(wavy_tenth, 0.01, 0.03, bust=bust)
+    assert len(out) == len(wavy_tenth) and np.isfinite(out.points).all()
+    np.testing.assert_array_equal(out.roots, wavy_tenth.roots)
     inner = np.ones(out.n_points, bool)
     inner[out.offsets[:-1]] = False
     assert bust.sdf(out.points[inner]).min() >= 0.0
-    assert out.curvature.mean() > 2.0 * sample.curvature.mean()
+    assert out.curvature.mean() > 2.0 * wavy_tenth.curvature.mean()
 
 
 @pytest.mark.parametrize(
@@ -107,17 +94,17 @@ def test_curled_hair_stays_out_of_the_bust_and_keeps_its_roots(sample, bust):
         (dict(radius="big", period=0.03), "radius"),
     ],
 )
-def test_bad_settings_are_one_line_errors(sample, kw, what):
+def test_bad_settings_are_one_line_errors(wavy_tenth, kw, what):
     with pytest.raises(ToolError, match=what):
-        curl_strands(sample, **kw)
+        curl_strands(wavy_tenth, **kw)
 
 
-def test_a_curl_past_the_points_limit_is_refused_before_anything_is_made(sample, monkeypatch):
-    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(sample.n_points + 10))
+def test_a_curl_past_the_points_limit_is_refused_before_anything_is_made(wavy_tenth, monkeypatch):
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(wavy_tenth.n_points + 10))
     with pytest.raises(ToolError, match="HAIRSKETCH_MAX_POINTS"):
-        curl_strands(sample, 0.01, 0.03)
-    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(50 * sample.n_points))
-    assert len(curl_strands(sample, 0.01, 0.03)) == len(sample)
+        curl_strands(wavy_tenth, 0.01, 0.03)
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(50 * wavy_tenth.n_points))
+    assert len(curl_strands(wavy_tenth, 0.01, 0.03)) == len(wavy_tenth)
 
 
 def test_curl_from_the_command_line_records_an_undoable_operation(tmp_path, capsys):

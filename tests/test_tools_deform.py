@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from hairsketch.core.bust import Bust
 from hairsketch.core.frame import View
 from hairsketch.core.strands import Strands
 from hairsketch.strands.io import load_strands
@@ -40,11 +39,6 @@ def seg_change(a: Strands, b: Strands) -> np.ndarray:
 def mid_handle(s, i=20):
     xy, _ = project_points(s.points, View(), SIZE)
     return xy[s.offsets[i] + s.counts[i] // 2]
-
-
-@pytest.fixture(scope="module")
-def bust():
-    return Bust.default()
 
 
 def test_handles_roots_lengths_and_unselected(bust):

@@ -5,20 +5,8 @@ import pytest
 
 from hairsketch.core.bust import Bust
 from hairsketch.core.strands import Strands
-from hairsketch.strands.io import load_strands
 from hairsketch.tools.errors import ToolError
 from hairsketch.tools.lengthen import SNAP, lengthen_strands
-
-
-@pytest.fixture(scope="module")
-def bust():
-    return Bust.default()
-
-
-@pytest.fixture(scope="module")
-def sample():
-    s = load_strands("samples/hair/wavy.data")
-    return s.subset(np.arange(0, len(s), 10))
 
 
 def helix(n=60, turns=3.0, radius=0.01, length=0.2, top=1.95):
@@ -36,23 +24,23 @@ def check_valid(out: Strands, before: Strands, bust):
     assert bust.sdf(out.points[inner]).min() >= 0.0
 
 
-def test_x1_5_gives_1_5_times_the_length(sample, bust):
-    out = lengthen_strands(sample, 1.5, bust=bust)
-    check_valid(out, sample, bust)
-    ratio = out.lengths / sample.lengths
+def test_x1_5_gives_1_5_times_the_length(wavy_tenth, bust):
+    out = lengthen_strands(wavy_tenth, 1.5, bust=bust)
+    check_valid(out, wavy_tenth, bust)
+    ratio = out.lengths / wavy_tenth.lengths
     assert np.abs(ratio - 1.5).max() <= 0.02 * 1.5  # the acceptance: within 2 %
     assert np.abs(ratio - 1.5).max() < 1e-4  # what it actually does: the exact length (float32 storage)
     # every old vertex is kept bit for bit, the new ones come after the old tip
-    for i in range(0, len(sample), 37):
-        np.testing.assert_array_equal(out.strand(i)[: sample.counts[i]], sample.strand(i))
-        assert out.counts[i] > sample.counts[i]
+    for i in range(0, len(wavy_tenth), 37):
+        np.testing.assert_array_equal(out.strand(i)[: wavy_tenth.counts[i]], wavy_tenth.strand(i))
+        assert out.counts[i] > wavy_tenth.counts[i]
 
 
-def test_lengthen_then_shorten_returns_the_original(sample, bust):
+def test_lengthen_then_shorten_returns_the_original(wavy_tenth, bust):
     """The stated tolerance: the same counts and bit-identical points (the cut snaps to the old tip)."""
     for f in (1.5, 2.0, 1.1):
-        back = lengthen_strands(lengthen_strands(sample, f, bust=bust), 1.0 / f, bust=bust)
-        assert back.equals(sample), f
+        back = lengthen_strands(lengthen_strands(wavy_tenth, f, bust=bust), 1.0 / f, bust=bust)
+        assert back.equals(wavy_tenth), f
 
 
 def test_shorten_cuts_at_the_exact_arclength():
@@ -109,13 +97,13 @@ def test_extensions_stay_outside_the_bust(bust):
     np.testing.assert_allclose(out.lengths, 10.0 * s.lengths, rtol=1e-3)
 
 
-def test_selection_and_identity(sample, bust):
-    sel = np.zeros(len(sample), bool)
+def test_selection_and_identity(wavy_tenth, bust):
+    sel = np.zeros(len(wavy_tenth), bool)
     sel[::3] = True
-    out = lengthen_strands(sample, 1.3, selection=sel, bust=bust)
-    np.testing.assert_array_equal(out.counts[~sel], sample.counts[~sel])
-    np.testing.assert_allclose(out.lengths[sel] / sample.lengths[sel], 1.3, rtol=1e-4)
-    assert lengthen_strands(sample, 1.0) is sample
+    out = lengthen_strands(wavy_tenth, 1.3, selection=sel, bust=bust)
+    np.testing.assert_array_equal(out.counts[~sel], wavy_tenth.counts[~sel])
+    np.testing.assert_allclose(out.lengths[sel] / wavy_tenth.lengths[sel], 1.3, rtol=1e-4)
+    assert lengthen_strands(wavy_tenth, 1.0) is wavy_tenth
 
 
 @pytest.mark.parametrize(
@@ -130,13 +118,13 @@ def test_selection_and_identity(sample, bust):
         (1.5, "short", "one true/false per strand"),
     ],
 )
-def test_bad_input_is_a_tool_error(sample, factor, selection, words):
+def test_bad_input_is_a_tool_error(wavy_tenth, factor, selection, words):
     if selection == "empty":
-        selection = np.zeros(len(sample), bool)
+        selection = np.zeros(len(wavy_tenth), bool)
     elif selection == "short":
         selection = np.ones(3, bool)
     with pytest.raises(ToolError, match=words):
-        lengthen_strands(sample, factor, selection)
+        lengthen_strands(wavy_tenth, factor, selection)
     with pytest.raises(ToolError, match="no hair yet"):
         lengthen_strands(Strands.empty(), 1.5)
 
@@ -157,11 +145,11 @@ def test_a_cut_on_a_chord_that_dips_into_the_bust_is_pushed_out(bust):
     np.testing.assert_allclose(out.lengths, 0.75 * s.lengths, rtol=0.02)
 
 
-def test_a_lengthen_past_the_points_limit_is_refused_before_anything_is_made(sample, monkeypatch):
-    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(sample.n_points + 10))
+def test_a_lengthen_past_the_points_limit_is_refused_before_anything_is_made(wavy_tenth, monkeypatch):
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(wavy_tenth.n_points + 10))
     with pytest.raises(ToolError, match="HAIRSKETCH_MAX_POINTS"):
-        lengthen_strands(sample, 3.0)
-    shorter = lengthen_strands(sample, 0.5)  # shortening never adds a point
-    assert shorter.n_points < sample.n_points
-    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(10 * sample.n_points))
-    assert lengthen_strands(sample, 3.0).n_points > 2 * sample.n_points
+        lengthen_strands(wavy_tenth, 3.0)
+    shorter = lengthen_strands(wavy_tenth, 0.5)  # shortening never adds a point
+    assert shorter.n_points < wavy_tenth.n_points
+    monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(10 * wavy_tenth.n_points))
+    assert lengthen_strands(wavy_tenth, 3.0).n_points > 2 * wavy_tenth.n_points
