@@ -15,8 +15,8 @@ network is shown the current hair's own silhouette and directions
 (:func:`current_maps`), so that part stays as it was. Cutting hair away is
 the scissor tool's job, not a sketch's. The regrown strands keep the hair's colours
 and widths (each takes its nearest old root's: :func:`~hairsketch.core.strands.carry_looks`);
-shape edits (a cut, a deform) live on in the field only as far as its voxels hold them (the
-session's ``edit`` curls again what was curled: ``session/operations.py``).
+shape edits live on in the field only as far as its voxels hold them (the session's ``edit``
+does the cuts, trims and curls again: ``session/carry.py``).
 """
 
 from __future__ import annotations

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hairsketch.core.bust import Bust
 from hairsketch.core.sketch import Sketch
 from hairsketch.eval.multiview import longer_from_the_side
 
@@ -96,7 +97,7 @@ def test_the_update_curls_again_what_the_user_curled(scenario):
     s.do("sketch", {"sketch": side_sketch.to_dict()})
     s.do("edit", {"roots": 4000})
     after, plain = s.state.strands, scenario["after"]  # the same Update without the curl
-    roots = s.state.curls[0][1]
+    roots = s.state.carried[0][2]
     curled = cKDTree(roots).query(after.roots)[0] < 1e-7
     assert 0 < curled.sum() < len(after)
     was = sel[cKDTree(before.roots).query(plain.roots)[1]]  # plain's strands nearest a selected root
@@ -104,4 +105,45 @@ def test_the_update_curls_again_what_the_user_curled(scenario):
     assert part(after, curled) > 5 * part(plain, was)
     np.testing.assert_allclose(part(after, ~curled), part(plain, ~was), rtol=0.15)
     again = Session.from_doc(s.to_doc())  # loading folds the same curls
-    np.testing.assert_array_equal(again.state.curls[0][1], roots)
+    np.testing.assert_array_equal(again.state.carried[0][2], roots)
+
+
+def _cut_bob(scenario):
+    """The scenario's front build in a fresh session, cut across above most tips (front view)."""
+    from hairsketch.core.frame import View
+    from hairsketch.session.session import Session
+    from hairsketch.tools.project import project_points
+
+    s = Session.from_doc(scenario["session"].to_doc())
+    while s.state.view != s.state.field_view or s.state.edited:
+        s.undo()
+    line = float(np.percentile(s.state.strands.tips[:, 1], 70))
+    stroke = project_points(np.array([[-0.3, line, 0.3], [0.3, line, 0.3]]), View(), (512, 512))[0]
+    s.do("cut", {"stroke": stroke.tolist()})
+    return s, line
+
+
+def test_the_update_keeps_a_cut_and_lets_its_own_sketch_win(scenario):
+    """Cut across, then updated from the side with the cut hair's own outline: the cut holds
+    (without doing it again the hair grew back 93% as long below the line); with the side's back
+    lengthened, the hair grows there, down past the line."""
+    from hairsketch.core.frame import View
+    from hairsketch.eval.all_views import ViewImages
+    from hairsketch.eval.multiview import lengthened_sketch
+
+    below = lambda h, y: float((h.points[:, 1] < y - 0.005).mean())  # noqa: E731
+    side = View(90.0)
+    for extra in (0, 20):
+        s, line = _cut_bob(scenario)
+        cut = s.state.strands
+        silhouette = np.asarray(ViewImages(cut, Bust.default(), side).maps.mask)
+        s.do("view", side.to_dict())
+        s.do("sketch", {"sketch": lengthened_sketch(silhouette, side, extra).to_dict()})
+        s.do("edit", {"roots": 4000})
+        after = s.state.strands
+        assert [k for k, _, _ in s.state.carried] == ["cut"]
+        if extra == 0:
+            assert below(after, line) < 2 * below(cut, line) + 0.005, (below(cut, line), below(after, line))
+        else:  # the back, lengthened by 20 px (of 128) from the side, reaches far below the line
+            back = after.tips[:, 2] < np.median(after.roots[:, 2])
+            assert np.percentile(after.tips[back, 1], 10) < line - 0.05

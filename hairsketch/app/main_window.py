@@ -509,9 +509,9 @@ class App(DocumentActions, EditActions, PortraitActions):
             self.session.record(ev.op)
             n = len(self.session.state.strands)
             verb = "updated to" if ev.op["kind"] == "edit" else "built"
-            curls = self.session.state.curls if ev.op["kind"] == "edit" else ()
-            again = sum(len(r) for _, r in curls)
-            kept = f"; {again:,} curled again as before" if again else ""
+            carried = self.session.state.carried if ev.op["kind"] == "edit" else ()
+            kinds = sorted({k for k, _, _ in carried})
+            kept = f"; the {' and '.join(kinds)} since the build done again" if kinds else ""
             self.status(f"{verb} {n:,} strands in {ev.elapsed:.1f} s{kept}")
             self._refresh(defer_backdrop=True)  # the strand view first, the sketch backdrop next frame
             self._took_up = True

@@ -65,10 +65,10 @@ class State:
     """(S,) bool over the current strands: the selected wisp (``select``), or None for nothing."""
     portraits: tuple[tuple[View, dict], ...] = ()
     """(view, portrait) pairs: the photo placed in that view (see ``portrait`` below)."""
-    curls: tuple[tuple[dict, np.ndarray], ...] = ()
-    """The ``curl`` operations in effect since the last ``build``, in order: (params, (K, 3) roots
-    of the strands each curled). An ``edit`` regrows the hair from a field, whose voxels cannot
-    hold a curl, so it curls again the regrown strands whose nearest old root was curled."""
+    carried: tuple = ()
+    """The shape edits in effect since the last ``build``, in order: (kind ``cut``, ``trim`` or
+    ``curl``, params with the view and image size resolved, the roots a curl curled or None). An
+    ``edit`` does them again on the strands it regrows (:mod:`~hairsketch.session.carry`)."""
 
     @property
     def portrait(self) -> dict | None:
@@ -191,7 +191,7 @@ def _build_apply(state: State, params: dict, outputs: dict) -> State:
             strands=strands_from(outputs),
             edited=False,
             selection=None,
-            curls=(),
+            carried=(),
         )
     except KeyError as e:
         raise OperationError(f"build: the recorded outputs lack {e}") from None
@@ -199,39 +199,11 @@ def _build_apply(state: State, params: dict, outputs: dict) -> State:
 
 def _edit_apply(state: State, params: dict, outputs: dict) -> State:
     out = _build_apply(state, params, outputs)
-    curls = tuple(
-        (p, np.array(out.strands.roots[sel], np.float32))
-        for (p, _), sel in zip(state.curls, _curled(state, out.strands), strict=True)
-    )
-    return replace(out, edited=True, curls=curls)
+    if not state.carried:
+        return replace(out, edited=True)
+    from hairsketch.session.carry import carried_onto
 
-
-def _curled(state: State, grown: Strands) -> list[np.ndarray]:
-    """For each of ``state.curls``: (S,) bool over the ``grown`` strands of an ``edit`` whose nearest
-    root in the hair before it (``state.strands``) is one that curl curled."""
-    if not state.curls:
-        return []
-    from scipy.spatial import cKDTree
-
-    old = state.strands.roots.astype(np.float64)
-    nearest = old[cKDTree(old).query(grown.roots.astype(np.float64))[1]] if len(grown) else old[:0]
-    out = []
-    for _, roots in state.curls:
-        sel = np.zeros(len(grown), bool)
-        if len(roots) and len(grown):
-            sel = cKDTree(np.asarray(roots, np.float64)).query(nearest)[0] <= 1e-7
-        out.append(sel)
-    return out
-
-
-def _curled_again(state: State, grown: Strands) -> Strands:
-    """The regrown hair of an ``edit`` with ``state.curls`` done again, in order (:func:`_curled`)."""
-    from hairsketch.session.tool_ops import curl_with
-
-    for (params, _), sel in zip(state.curls, _curled(state, grown), strict=True):
-        if sel.any():
-            grown = curl_with(grown, params, sel)
-    return grown
+    return replace(out, edited=True, carried=carried_onto(state.carried, state.strands, out.strands))
 
 
 # -- edit (V2VNet) ------------------------------------------------------------------
@@ -257,7 +229,12 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
         res = update_from_maps(state.strands, sketch_map, mask, sketch.view, given=ori, **nets)
     else:
         res = update_view(state.strands, sketch, **nets)
-    res.strands = _curled_again(state, res.strands)
+    if state.carried:  # the cuts, trims and curls since the build, done again (session/carry.py)
+        from hairsketch.pipeline import current_maps
+        from hairsketch.session.carry import redo_edits
+
+        added = res.drawn_mask & ~current_maps(res.rotated, res.drawn_mask.shape[0])[1]
+        res.strands = redo_edits(state.carried, state.strands, res.strands, res.view, added)
     return {
         "orientation": res.orientation.astype(np.float32),
         "rotated": res.rotated.astype(np.float32),

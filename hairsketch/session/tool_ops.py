@@ -119,7 +119,17 @@ def _make_cut_apply(kind: str):
             raise OperationError(f"{kind}: the recorded cut does not fit the hair ({e})") from None
         total = keep.astype(np.int64).copy()
         total[idx.astype(np.int64)] += 1
-        return replace(state, strands=strands, selection=_reindexed(state.selection, total >= 2))
+        try:  # an Update cuts the regrown hair again: in this frame (session/carry.py)
+            view, size = _frame(state, params, kind)
+        except ToolError as e:
+            raise OperationError(str(e)) from None
+        again = (kind, {**params, "view": view.to_dict(), "image_size": list(size)}, None)
+        return replace(
+            state,
+            strands=strands,
+            selection=_reindexed(state.selection, total >= 2),
+            carried=(*state.carried, again),
+        )
 
     return apply
 
@@ -291,7 +301,7 @@ def _curl_apply(state: State, params: dict, outputs: dict) -> State:
     out = _apply_wisp(state, "curl", outputs, allow_none=True)
     sel = _changed_base(state, "curl", allow_none=True)[1]
     roots = np.array(state.strands.roots[sel], np.float32)  # before the curl: the roots stay
-    return replace(out, curls=(*state.curls, (dict(params), roots)))
+    return replace(out, carried=(*state.carried, ("curl", dict(params), roots)))
 
 
 def _kinds():
