@@ -153,3 +153,29 @@ def test_a_lengthen_past_the_points_limit_is_refused_before_anything_is_made(wav
     assert shorter.n_points < wavy_tenth.n_points
     monkeypatch.setenv("HAIRSKETCH_MAX_POINTS", str(10 * wavy_tenth.n_points))
     assert lengthen_strands(wavy_tenth, 3.0).n_points > 2 * wavy_tenth.n_points
+
+
+def _tail_directions(strand, k=5):
+    d = np.diff(strand[-k - 1 :].astype(np.float64), axis=0)
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def test_straight_hair_lengthened_above_the_chin_falls():
+    # a straight strand standing out sideways at eye height, in the air in front of the face
+    s = Strands.from_list([[[0.02 * i, 1.85, 0.3] for i in range(8)]])
+    out = lengthen_strands(s, 6.0, bust=Bust.default())
+    assert (_tail_directions(out.strand(0))[:, 1] < -0.9).all()
+
+
+def test_a_kinked_tip_is_not_repeated_as_a_curl():
+    # straight down, then a last segment bent 50 deg sideways (a grown strand's end at the field's
+    # edge): the extension does not spiral, it goes on along the tip's course and falls
+    pts = [[0.0, 1.95 - 0.01 * i, 0.3] for i in range(14)]
+    pts.append([pts[-1][0] + 0.01 * np.sin(np.radians(50)), pts[-1][1] - 0.01 * np.cos(np.radians(50)), 0.3])
+    out = lengthen_strands(Strands.from_list([pts]), 3.0, bust=Bust.default())
+    ext = out.strand(0)[len(pts) - 1 :].astype(np.float64)
+    d = np.diff(ext, axis=0)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    turns = np.degrees(np.arccos(np.clip((d[1:] * d[:-1]).sum(1), -1, 1)))
+    assert turns.max() < 10.0  # no repeated 50 deg bend
+    assert (d[:, 1] < -0.5).all()  # it keeps going down

@@ -15,11 +15,19 @@ the strand's mean segment length near the tip, continuing the strand's own
 direction and curvature. The step rotation ``R`` of the tip is the rotation
 that best maps each of the last :data:`TIP_SEGMENTS` segment directions to the
 next (Kabsch), so a curl keeps curling (a helix continues as the same helix, a
-straight strand stays straight, a wave averages out). Past the shoulders
-(below :data:`SHOULDER_Y`, ramping in from :data:`GRAVITY_TOP`) gravity takes
-over: the whole curl is turned, step by step, so that its mean direction (the
-axis of ``R``) hangs down, over a length scale of :data:`GRAVITY_LENGTH`;
-it keeps curling about that axis. A new vertex that falls inside the bust is
+straight strand stays straight, a wave averages out). A tip that bends sharply at
+one or two vertices (:func:`_kinked`: a grown strand's last steps where it met
+the field's edge) is no curl: it goes on along its window's mean direction.
+Past the shoulders (below :data:`SHOULDER_Y`, ramping in from :data:`GRAVITY_TOP`)
+gravity takes over: the whole curl is turned, step by step, so that its mean
+direction (the axis of ``R``) hangs down, over a length scale of
+:data:`GRAVITY_LENGTH`; it keeps curling about that axis. Above the chin gravity
+acts on every tip that is no curl (:data:`GRAVITY_ABOVE`, :data:`CURL_ANGLE`), so
+straight hair lengthened on the crown or at the temples falls over the bust
+instead of standing out into the air (``benchmarks/bench_lengthen.py``: on the
+shipped build of the front bob x1.6, 9.1% -> 2.9% of the extensions' segments
+stand off the bust not falling; curls' extensions as curly as before).
+A new vertex that falls inside the bust is
 pushed out along the distance gradient and its step re-aimed at the same
 length, so the extension slides over the bust and its length stays exact. New
 vertices take the tip's colour. Extensions are not clipped to the FULL box.
@@ -49,8 +57,19 @@ TIP_SEGMENTS = 12
 SHOULDER_Y = 1.50
 #: Gravity ramps in (smoothly) from this height (about the chin) down to ``SHOULDER_Y``.
 GRAVITY_TOP = 1.60
+#: Gravity's weight above ``GRAVITY_TOP`` on a tip that is no curl (:data:`CURL_ANGLE`; 1 below
+#: ``SHOULDER_Y``; a curl's is 0 there, so it keeps curling): straight or gently bending hair
+#: lengthened on the crown or at the temples falls too, over the bust that carries it, instead of
+#: standing out into the air.
+GRAVITY_ABOVE = 1.0
+#: A tip window that turns by more than this (degrees) is a curl, which keeps its way above the chin.
+CURL_ANGLE = 90.0
 #: Arclength (world units) over which an extension past the shoulders turns to hang down.
 GRAVITY_LENGTH = 0.015
+#: A tip window whose largest turn (degrees) passes this and :data:`KINK_RATIO` times its median
+#: turn is a kink, not a curl: its extension does not repeat it (:func:`_kinked`).
+KINK_ANGLE = 30.0
+KINK_RATIO = 4.0
 #: The largest factor; a bigger one is almost surely a typo.
 MAX_FACTOR = 20.0
 
@@ -153,9 +172,29 @@ def _tip_pattern(strands: Strands, idx: np.ndarray):
     g = _frames(u[k, period_p - 1], last) @ np.swapaxes(_frames(u[:, 0], u[:, 1]), 1, 2)
     unit = u[:, 2:] if big_p >= 2 else np.zeros((len(idx), 1, 3))  # (K, max(P_max - 1, 1), 3)
     whole = ok.all(axis=1, where=np.arange(big_p + 1)[None, :] <= period_p[:, None])
-    period = np.where((period_p >= 2) & whole, period_p - 1, 0)
+    kinked = _kinked(u, ok)
+    period = np.where((period_p >= 2) & whole & ~kinked, period_p - 1, 0)
     step = np.where(ok, length, 0.0).sum(1) / np.maximum(ok.sum(1), 1)
+    # a kinked tip goes on along the window's mean direction, not along its last, bent segment
+    mean = (u * ok[..., None]).sum(1)
+    norm = np.linalg.norm(mean, axis=1, keepdims=True)
+    last = np.where(kinked[:, None] & (norm > 1e-9), mean / np.maximum(norm, 1e-12), last)
     return pts[k, period_p + 1], unit, period, g, last, step
+
+
+def _kinked(u: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """(K,) bool: the tip window's directions u (K, P + 1, 3) (valid where ``ok``) turn sharply at
+    one or two vertices rather than steadily: the largest turn is above :data:`KINK_ANGLE` and
+    :data:`KINK_RATIO` times the median one. A curl or a wave turns steadily (a helix: every turn
+    alike); a grown strand's last steps can bend where it met the field's edge or the bust, and
+    repeating that bend spirals the extension off into the air."""
+    both = ok[:, 1:] & ok[:, :-1]
+    cos = np.clip((u[:, 1:] * u[:, :-1]).sum(2), -1.0, 1.0)
+    turn = np.where(both, np.degrees(np.arccos(cos)), np.nan)
+    has = both.sum(1) >= 3
+    big = np.nanmax(np.where(has[:, None], turn, 0.0), axis=1)
+    med = np.nanmedian(np.where(has[:, None], turn, 0.0), axis=1)
+    return has & (big > KINK_ANGLE) & (big > KINK_RATIO * med)
 
 
 def _rotation_power(g: np.ndarray, power: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -214,9 +253,11 @@ def _lengthen(strands: Strands, factor: float, sel: np.ndarray, bust: Bust | Non
     t0 = tip.T[:, :, None]
     x = t0 + np.cumsum(h * c, axis=2)
     down = np.array([0.0, -1.0, 0.0])[:, None, None]
+    curl = (period > 0) & (_axis_angle(g)[1] > np.radians(CURL_ANGLE))
+    floor = np.where(curl, 0.0, GRAVITY_ABOVE)[:, None]  # a curl above the chin keeps its way
     for _ in range(2):  # gravity from the heights of the path so far (a fixed-point pass)
         y_before = np.concatenate([t0[1], x[1, :, :-1]], axis=1)
-        w = np.clip((GRAVITY_TOP - y_before) / (GRAVITY_TOP - SHOULDER_Y), 0.0, 1.0)
+        w = np.clip((GRAVITY_TOP - y_before) / (GRAVITY_TOP - SHOULDER_Y), floor, 1.0)
         droop = np.cumsum(w * w * (3.0 - 2.0 * w) * h / GRAVITY_LENGTH, axis=1)
         mean = m0 + droop * down
         mean /= np.sqrt(_dot(mean, mean))
