@@ -6,20 +6,13 @@ import os
 import time
 from collections.abc import Callable
 
-from hairsketch.cli.registry import command
+from hairsketch.cli.registry import command, registrar
 
 #: ``hairsketch eval TARGET``: name -> (help, fn(args), configure(parser)).
 _EVAL_TARGETS: dict[str, tuple[str, Callable, Callable]] = {}
 
 
-def eval_target(name: str, help: str, configure: Callable = lambda parser: None):
-    """Register ``fn(args)`` as ``hairsketch eval NAME``; ``configure(parser)`` adds its options."""
-
-    def wrap(fn):
-        _EVAL_TARGETS[name] = (help, fn, configure)
-        return fn
-
-    return wrap
+eval_target = registrar(_EVAL_TARGETS, "``hairsketch eval NAME``")
 
 
 def _configure_eval(p):

@@ -4,17 +4,25 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-__all__ = ["COMMANDS", "command"]
+__all__ = ["COMMANDS", "command", "registrar"]
 
 #: name -> (help, fn(args), configure(parser)), in the order the modules register them.
 COMMANDS: dict[str, tuple[str, Callable, Callable]] = {}
 
 
-def command(name: str, help: str, configure: Callable = lambda parser: None):
-    """Register ``fn(args)`` as a subcommand; ``configure(parser)`` adds its options."""
+def registrar(table: dict[str, tuple[str, Callable, Callable]], what: str = "a subcommand"):
+    """A decorator factory that registers ``fn(args)`` in ``table`` under a name, with its help and
+    ``configure(parser)`` (which adds its options)."""
 
-    def wrap(fn):
-        COMMANDS[name] = (help, fn, configure)
-        return fn
+    def register(name: str, help: str, configure: Callable = lambda parser: None):
+        def wrap(fn):
+            table[name] = (help, fn, configure)
+            return fn
 
-    return wrap
+        return wrap
+
+    register.__doc__ = f"Register ``fn(args)`` as {what}; ``configure(parser)`` adds its options."
+    return register
+
+
+command = registrar(COMMANDS)
