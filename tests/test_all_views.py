@@ -248,6 +248,26 @@ def test_eval_pipeline_all_views_command(train_data, tmp_path, capsys):
         assert 0.0 <= r["stroke|true_drawn"] <= 180.0
 
 
+def test_eval_pipeline_update_scores_each_later_view_as_an_update_of_the_first(train_data, tmp_path, capsys):
+    """--update: the style's second view is an Update of its first view's build; the first build's
+    figures it reports are those the plain run gives that first view."""
+    plain, upd = tmp_path / "plain.json", tmp_path / "upd.json"
+    common = ["eval", "pipeline", "--all-views", "--data", str(train_data), "--split", "val", "--quiet"]
+    assert main([*common, "--json", str(plain)]) == 0
+    assert main([*common, "--update", "--json", str(upd)]) == 0
+    text = capsys.readouterr().out
+    assert "each an Update from its own sketch" in text and "first -> update" in text
+    rows, ev = json.loads(plain.read_text())["rows"], json.loads(upd.read_text())
+    assert ev["update"] and len(ev["rows"]) == len(rows) - 1  # every view but the style's first
+    row, first = ev["rows"][0], rows[0]
+    assert row["index"] == first["index"] + 1
+    for k in ("front|iou", "side|see_through", "input|iou", "stroke|strands_drawn"):
+        assert row[f"first|{k}"] == pytest.approx(first[k])
+    assert 0.0 <= row["input|iou_drawn"] <= 1.0 and 0.0 <= row["back|iou"] <= 1.0
+    assert main(["eval", "pipeline", "--data", str(train_data), "--update"]) != 0
+    assert "--all-views" in capsys.readouterr().err
+
+
 def test_eval_pipeline_all_views_refuses_a_bad_limit(train_data, capsys):
     assert main(["eval", "pipeline", "--all-views", "--data", str(train_data), "--limit", "0"]) != 0
     err = capsys.readouterr().err

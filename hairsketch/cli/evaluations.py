@@ -185,6 +185,13 @@ def _configure_eval_pipeline(p):
     p.add_argument("--json", metavar="PATH", help="--all-views: also write every sample's figures to PATH")
     p.add_argument("--s2o", default="s2o", help="--all-views: S2ONet weights, a name or a path (default s2o)")
     p.add_argument("--o2v", default="o2v", help="--all-views: O2VNet weights, a name or a path (default o2v)")
+    p.add_argument(
+        "--update",
+        action="store_true",
+        help="--all-views: score each view after a style's first as the multi-view Update of the build "
+        "from the first view (V2VNet), beside that first build",
+    )
+    p.add_argument("--v2v", default="v2v", help="--update: V2VNet weights, a name or a path (default v2v)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -196,8 +203,10 @@ def _eval_pipeline(args):
 
     if args.all_views:
         return _eval_pipeline_all_views(args)
-    if args.limit is not None or args.json:
-        raise ValueError("--limit and --json go with --all-views (without it, --styles sets the count)")
+    if args.limit is not None or args.json or args.update:
+        raise ValueError(
+            "--limit, --json and --update go with --all-views (without it, --styles sets the count)"
+        )
     if args.styles < 1:
         raise ValueError("--styles must be positive")
     ev = evaluate_pipeline(args.data, args.styles, quiet=args.quiet, split=args.split)
@@ -224,10 +233,12 @@ def _eval_pipeline_all_views(args):
         raise ValueError(f"--limit must be positive, got {args.limit}")
     if args.json:
         check_output(args.json)
-    ev = evaluate_all_views(args.data, args.limit, args.split, args.s2o, args.o2v, args.quiet)
+    ev = evaluate_all_views(
+        args.data, args.limit, args.split, args.s2o, args.o2v, args.quiet, update=args.update, v2v=args.v2v
+    )
     print(format_all_views_table(ev))
     if args.json:
-        doc = {**ev, "groups": group_means(ev["rows"]), "s2o": args.s2o, "o2v": args.o2v}
+        doc = {**ev, "groups": group_means(ev["rows"]), "s2o": args.s2o, "o2v": args.o2v, "v2v": args.v2v}
         doc["rows"] = [_finite_or_none(r) for r in doc["rows"]]
         doc["groups"] = {k: _finite_or_none(g) for k, g in doc["groups"].items()}
         atomic_write(args.json, (json.dumps(doc, indent=1) + "\n").encode())

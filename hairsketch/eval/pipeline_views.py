@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from hairsketch.core.frame import View
 from hairsketch.dataset.reader import Dataset
 from hairsketch.dataset.samples import yaw_bucket
 from hairsketch.eval.all_views import VIEWS, render_views, score_build
-from hairsketch.pipeline import build_from_maps
+from hairsketch.pipeline import build_from_maps, update_from_maps
 from hairsketch.progress import Progress
 from hairsketch.strands.styles import generate_style
 
@@ -39,25 +40,51 @@ def evaluate_all_views(
     s2o: str = "s2o",
     o2v: str = "o2v",
     quiet: bool = False,
+    update: bool = False,
+    v2v: str = "v2v",
 ) -> dict:
     """Score the first ``limit`` samples (all when None) of ``split`` (module doc): ``{"rows":
     [per-sample dicts of :func:`score_build` figures plus "index", "family", "kind", "bucket",
-    "yaw", "t_build", "t_truth", "t_score"], "samples": n, "split", "data"}``."""
+    "yaw", "t_build", "t_truth", "t_score"], "samples": n, "split", "data"}``.
+
+    ``update``: every sample but a style's first view (view 0, the front) is scored as the
+    multi-view step instead: the style is built from its first view's sketch, then updated from
+    this sample's sketch in its view (:func:`~hairsketch.pipeline.update_from_maps`, V2VNet
+    ``v2v``), and the update is scored (its strokes and drawn IoU against this sketch's own mask);
+    each row adds the first build's figures as ``"first|KEY"``."""
     ds = Dataset(data, split)
     idx = list(range(len(ds)))[: limit if limit is not None else None]
+    if update:
+        idx = [i for i in idx if ds.records[i].get("view_index", 0) > 0]
     if not idx:
-        raise ValueError(f"{data}: no {split} samples")
+        raise ValueError(f"{data}: no {split} samples" + (" beyond a style's first view" if update else ""))
     bust = Bust.default()
     cfg = ds.manifest["config"]
     truth: dict = {}
+    first: dict = {}
     rows: list[dict] = []
-    with Progress(len(idx), "samples", "eval all views", every=1.0, enabled=not quiet) as bar:
+    label = "eval updates" if update else "eval all views"
+    with Progress(len(idx), "samples", label, every=1.0, enabled=not quiet) as bar:
         for i in idx:
             s = ds[i]
             rec = s["record"]
             view = View.from_dict(rec["view"])
             t0 = time.perf_counter()
-            built = build_from_maps(s["sketch"], s["sketch_mask"], view, bust, s2o, o2v)
+            if update:
+                if first.get("style") != rec["style"]:
+                    f = ds[i - rec["view_index"]]  # the style's first view: its samples are in view order
+                    fview = View.from_dict(f["record"]["view"])
+                    first = {
+                        "style": rec["style"],
+                        "built": build_from_maps(f["sketch"], f["sketch_mask"], fview, bust, s2o, o2v),
+                    }
+                t0 = time.perf_counter()
+                res = update_from_maps(
+                    first["built"].strands, s["sketch"], s["sketch_mask"], view, bust, s2o, v2v
+                )
+                built = replace(res, mask=res.drawn_mask)  # judged against the user's own outline
+            else:
+                built = build_from_maps(s["sketch"], s["sketch_mask"], view, bust, s2o, o2v)
             t1 = time.perf_counter()
             if truth.get("style") != rec["style"]:
                 n, v = cfg["n_strands"], cfg["n_vertices"]
@@ -68,6 +95,10 @@ def evaluate_all_views(
                 t_truth = float("nan")
             t2 = time.perf_counter()
             row = score_build(built, truth["strands"], bust, truth["views"])
+            if update:
+                if "score" not in first:
+                    first["score"] = score_build(first["built"], truth["strands"], bust, truth["views"])
+                row.update({f"first|{k}": v for k, v in first["score"].items()})
             row.update(
                 index=i,
                 family=rec["family"],
@@ -80,7 +111,7 @@ def evaluate_all_views(
             )
             rows.append(row)
             bar.update(1, note=f"{rec['family']} {row['kind']} {row['bucket']}: IoU {row['input|iou']:.2f}")
-    return {"rows": rows, "samples": len(rows), "split": split, "data": str(data)}
+    return {"rows": rows, "samples": len(rows), "split": split, "data": str(data), "update": update}
 
 
 def group_means(rows: list[dict]) -> dict[str, dict]:
@@ -165,15 +196,36 @@ def _headers(table) -> list[str]:
 def format_all_views_table(ev: dict) -> str:
     """Two markdown tables (defects; agreement) with one row per group of :func:`group_means`."""
     groups = group_means(ev["rows"])
+    how = (
+        "each an Update from its own sketch in its own view of the build from its style's first view"
+        if ev.get("update")
+        else "each built from its own sketch in its own view"
+    )
     lines = [
         f"all-views evaluation: {ev['samples']} samples of the {ev['split']} split of {ev['data']}, "
-        "each built from its own sketch in its own view; front, side and back are yaw 0, 90, 180",
+        f"{how}; front, side and back are yaw 0, 90, 180",
     ]
     for title, table in (("defects", _DEFECTS), ("agreement", _AGREEMENT)):
         heads = ["samples", "n", *_headers(table)]
         lines += ["", f"{title}:", "", "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
         for name, m in groups.items():
             lines.append("| " + " | ".join([name, str(m["n"]), *_cells(m, table)]) + " |")
+    if ev.get("update"):
+        heads = [
+            "samples",
+            "n",
+            *(f"{v} IoU: first -> update" for v in VIEWS),
+            *(f"see-through {v}" for v in VIEWS),
+        ]
+        lines += ["", "the first builds (each style's first view) against their updates:", ""]
+        lines += ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+        for name, m in groups.items():
+            cells = [f"{_f(m[f'first|{v}|iou'], '{:.3f}')} -> {_f(m[f'{v}|iou'], '{:.3f}')}" for v in VIEWS]
+            cells += [
+                f"{_f(m[f'first|{v}|see_through'], '{:.3f}')} -> {_f(m[f'{v}|see_through'], '{:.3f}')}"
+                for v in VIEWS
+            ]
+            lines.append("| " + " | ".join([name, str(m["n"]), *cells]) + " |")
     t = groups["all"]
     lines += [
         "",
