@@ -302,6 +302,8 @@ class Update(SingleView):
 
     rotated: np.ndarray | None = None
     drawn_mask: np.ndarray | None = None
+    kept_mask: np.ndarray | None = None
+    """(S, S) bool: the current hair's silhouette in the view (:func:`current_maps` of R(Y))."""
 
 
 def current_maps(rotated: np.ndarray, size: int = IMAGE_SIZE) -> tuple[np.ndarray, np.ndarray]:
@@ -409,4 +411,4 @@ def update_from_maps(
     with stage("growth", "growth"):
         out = carry_looks(_grow(fld, bust, view, growth, _trim(net_mask, contour), guide=guide), strands)
     t = stage.times
-    return Update(view, sketch_map, net_mask, orientation, depth, fld, out, t, rotated, drawn)
+    return Update(view, sketch_map, net_mask, orientation, depth, fld, out, t, rotated, drawn, kept_mask)

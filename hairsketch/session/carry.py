@@ -29,12 +29,10 @@ from hairsketch.core.frame import View
 from hairsketch.core.strands import Strands
 from hairsketch.tools.errors import ToolError
 
-__all__ = ["Carried", "carried_onto", "curled", "redo_edits", "SHAPE_EDITS"]
+__all__ = ["Carried", "carried_onto", "curled", "redo_edits"]
 
 #: (kind, params with the view and image size resolved, roots of the curled strands or None).
 Carried = tuple[tuple[str, dict, "np.ndarray | None"], ...]
-#: The operations an Update does again.
-SHAPE_EDITS = ("cut", "trim", "curl")
 
 
 def curled(roots: np.ndarray, before: Strands, grown: Strands) -> np.ndarray:
@@ -80,20 +78,14 @@ def redo_edits(
 
 
 def _cut_again(strands: Strands, kind: str, params: dict, view: View, added: np.ndarray | None) -> Strands:
-    from hairsketch.tools.cut import apply_cut, cut_strands
+    from hairsketch.session.tool_ops import cut_with
+    from hairsketch.tools.cut import apply_cut
     from hairsketch.tools.project import mask_lookup, project_points
-    from hairsketch.tools.trim import trim_by_lasso
 
     if len(strands) == 0:
         return strands
-    at, size = View.from_dict(params["view"]), tuple(params["image_size"])
     try:
-        if kind == "cut":
-            res = cut_strands(
-                strands, params["stroke"], at, size, front_only=bool(params.get("front_only", False))
-            )
-        else:
-            res = trim_by_lasso(strands, params["lasso"], at, size, mode=params.get("mode", "subtract"))
+        res = cut_with(strands, kind, params, View.from_dict(params["view"]), tuple(params["image_size"]))
     except ToolError:  # the stroke or lasso misses the regrown hair: nothing to cut
         return strands
     keep, idx, t = np.array(res.keep, np.int64), np.asarray(res.cut_index, np.int64), np.asarray(res.cut_t)

@@ -230,10 +230,9 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
     else:
         res = update_view(state.strands, sketch, **nets)
     if state.carried:  # the cuts, trims and curls since the build, done again (session/carry.py)
-        from hairsketch.pipeline import current_maps
         from hairsketch.session.carry import redo_edits
 
-        added = res.drawn_mask & ~current_maps(res.rotated, res.drawn_mask.shape[0])[1]
+        added = res.drawn_mask & ~res.kept_mask
         res.strands = redo_edits(state.carried, state.strands, res.strands, res.view, added)
     return {
         "orientation": res.orientation.astype(np.float32),

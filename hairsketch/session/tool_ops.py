@@ -34,7 +34,7 @@ from hairsketch.core.strands import Strands, splice
 from hairsketch.session.operations import OperationError, State, strands_from, strands_outputs
 from hairsketch.tools.errors import ToolError
 
-__all__ = ["TOOL_KINDS", "DEFAULT_IMAGE_SIZE", "curl_with"]
+__all__ = ["TOOL_KINDS", "DEFAULT_IMAGE_SIZE", "curl_with", "cut_with"]
 
 #: The image a tool's 2D input refers to when params give no ``image_size`` (the app's sketch size).
 DEFAULT_IMAGE_SIZE = (512, 512)
@@ -85,24 +85,30 @@ def _cut_outputs(res) -> dict:
     }
 
 
-def _cut_compute(state: State, params: dict, progress=None) -> dict:
-    from hairsketch.tools.cut import cut_strands
+def cut_with(strands: Strands, kind: str, params: dict, view: View, size: tuple[int, int]):
+    """The ``cut`` (its stroke, ``front_only``) or ``trim`` (its lasso, ``mode``) operation's
+    ``params`` done on ``strands`` in ``view``'s image of ``size``: the tool's result (``keep``,
+    ``cut_index``, ``cut_t``, ...); an ``edit`` calls it to cut again (``session/carry.py``)."""
+    if kind == "cut":
+        from hairsketch.tools.cut import cut_strands
 
-    strands = _hair(state, "cut")
-    view, size = _frame(state, params, "cut")
-    front = params.get("front_only", False)
-    if not isinstance(front, bool):
-        raise ToolError(f"cut: front_only must be true or false, got {front!r}")
-    return _cut_outputs(cut_strands(strands, _need(params, "stroke", "cut"), view, size, front_only=front))
+        front = params.get("front_only", False)
+        if not isinstance(front, bool):
+            raise ToolError(f"cut: front_only must be true or false, got {front!r}")
+        return cut_strands(strands, _need(params, "stroke", "cut"), view, size, front_only=front)
+    from hairsketch.tools.trim import trim_by_lasso
+
+    return trim_by_lasso(
+        strands, _need(params, "lasso", "trim"), view, size, mode=params.get("mode", "subtract")
+    )
+
+
+def _cut_compute(state: State, params: dict, progress=None) -> dict:
+    return _cut_outputs(cut_with(_hair(state, "cut"), "cut", params, *_frame(state, params, "cut")))
 
 
 def _trim_compute(state: State, params: dict, progress=None) -> dict:
-    from hairsketch.tools.trim import trim_by_lasso
-
-    strands = _hair(state, "trim")
-    view, size = _frame(state, params, "trim")
-    mode = params.get("mode", "subtract")
-    return _cut_outputs(trim_by_lasso(strands, _need(params, "lasso", "trim"), view, size, mode=mode))
+    return _cut_outputs(cut_with(_hair(state, "trim"), "trim", params, *_frame(state, params, "trim")))
 
 
 def _make_cut_apply(kind: str):
