@@ -69,16 +69,15 @@ def evaluate_all_views(
             s = ds[i]
             rec = s["record"]
             view = View.from_dict(rec["view"])
-            t0 = time.perf_counter()
+            if update and first.get("style") != rec["style"]:
+                f = ds[i - rec["view_index"]]  # the style's first view: its samples are in view order
+                fview = View.from_dict(f["record"]["view"])
+                first = {
+                    "style": rec["style"],
+                    "built": build_from_maps(f["sketch"], f["sketch_mask"], fview, bust, s2o, o2v),
+                }
+            t0 = time.perf_counter()  # the build, or the update alone
             if update:
-                if first.get("style") != rec["style"]:
-                    f = ds[i - rec["view_index"]]  # the style's first view: its samples are in view order
-                    fview = View.from_dict(f["record"]["view"])
-                    first = {
-                        "style": rec["style"],
-                        "built": build_from_maps(f["sketch"], f["sketch_mask"], fview, bust, s2o, o2v),
-                    }
-                t0 = time.perf_counter()
                 res = update_from_maps(
                     first["built"].strands, s["sketch"], s["sketch_mask"], view, bust, s2o, v2v
                 )
