@@ -12,15 +12,23 @@ GUI = ("dearpygui", "moderngl", "glfw")
 PKG = Path(__file__).resolve().parents[1] / "hairsketch"
 
 
-def _imports(path: Path) -> set[str]:
+def _modules(path: Path) -> set[str]:
+    """Every module ``path`` imports (absolute, at the top or inside a function), dotted;
+    ``from hairsketch import x`` counts as ``hairsketch.x`` when ``x`` is a module."""
     tree = ast.parse(path.read_text(), filename=str(path))
     names = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            names.update(a.name.split(".")[0] for a in node.names)
+            names.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module.split(".")[0])
+            sub = [f"hairsketch.{a.name}" for a in node.names if _is_module(a.name)]
+            names.update(sub if node.module == "hairsketch" and sub else [node.module])
     return names
+
+
+def _imports(path: Path) -> set[str]:
+    """The top-level packages ``path`` imports."""
+    return {m.split(".")[0] for m in _modules(path)}
 
 
 @pytest.mark.parametrize(
@@ -74,20 +82,8 @@ def _unit(parts: tuple[str, ...]) -> str:
 
 
 def _hairsketch_imports(path: Path) -> set[tuple[str, ...]]:
-    """Every hairsketch module ``path`` imports, at the top or inside a function, as parts after
-    ``hairsketch`` (``from hairsketch import x`` counts as ``x`` when it is a module)."""
-    tree = ast.parse(path.read_text(), filename=str(path))
-    out = set()
-    for node in ast.walk(tree):
-        names = []
-        if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names = [node.module]
-            if node.module == "hairsketch":  # a submodule, or a name of the package's __init__
-                names = [f"hairsketch.{a.name}" for a in node.names if _is_module(a.name)] or ["hairsketch"]
-        out.update(tuple(n.split(".")[1:]) for n in names if n.split(".")[0] == "hairsketch")
-    return out
+    """Every hairsketch module ``path`` imports, as its parts after ``hairsketch``."""
+    return {tuple(m.split(".")[1:]) for m in _modules(path) if m.split(".")[0] == "hairsketch"}
 
 
 def _is_module(name: str) -> bool:
