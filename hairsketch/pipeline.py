@@ -10,10 +10,17 @@ strands grow in that frame around the bust seen in the view
 the current hair, re-voxelized in the new sketch's view (R(Y): the strands
 are rotated, never the grid), the sketch's S2ONet map and the bust depth go
 through V2VNet, and strands grow again from the updated field. The new
-sketch may cover only part of the hair: outside what it draws, the
-network is shown the current hair's own silhouette and directions
-(:func:`current_maps`), so that part stays as it was. Cutting hair away is
-the scissor tool's job, not a sketch's. The regrown strands keep the hair's colours
+sketch's mask is the hair's outline in that view, in full (the paper's
+"we require users to draw the hair mask in full, even for editing in new
+views"; the app starts a new view's mask from the hair's own outline there,
+:func:`hair_outline`, for the user to edit): hair the current silhouette
+shows outside it goes, and the network sees the current hair in R(Y) only.
+A sketch with strokes and no mask keeps the current silhouette
+(:func:`current_maps`) as the outline and restyles the hair inside it.
+``outline="add"`` is the older meaning (every session ``edit`` recorded
+before the key existed): the mask joins the current silhouette, and outside what it
+draws the network is shown the current hair's directions, so a sketch only
+adds. The regrown strands keep the hair's colours
 and widths (each takes its nearest old root's: :func:`~hairsketch.core.strands.carry_looks`);
 shape edits live on in the field only as far as its voxels hold them (the session's ``edit``
 does the cuts, trims and curls again: ``session/carry.py``).
@@ -52,6 +59,8 @@ __all__ = [
     "build_from_orientation",
     "build_single_view",
     "current_maps",
+    "hair_outline",
+    "OUTLINES",
     "update_from_maps",
     "update_view",
 ]
@@ -297,11 +306,13 @@ def _near_roots(strands: Strands, bust, reach: float) -> np.ndarray:
 @dataclass
 class Update(SingleView):
     """A multi-view step's results: :class:`SingleView`'s, plus R(Y), the current hair
-    voxelized in the new view (3, D, H, W), and the user's own mask (the network
-    saw ``mask``, that mask joined with the current silhouette)."""
+    voxelized in the new view (3, D, H, W), and the user's own mask (the network saw
+    ``mask``: that mask, the current silhouette where none was drawn, or with
+    ``outline="add"`` the two joined)."""
 
     rotated: np.ndarray | None = None
     drawn_mask: np.ndarray | None = None
+    """(S, S) bool: the sketch's own mask (the current silhouette when it has none)."""
     kept_mask: np.ndarray | None = None
     """(S, S) bool: the current hair's silhouette in the view (:func:`current_maps` of R(Y))."""
 
@@ -323,6 +334,28 @@ def current_maps(rotated: np.ndarray, size: int = IMAGE_SIZE) -> tuple[np.ndarra
     return up(xy).astype(np.float32), up(mask)
 
 
+#: What an Update's mask means (module doc): ``"full"``, the hair's outline in the view (the
+#: current silhouette where the sketch has no mask), or ``"add"``, joined with the current silhouette.
+OUTLINES = ("full", "add")
+
+
+def hair_outline(
+    strands: Strands, view: View, bust: Bust | None = None, size: int = IMAGE_SIZE
+) -> np.ndarray:
+    """The hair's outline in ``view``: (S, S) bool, the pixels where the strands show in front
+    of the bust (the hair a sketch's mask covers; the face stays out), closed over gaps of a
+    pixel; where the app starts a new view's mask, for the user to edit."""
+    from scipy import ndimage
+
+    from hairsketch.core.raster import hair_maps
+
+    if strands is None or len(strands) == 0:
+        return np.zeros((size, size), bool)
+    bust = bust or Bust.default()
+    shown = np.asarray(hair_maps(strands.rotated(view), size, FULL, bust.front_z(view, size)).mask, bool)
+    return shown | ndimage.binary_closing(np.pad(shown, 2), np.ones((3, 3), bool))[2:-2, 2:-2]
+
+
 #: The new view's contour in an Update: carve, steer and trim as a first build's, without the fill.
 #: V2VNet's field already holds the current hair there; filling the outline's columns on top of it
 #: added a layer that the other views show (12 pairs of the v2 test split, a build then the same
@@ -342,13 +375,24 @@ def update_view(
     growth: GrowthConfig | None = None,
     progress=None,
     contour: ContourConfig | None = UPDATE_CONTOUR,
+    outline: str = "full",
 ) -> Update:
     """The multi-view step: the current hair (world frame) and a sketch in a new view ->
-    the updated field in that view -> strands (module doc); ``contour`` as in
+    the updated field in that view -> strands (module doc); ``contour`` and ``outline`` as in
     :func:`update_from_maps`."""
     sketch_map, mask = sketch.rasterize(IMAGE_SIZE)
     return update_from_maps(
-        strands, sketch_map, mask, sketch.view, bust, s2o, v2v, growth, progress, contour=contour
+        strands,
+        sketch_map,
+        mask,
+        sketch.view,
+        bust,
+        s2o,
+        v2v,
+        growth,
+        progress,
+        contour=contour,
+        outline=outline,
     )
 
 
@@ -364,15 +408,16 @@ def update_from_maps(
     progress=None,
     given: np.ndarray | None = None,
     contour: ContourConfig | None = UPDATE_CONTOUR,
+    outline: str = "full",
 ) -> Update:
     """:func:`update_view` from a rasterized sketch: map (2, S, S) and mask (S, S).
 
     ``given`` (2, S, S): a dense root-to-tip map for the drawn region (a portrait's, the
     image path) that V2VNet takes there instead of S2ONet's (which is then not run).
-    ``contour``: the new view's outline (the drawn mask joined with the hair's silhouette there,
-    what V2VNet saw) and map constrain V2VNet's field and the strands as a first build's do
-    (:mod:`~hairsketch.models.contour`), :data:`UPDATE_CONTOUR` by default; None: V2VNet's field
-    alone.
+    ``outline``: what the mask means, one of :data:`OUTLINES` (module doc).
+    ``contour``: the new view's outline (what V2VNet saw as the mask) and map constrain
+    V2VNet's field and the strands as a first build's do (:mod:`~hairsketch.models.contour`),
+    :data:`UPDATE_CONTOUR` by default; None: V2VNet's field alone.
 
     Raises :class:`BuildError` when there is no hair yet, or neither hair
     nor a mask to edit in this view.
@@ -381,6 +426,8 @@ def update_from_maps(
 
     if strands is None or len(strands) == 0:
         raise BuildError("there is no hair to update yet: build from a first sketch")
+    if outline not in OUTLINES:
+        raise BuildError(f"an Update's outline is one of {', '.join(OUTLINES)}, not {outline!r}")
     drawn = np.asarray(mask, bool)
     bust = bust or Bust.default()
     stage = _Stages(progress)
@@ -391,11 +438,16 @@ def update_from_maps(
         box = box_for_grid((cfg.depth, cfg.volume_size, cfg.volume_size))
         rotated = voxelize(strands.rotated(view), box)
         kept_ori, kept_mask = current_maps(rotated, size)
-        net_mask = drawn | kept_mask
+        join = outline == "add"
+        if join:
+            net_mask = drawn | kept_mask
+        else:  # the drawn mask in full; none drawn: the current outline, restyled by the strokes
+            net_mask = drawn if drawn.any() else kept_mask
+            drawn = net_mask
     if not net_mask.any():
         raise BuildError("the hair is not visible in this view and the sketch has no mask: draw the contour")
     with stage("s2o", "S2ONet"):
-        orientation = np.where(drawn, 0.0, kept_ori).astype(np.float32)
+        orientation = (np.where(drawn, 0.0, kept_ori) if join else np.zeros_like(kept_ori)).astype(np.float32)
         if drawn.any():
             if given is not None:
                 drawn_ori = np.asarray(given, np.float32)

@@ -34,8 +34,8 @@ def test_front_view_changes_little(scenario):
 
 def test_the_update_keeps_to_the_new_views_outline_and_strokes(scenario):
     """The new view's contour constrains the update as a first build's does (carve, steer, trim):
-    no hair shows outside what V2VNet was shown there (the drawn mask and the hair's own
-    silhouette), and the strands follow the new strokes more closely than without it."""
+    no hair shows outside what V2VNet was shown there (the drawn mask, the outline in full),
+    and the strands follow the new strokes more closely than without it."""
     import numpy as np
 
     from hairsketch.core.bust import Bust
@@ -53,7 +53,7 @@ def test_the_update_keeps_to_the_new_views_outline_and_strokes(scenario):
     for name, contour in (("with", UPDATE_CONTOUR), ("without", None)):
         up = update_view(scenario["before"], sketch, bust, growth=growth, contour=contour)
         maps = hair_maps(up.strands.rotated(view), IMAGE_SIZE, FULL, bust.front_z(view, IMAGE_SIZE))
-        outside = maps.mask & ~np.asarray(up.mask, bool)  # up.mask: the drawn mask and the silhouette
+        outside = maps.mask & ~np.asarray(up.mask, bool)  # up.mask: the drawn mask
         shown[name] = (outside.mean(), stroke_angle(sketch_map, maps.orientation, drawn))
     assert shown["with"][0] <= 0.002 and shown["with"][0] < 0.5 * shown["without"][0]  # 0.0009, 0.011
     assert shown["with"][1] < shown["without"][1] - 2.0  # degrees: 1.6 against 7.9
@@ -147,3 +147,57 @@ def test_the_update_keeps_a_cut_and_lets_its_own_sketch_win(scenario):
         else:  # the back, lengthened by 20 px (of 128) from the side, reaches far below the line
             back = after.tips[:, 2] < np.median(after.roots[:, 2])
             assert np.percentile(after.tips[back, 1], 10) < line - 0.05
+
+
+def _shown(strands, view, bust):
+    from hairsketch.core.frame import FULL, IMAGE_SIZE
+    from hairsketch.core.raster import hair_maps
+
+    return np.asarray(hair_maps(strands.rotated(view), IMAGE_SIZE, FULL, bust.front_z(view, IMAGE_SIZE)).mask)
+
+
+def test_the_views_mask_is_the_hairs_outline_in_full_and_add_only_joins_it(scenario):
+    """A side mask that leaves out the lowest 30% of the hair there: in full (the default) that
+    hair goes, but for the few pixels of hair at the nape that the trim keeps by its roots
+    (``ContourConfig.scalp_keep``); ``outline="add"`` (sessions recorded before the key) joins
+    the mask to the current silhouette and keeps most of it. A sketch with strokes and no mask
+    keeps the current outline."""
+    from hairsketch.core.frame import IMAGE_SIZE
+    from hairsketch.core.sketch import mask_to_polygons
+    from hairsketch.pipeline import BuildError, hair_outline, update_view
+    from hairsketch.strands.growth import GrowthConfig
+
+    bust, before, view = Bust.default(), scenario["before"], scenario["sketch"].view
+    outline = hair_outline(before, view, bust)
+    rows = np.flatnonzero(outline.any(1))
+    cut = int(rows.min() + 0.7 * (rows.max() - rows.min()))
+    upper = outline & (np.arange(IMAGE_SIZE)[:, None] < cut)
+    lower = outline & ~upper
+    sketch = Sketch((IMAGE_SIZE, IMAGE_SIZE), view, mask_to_polygons(upper))
+    growth = GrowthConfig(n_roots=4000)
+    left = {}
+    for outline_kind in ("full", "add"):
+        up = update_view(before, sketch, bust, growth=growth, outline=outline_kind)
+        left[outline_kind] = (_shown(up.strands, view, bust) & lower).sum() / lower.sum()
+    assert left["full"] <= 0.25 and left["add"] >= 0.45 and left["add"] > 3 * left["full"], left  # 0.16, 0.68
+    strokes_only = Sketch((IMAGE_SIZE, IMAGE_SIZE), view, (), scenario["sketch"].strokes)
+    up = update_view(before, strokes_only, bust, growth=growth)
+    assert np.array_equal(up.mask, up.kept_mask) and np.array_equal(up.drawn_mask, up.kept_mask)
+    after = _shown(up.strands, view, bust)
+    assert (after & outline).sum() / (after | outline).sum() >= 0.8
+    with pytest.raises(BuildError, match="outline is one of full, add"):
+        update_view(before, sketch, bust, growth=growth, outline="replace")
+
+
+def test_a_session_with_an_update_in_full_saves_and_replays_as_it_was(scenario, tmp_path):
+    """The scenario's session (its ``edit`` records ``outline: "full"``) round-trips through a
+    ``.hairsession`` file and replays within tolerance, the edit recomputed in full."""
+    from hairsketch.session.fileformat import load_session
+    from hairsketch.session.replay import replay
+
+    path = tmp_path / "side.hairsession"
+    scenario["session"].save(path)
+    doc = load_session(path)
+    assert doc["operations"][-1]["kind"] == "edit" and doc["operations"][-1]["params"]["outline"] == "full"
+    reports, _, _ = replay(doc)
+    assert [r.ok for r in reports] == [True] * len(doc["operations"]), [r.line() for r in reports]

@@ -273,3 +273,28 @@ def test_a_held_journal_writes_on_release_on_flush_or_after_hold_max(tmp_path, m
         time.sleep(0.02)
     assert s._journal.pending == 0 and Session.recover(path).state.view == View(40.0)
     s.close()
+
+
+def test_a_new_edit_records_its_outline_and_one_recorded_without_it_means_add(monkeypatch):
+    """An Update takes its view's mask as the hair's outline in full: a new ``edit`` says so in
+    its params; one recorded before the key replays as the older join (pipeline module doc)."""
+    import hairsketch.pipeline as pipeline
+    from hairsketch.session.operations import KINDS
+
+    assert make_op("edit", {"roots": 5})["params"] == {"roots": 5, "outline": "full"}
+    assert make_op("edit", {"outline": "add"})["params"]["outline"] == "add"
+    assert "outline" not in make_op("build", {"roots": 5})["params"]
+    seen = []
+
+    def update_view(strands, sketch, **nets):
+        seen.append(nets["outline"])
+        raise pipeline.BuildError("stopped here")
+
+    monkeypatch.setattr(pipeline, "update_view", update_view)
+    state = _session().state
+    for params in ({"roots": 5}, make_op("edit", {"roots": 5})["params"]):
+        with pytest.raises(pipeline.BuildError, match="stopped here"):
+            KINDS["edit"].compute(state, params)
+    assert seen == ["add", "full"]
+    with pytest.raises(OperationError, match="params.outline must be 'full' or 'add', got 'all'"):
+        _session().do("edit", {"outline": "all"})

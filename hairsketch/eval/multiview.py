@@ -5,7 +5,9 @@
 
 1. build from a front sketch;
 2. turn the bust to the side (yaw 90 degrees);
-3. sketch there: the current hair's silhouette in that view, with its part
+3. sketch there: the current hair's outline in that view (what the app
+   starts a new view's mask from, :func:`~hairsketch.pipeline.hair_outline`;
+   an Update takes the mask as the outline in full), with its part
    behind the head lengthened by ``extra`` pixels, and a few strokes running
    down into the new part;
 4. update (V2VNet).
@@ -35,6 +37,7 @@ from hairsketch.core.raster import hair_maps
 from hairsketch.core.sketch import Sketch, mask_to_polygons
 from hairsketch.core.strands import Strands
 from hairsketch.eval.pipeline import compare_maps
+from hairsketch.pipeline import hair_outline
 from hairsketch.session.session import Session
 
 __all__ = ["longer_from_the_side", "lengthened_sketch"]
@@ -78,7 +81,7 @@ def longer_from_the_side(front: Sketch, extra: int = 20, roots: int = 4000, v2v:
     s.do("build", {"roots": roots})
     before = s.state.strands
     s.do("view", side.to_dict())
-    silhouette = np.asarray(_maps(before, side).mask)
+    silhouette = hair_outline(before, side)
     sketch = lengthened_sketch(silhouette, side, extra)
     s.do("sketch", {"sketch": sketch.to_dict()})
     s.do("edit", {"roots": roots, **({} if v2v == "v2v" else {"v2v": str(v2v)})})

@@ -24,7 +24,15 @@ from hairsketch.session.operations import KINDS, OperationError
 __all__ = ["check_op", "check_params", "check_strand_outputs", "GROWTH_PARAMS"]
 
 #: build / edit params and the types each must have (bool is not an int here).
-GROWTH_PARAMS = {"roots": int, "seed": int, "s2o": str, "o2v": str, "v2v": str, "contour": bool}
+GROWTH_PARAMS = {
+    "roots": int,
+    "seed": int,
+    "s2o": str,
+    "o2v": str,
+    "v2v": str,
+    "contour": bool,
+    "outline": str,
+}
 _INT64 = 2**63
 
 
@@ -56,6 +64,10 @@ def check_params(kind: str, params: dict, where: str = "operation") -> None:
             raise OperationError(f"{where} ({kind}): params.{key} must be a {want.__name__}, got {_type(v)}")
         if want is int and not -_INT64 <= v < _INT64:
             raise OperationError(f"{where} ({kind}): params.{key} does not fit in int64")
+    if kind == "edit" and params.get("outline", "add") not in ("full", "add"):
+        raise OperationError(
+            f"{where} ({kind}): params.outline must be 'full' or 'add', got {params['outline']!r}"
+        )
     roots = params.get("roots", 1)
     if roots < 1:
         raise OperationError(f"{where} ({kind}): params.roots must be at least 1, got {roots}")

@@ -13,8 +13,11 @@ out. Each kind has two pure functions:
 Kinds: ``view`` (turn the bust), ``sketch`` (the sketch of the current
 view), ``clear`` (drop the current view's sketch), ``build`` (the
 single-view pipeline on the current sketch), ``edit`` (the multi-view
-step: V2VNet updates the current hair from the current view's sketch;
-its outputs add ``rotated``, R(Y)), ``portrait`` (a photo placed in a
+step: V2VNet updates the current hair from the current view's sketch, its
+mask the hair's outline there in full (``outline: "full"``; a sketch with
+no mask keeps the current outline) or joined with the current silhouette
+(``"add"``, every ``edit`` recorded without the key); its outputs add
+``rotated``, R(Y)), ``portrait`` (a photo placed in a
 view: its mask becomes the view's sketch mask, and a ``build`` there with no
 strokes takes the photo's orientation map, on the mask as edited, straight to
 O2VNet; an ``edit`` in a view with a photo feeds V2VNet the photo's map, the
@@ -219,6 +222,7 @@ def _edit_compute(state: State, params: dict, progress=None) -> dict:
     _check_growth_params("edit", params)
     growth = GrowthConfig(n_roots=int(params.get("roots", 10000)), seed=int(params.get("seed", 0)))
     nets = dict(s2o=params.get("s2o", "s2o"), v2v=params.get("v2v", "v2v"), growth=growth, progress=progress)
+    nets["outline"] = params.get("outline", "add")  # recorded before the key: "add" (make_op)
     if state.portrait is not None:  # a photo in this view: its map (with the strokes on theirs), no S2ONet
         from hairsketch.pipeline import update_from_maps
         from hairsketch.tools.portrait.build import map_with_strokes, orientation_on_mask
@@ -327,10 +331,15 @@ def _register_tools() -> None:
 
 
 def make_op(kind: str, params: dict | None = None, outputs: dict | None = None) -> dict:
-    """A plain operation record; ``kind`` must be registered."""
+    """A new operation record; ``kind`` must be registered. An ``edit``'s ``outline`` is written
+    out (``"full"`` unless given): a recorded ``edit`` without it means ``"add"``, what every
+    ``edit`` did before the key existed, so sessions written before it replay as they were."""
     if kind not in KINDS:
         raise OperationError(f"unknown operation {kind!r}; known: {', '.join(KINDS)}")
-    return {"kind": kind, "params": params or {}, "outputs": outputs or {}}
+    params = dict(params or {})
+    if kind == "edit":
+        params.setdefault("outline", "full")
+    return {"kind": kind, "params": params, "outputs": outputs or {}}
 
 
 _register_tools()
