@@ -116,3 +116,21 @@ def test_geometry_helpers():
     head = arrowhead(np.array([[0.0, 0], [0, 50]]), 10.0)
     assert np.allclose(head[0], [0, 50]) and np.allclose(head[1:, 1], 40) and head[1, 0] == -head[2, 0]
     assert arrowhead(np.array([[3.0, 3], [3, 3]])) is None
+
+
+def test_a_view_with_hair_and_no_mask_starts_from_the_hairs_outline():
+    outline = np.zeros((128, 128), bool)
+    outline[20:100, 30:90] = True
+    tools = SketchTools()
+    tools.show(None, View(90.0), outline)
+    _, mask = tools.sketch.rasterize(128)
+    assert 0.95 < (mask & outline).sum() / (mask | outline).sum()  # the outline is the mask shown
+    tools.set_tool("mask_sub")  # cutting from it: the outline less the cut is the sketch recorded
+    cut = _gesture(tools, _square(0, 320, 512, 512))  # rows 80 and below (128 px)
+    _, mask = cut.rasterize(128)
+    assert mask[50, 60] and not mask[90, 60] and not mask[10, 60]
+    tools.show(Sketch((128, 128), View(90.0), (np.array([[1.0, 1], [9, 1], [9, 9]]),)), View(90.0), outline)
+    _, mask = tools.sketch.rasterize(128)
+    assert mask[4, 4] and not mask[50, 60]  # a sketch with its own mask keeps it
+    tools.show(None, View(90.0), np.zeros((128, 128), bool))
+    assert not tools.sketch.mask  # no hair there: an empty mask

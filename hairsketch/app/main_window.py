@@ -54,8 +54,9 @@ __all__ = [
 ]
 
 NO_EDIT_SKETCH = (
-    "Sketch the change in this view first: draw the new contour and a few strokes, then Update. "
-    "Update refines the current hair with V2VNet and keeps what this view does not show."
+    "Sketch the change in this view first: the mask starts as the hair's outline here; change it "
+    "with Mask + / Mask - and draw a few strokes, then Update. Update takes the mask as the hair's "
+    "outline in this view and keeps what this view does not show."
 )
 _NAMES = {"view": "view change", "sketch": "sketch", "clear": "clear", "build": "build", "edit": "update"}
 _DONE = {"view": "sketch view turned", "sketch": "sketch changed", "clear": "sketch cleared"}
@@ -328,7 +329,7 @@ class App(DocumentActions, EditActions, PortraitActions):
     def update_hair(self) -> None:
         """Refine the current hair from this view's sketch with V2VNet (the ``edit`` operation)."""
         sketch = self.session.state.sketch
-        if sketch is None or not sketch.mask:
+        if sketch is None or not (sketch.mask or sketch.strokes):
             self.error(NO_EDIT_SKETCH)
             return
         params = {"roots": int(self.config.roots), "seed": 0}

@@ -33,7 +33,7 @@ from PIL import Image
 
 from hairsketch.app.edit_tools import IMAGE_SIZE, EditOp, EditTools
 from hairsketch.app.input_queue import LEFT, PointerTracker
-from hairsketch.app.sketch_tools import ERASER_RADIUS, SKETCH_SIZE, SketchTools, arrowhead
+from hairsketch.app.sketch_tools import ERASER_RADIUS, MASK_GRID, SKETCH_SIZE, SketchTools, arrowhead
 from hairsketch.core.frame import View
 from hairsketch.core.images import orientation_to_rgb
 from hairsketch.core.render import RenderConfig, render
@@ -170,6 +170,7 @@ class SketchPanel:
         self._cache: dict = {}
         self._job: list | None = None
         self._deferred = False  # show(defer=True) left the backdrop of new hair to the next poll
+        self._outline_of: tuple = (None, None, None)  # (strands, view, their outline): _outline's last
         self._shown_view: View | None = None
         self._tracker = PointerTracker(LEFT)
         self._cursor: tuple | None = None
@@ -291,7 +292,9 @@ class SketchPanel:
         defer : new hair whose backdrop is not drawn yet is drawn by the next :meth:`poll`, and the
             strokes now (a build's result: the strand view shows the hair first, in this frame)
         """
-        self.tools.show(sketch, view)
+        self.tools.show(
+            sketch, view, self._outline(strands, view) if sketch is None or not sketch.mask else None
+        )
         self.edit.show(strands, selection, view)
         self.orientation = orientation
         self.strands = strands if self.show_hair else None
@@ -301,6 +304,19 @@ class SketchPanel:
             self.redraw()
             return
         self.refresh()
+
+    def _outline(self, strands, view: View) -> np.ndarray | None:
+        """The hair's outline in ``view`` at the mask grid (None without hair), kept for the
+        last hair and view: a view with no mask of its own starts from it (sketch_tools)."""
+        if strands is None or len(strands) == 0:
+            return None
+        last, last_view, outline = self._outline_of
+        if last is not strands or last_view != view:
+            from hairsketch.pipeline import hair_outline
+
+            outline = hair_outline(strands, view, self.bust, MASK_GRID)
+            self._outline_of = (strands, view, outline)
+        return outline
 
     def preview_view(self, view: View) -> None:
         """A quick low-resolution bust in ``view`` while a view slider moves (no sketch)."""

@@ -19,6 +19,10 @@ Conventions
   the image, 2 sketch pixels, half a network pixel).
 * Strokes run root to tip in drawing order; samples closer than
   ``MIN_STEP`` sketch pixels to the previous kept one are dropped.
+* A view with hair and no mask of its own starts from the hair's outline
+  there (``show(..., outline=)``, :func:`~hairsketch.pipeline.hair_outline`):
+  it is the mask shown and the one Mask + and Mask - edit, since an Update
+  takes its view's mask as the hair's outline in full.
 * The eraser works on what its press touches: pressed within
   ``ERASER_RADIUS`` sketch pixels of a stroke, the gesture removes every
   stroke that near the cursor along the drag and leaves the mask alone
@@ -161,6 +165,7 @@ class SketchTools(Gesture):
     _erasing: Sketch | None = None
     _erase_mask: bool = False
     _source: Sketch | None = None  # the sketch ``show`` scaled last (sketches never change)
+    _outline: np.ndarray | None = None  # the outline ``show`` was given last
 
     def __post_init__(self):
         self.set_tool(self.tool)
@@ -174,11 +179,20 @@ class SketchTools(Gesture):
         self.tool = tool
         self._points, self._erasing = [], None
 
-    def show(self, sketch: Sketch | None, view: View) -> None:
-        """Show the session's ``sketch`` of ``view`` (None: an empty sketch); drops any gesture."""
-        if sketch is None or sketch is not self._source or view != self.view:
-            self._source = sketch  # scaled once per sketch: a build's result shows the same one again
-            self.sketch = (sketch or Sketch((SKETCH_SIZE, SKETCH_SIZE), view)).scaled_to(SKETCH_SIZE)
+    def show(self, sketch: Sketch | None, view: View, outline: np.ndarray | None = None) -> None:
+        """Show the session's ``sketch`` of ``view`` (None: an empty sketch); drops any gesture.
+
+        outline : (n, n) bool, the hair's outline in ``view``, or None: the mask of a sketch
+            that has none (module doc)
+        """
+        if sketch is None or sketch is not self._source or view != self.view or outline is not self._outline:
+            self._source, self._outline = sketch, outline  # scaled once per sketch and outline
+            base = (sketch or Sketch((SKETCH_SIZE, SKETCH_SIZE), view)).scaled_to(SKETCH_SIZE)
+            if not base.mask and outline is not None and np.any(outline):
+                g = SKETCH_SIZE / np.shape(outline)[0]
+                start = tuple(r * g for r in mask_to_polygons(np.asarray(outline, bool)))
+                base = Sketch(base.image_size, base.view, start, base.strokes)
+            self.sketch = base
         self.view = view
         self._points, self._erasing = [], None
 
