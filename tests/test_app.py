@@ -374,6 +374,9 @@ def test_cancel_and_update_in_another_view(app, fake_build):
     assert app.session.state.strands is not None
     app.set_view(View(90.0))
     assert app.session.state.view == View(90.0) and app.session.state.sketch is None
+    app.set_view(View(0.0, 30.0, 0.0))  # from above the (fake, flat) hair shows: its outline is the mask
+    assert app.sketch_panel.tools.sketch.mask and "hair's outline" in app.messages[-1][1]
+    app.set_view(View(90.0))
     app.set_tool("mask_add")
     _lasso(app, LASSO)
     app.set_tool("stroke")

@@ -58,6 +58,7 @@ NO_EDIT_SKETCH = (
     "with Mask + / Mask - and draw a few strokes, then Update. Update takes the mask as the hair's "
     "outline in this view and keeps what this view does not show."
 )
+OUTLINE_SHOWN = "sketch view turned: the mask starts as the hair's outline here (Mask + / Mask - change it)"
 _NAMES = {"view": "view change", "sketch": "sketch", "clear": "clear", "build": "build", "edit": "update"}
 _DONE = {"view": "sketch view turned", "sketch": "sketch changed", "clear": "sketch cleared"}
 SHORTCUTS = """Keyboard shortcuts
@@ -267,7 +268,9 @@ class App(DocumentActions, EditActions, PortraitActions):
     def set_view(self, view: View) -> None:
         self._pending_view = None
         if view != self.session.state.view:
-            self._do("view", view.to_dict())
+            if self._do("view", view.to_dict()) and self.session.state.sketch is None:
+                if self.sketch_panel.tools.sketch.mask:  # the hair shows here: its outline is the mask
+                    self.status(OUTLINE_SHOWN)
         else:
             self._refresh()
 
