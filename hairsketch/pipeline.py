@@ -14,13 +14,14 @@ sketch's mask is the hair's outline in that view, in full (the paper's
 "we require users to draw the hair mask in full, even for editing in new
 views"; the app starts a new view's mask from the hair's own outline there,
 :func:`hair_outline`, for the user to edit): hair the current silhouette
-shows outside it goes, and the network sees the current hair in R(Y) only.
-A sketch with strokes and no mask keeps the current silhouette
+shows outside it goes, and the network sees the current hair in R(Y) only;
+the contour (:data:`UPDATE_CONTOUR`) fills only what the outline adds to
+the current silhouette. A sketch with strokes and no mask keeps the current silhouette
 (:func:`current_maps`) as the outline and restyles the hair inside it.
 ``outline="add"`` is the older meaning (every session ``edit`` recorded
 before the key existed): the mask joins the current silhouette, and outside what it
 draws the network is shown the current hair's directions, so a sketch only
-adds. The regrown strands keep the hair's colours
+adds (and the contour fills nothing). The regrown strands keep the hair's colours
 and widths (each takes its nearest old root's: :func:`~hairsketch.core.strands.carry_looks`);
 shape edits live on in the field only as far as its voxels hold them (the session's ``edit``
 does the cuts, trims and curls again: ``session/carry.py``).
@@ -257,15 +258,15 @@ def stroke_seeds(fld: np.ndarray, strokes: np.ndarray) -> np.ndarray:
     return box_for_grid((d, h, w)).grid_to_world(np.stack([front[hh, ww], hh, ww], axis=1).astype(np.float64))
 
 
-def _growth_field(net, raw: np.ndarray, mask, orientation, bust: Bust, view: View, contour):
+def _growth_field(net, raw: np.ndarray, mask, orientation, bust: Bust, view: View, contour, fill_mask=None):
     """A network's raw field (3, D, H, W, ``view``'s frame) as growth takes it: constrained by the
-    ``contour`` of ``mask`` (S, S) and ``orientation`` (2, S, S) in that view (:func:`constrain`),
-    or, with None, the network's own unit field; and the map as growth's guide in the steered
-    cells (:attr:`ContourConfig.detail`; None without)."""
+    ``contour`` of ``mask`` (S, S) and ``orientation`` (2, S, S) in that view (:func:`constrain`,
+    its fill in ``fill_mask``'s columns), or, with None, the network's own unit field; and the map
+    as growth's guide in the steered cells (:attr:`ContourConfig.detail`; None without)."""
     if contour is None:
         return unit_field(net, raw), None
     front = bust.front_z(view, raw.shape[-1], box_for_grid(raw.shape[1:]))
-    c = constrain(raw, net.occupancy, mask, orientation, front, contour)
+    c = constrain(raw, net.occupancy, mask, orientation, front, contour, fill_mask)
     guide = c.guide(orientation, mask) if contour.detail and c.steered.any() else None  # none without steer
     return c.field, guide
 
@@ -356,14 +357,15 @@ def hair_outline(
     return shown | ndimage.binary_closing(np.pad(shown, 2), np.ones((3, 3), bool))[2:-2, 2:-2]
 
 
-#: The new view's contour in an Update: carve, steer and trim as a first build's, without the fill.
-#: V2VNet's field already holds the current hair there; filling the outline's columns on top of it
-#: added a layer that the other views show (12 pairs of the v2 test split, a build then the same
-#: style's sketch from the side or back: the front IoU against the truth 0.690 -> 0.670 with the
-#: fill, 0.705 without; the strokes in the new view 18.0 deg -> 6.8 and 8.0; docs/MODELS.md).
-#: Its trim is the build's (``trim_outer``, ``pull``: 12 pairs of the validation split, the same
-#: first builds: the strokes in the new view 13.1 deg -> 12.9, its drawn IoU 0.756 -> 0.761).
-UPDATE_CONTOUR = ContourConfig(fill=1.0)
+#: The new view's contour in an Update: carve, steer, trim and fill as a first build's, the fill only in
+#: the columns the outline adds to the current hair's silhouette there (none with ``outline="add"``).
+#: V2VNet's field already holds the current hair; filling the outline's columns on top of it added a
+#: layer that the other views show (12 pairs of the v2 test split, a build then the same style's
+#: sketch from the side or back: the front IoU against the truth 0.690 -> 0.670 with the fill, 0.705
+#: without). Filling what the outline adds only (54 updates of the validation split, stop 22): the
+#: update's own IoU 0.872 -> 0.877, the strokes inside its outline 11.7 deg -> 11.1, front / side /
+#: back IoU 0.770 / 0.776 / 0.833 -> 0.767 / 0.778 / 0.836 (docs/MODELS.md).
+UPDATE_CONTOUR = ContourConfig()
 
 
 def update_view(
@@ -416,8 +418,9 @@ def update_from_maps(
     image path) that V2VNet takes there instead of S2ONet's (which is then not run).
     ``outline``: what the mask means, one of :data:`OUTLINES` (module doc).
     ``contour``: the new view's outline (what V2VNet saw as the mask) and map constrain
-    V2VNet's field and the strands as a first build's do (:mod:`~hairsketch.models.contour`),
-    :data:`UPDATE_CONTOUR` by default; None: V2VNet's field alone.
+    V2VNet's field and the strands as a first build's do (:mod:`~hairsketch.models.contour`), the
+    fill only where the outline adds to the current silhouette, :data:`UPDATE_CONTOUR` by default;
+    None: V2VNet's field alone.
 
     Raises :class:`BuildError` when there is no hair yet, or neither hair
     nor a mask to edit in this view.
@@ -459,7 +462,8 @@ def update_from_maps(
     with stage("v2v", "V2VNet"):
         depth = bust.depth_map(view, size, FULL)
         raw = raw_update_field(v2v_net, rotated, orientation, depth)
-        fld, guide = _growth_field(v2v_net, raw, net_mask, orientation, bust, view, contour)
+        added = np.zeros_like(net_mask) if join else net_mask & ~kept_mask  # the fill reaches these
+        fld, guide = _growth_field(v2v_net, raw, net_mask, orientation, bust, view, contour, added)
     with stage("growth", "growth"):
         out = carry_looks(_grow(fld, bust, view, growth, _trim(net_mask, contour), guide=guide), strands)
     t = stage.times

@@ -54,6 +54,20 @@ def test_fill_lowers_the_threshold_in_front_within_the_contour():
     assert not none.any()
 
 
+def test_fill_mask_limits_the_fill_to_its_own_columns():
+    """An Update fills only what its outline adds to the hair's silhouette (``fill_mask``); the
+    carve and the steer still take the whole mask."""
+    raw, mask, ori, bust_z = _scene(length=0.5)
+    front = _front(bust_z, beside=HALF.center[2])
+    added = np.zeros_like(mask)
+    added[:, :32] = True  # the left quarter of the image
+    cfg = ContourConfig(fill=0.4, steer=False, fill_depth=None)
+    occ = (constrain(raw, 0.5, mask, ori, bust_z, cfg, fill_mask=added).field ** 2).sum(0) > 0.5
+    quarter = np.zeros((D, H, W), bool)
+    quarter[:, :, : W // 4] = True
+    assert (occ == (quarter & front)).all()
+
+
 def test_fill_stops_at_the_bust_profile_no_visor():
     """A face whose nose stands 2 cells out of it at one row: the fill reaches ``fill_depth``
     cells in front of the bust's front-most point of each row, never to the box's front."""

@@ -171,6 +171,7 @@ def constrain(
     orientation: np.ndarray,
     bust_z: np.ndarray,
     config: ContourConfig = ContourConfig(),
+    fill_mask: np.ndarray | None = None,
 ) -> Constrained:
     """A raw network field constrained by the contour (module doc), and the cells it steered.
 
@@ -179,6 +180,8 @@ def constrain(
     mask : (S, S) bool, the hair mask; orientation : (2, S, S) the dense map
     bust_z : (H, W) world z of the bust's front surface per column, -inf where none
       (``Bust.front_z(view, W, box)``)
+    fill_mask : (S, S) bool, the columns the fill reaches (None: the mask's); an Update fills
+      only what its outline adds to the hair's silhouette
     returns : :class:`Constrained`
     """
     box = box_for_grid(raw.shape[1:])
@@ -191,7 +194,9 @@ def constrain(
     # fill and steer: beside the bust, the front half of the box stands for "in front of it"
     facing = _in_front(box, np.where(np.isfinite(bust_z), bust_z, box.center[2]))
     length2 = (raw**2).sum(0)
-    fill = inside[None] & facing
+    fill = (inside if fill_mask is None else _blocks(np.asarray(fill_mask, bool), w).any((-2, -1)))[
+        None
+    ] & facing
     if config.fill_depth is not None:
         fill &= _within_profile(box, bust_z, config.fill_depth)
     cut = np.where(fill, threshold * config.fill, threshold)
