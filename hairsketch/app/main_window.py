@@ -58,7 +58,7 @@ NO_EDIT_SKETCH = (
     "with Mask + / Mask - and draw a few strokes, then Update. Update takes the mask as the hair's "
     "outline in this view and keeps what this view does not show."
 )
-OUTLINE_SHOWN = "sketch view turned: the mask starts as the hair's outline here (Mask + / Mask - change it)"
+OUTLINE_SHOWN = "sketch view turned: the hair's outline here is the mask"
 _NAMES = {"view": "view change", "sketch": "sketch", "clear": "clear", "build": "build", "edit": "update"}
 _DONE = {"view": "sketch view turned", "sketch": "sketch changed", "clear": "sketch cleared"}
 SHORTCUTS = """Keyboard shortcuts

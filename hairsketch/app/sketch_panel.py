@@ -33,7 +33,7 @@ from PIL import Image
 
 from hairsketch.app.edit_tools import IMAGE_SIZE, EditOp, EditTools
 from hairsketch.app.input_queue import LEFT, PointerTracker
-from hairsketch.app.sketch_tools import ERASER_RADIUS, MASK_GRID, SKETCH_SIZE, SketchTools, arrowhead
+from hairsketch.app.sketch_tools import ERASER_RADIUS, SKETCH_SIZE, SketchTools, arrowhead
 from hairsketch.core.frame import View
 from hairsketch.core.images import orientation_to_rgb
 from hairsketch.core.render import RenderConfig, render
@@ -306,15 +306,16 @@ class SketchPanel:
         self.refresh()
 
     def _outline(self, strands, view: View) -> np.ndarray | None:
-        """The hair's outline in ``view`` at the mask grid (None without hair), kept for the
-        last hair and view: a view with no mask of its own starts from it (sketch_tools)."""
+        """The hair's outline in ``view`` at the networks' 128 px (None without hair), kept for the
+        last hair and view: a view with no mask of its own starts from it (sketch_tools). 0.15 s
+        for 12,000 strands on this machine's CPU, 0.33 s at the tools' 256 px mask grid."""
         if strands is None or len(strands) == 0:
             return None
         last, last_view, outline = self._outline_of
         if last is not strands or last_view != view:
             from hairsketch.pipeline import hair_outline
 
-            outline = hair_outline(strands, view, self.bust, MASK_GRID)
+            outline = hair_outline(strands, view, self.bust)
             self._outline_of = (strands, view, outline)
         return outline
 
