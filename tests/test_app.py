@@ -391,6 +391,15 @@ def test_cancel_and_update_in_another_view(app, fake_build):
 
     # the hair went through an edit: in this same view, Build still means Update
     assert dpg.get_item_configuration(app._build_button)["label"] == "Update"
+    app.set_view(View())  # the front's mask predates the side's Update: the hair's outline is shown
+    assert app.session.sketch_is_stale() and app.sketch_panel.tools.sketch.mask
+    assert "hair's outline" in app.messages[-1][1]
+    shown, n = app.sketch_panel.tools.sketch, len(app.session.operations)
+    app.build()  # Update: the outline shown, with the front's strokes, is recorded first
+    _until_built(app)
+    assert [op["kind"] for op in app.session.operations[n:]] == ["sketch", "edit"]
+    assert app.session.operations[n]["params"]["sketch"] == shown.to_dict()
+    app.set_view(View(90.0))
     app.set_view(View(-90.0))
     app.build()  # a new view with no sketch yet: told what to do, nothing runs
     assert "Sketch the change" in app.errors[-1] and not app.worker.busy

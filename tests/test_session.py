@@ -298,3 +298,18 @@ def test_a_new_edit_records_its_outline_and_one_recorded_without_it_means_add(mo
     assert seen == ["add", "full"]
     with pytest.raises(OperationError, match="params.outline must be 'full' or 'add', got 'all'"):
         _session().do("edit", {"outline": "all"})
+
+
+def test_a_views_sketch_is_stale_once_the_hair_is_built_or_updated_from_another_view():
+    s = _session()  # a front sketch and its build, then a side sketch
+    assert not s.sketch_is_stale()  # the side's sketch came after the build
+    s.do("view", View().to_dict())
+    assert not s.sketch_is_stale()  # the front's sketch is the one the hair was built from
+    s.do("view", View(90, 0, 0).to_dict())
+    s.record(_fake_build())  # the hair built again, from the side
+    s.do("view", View().to_dict())
+    assert s.sketch_is_stale()  # the front's mask predates the hair now
+    s.do("sketch", {"sketch": _sketch(shift=1.0).to_dict()})
+    assert not s.sketch_is_stale()
+    s.undo()
+    assert s.sketch_is_stale()

@@ -134,3 +134,17 @@ def test_a_view_with_hair_and_no_mask_starts_from_the_hairs_outline():
     assert mask[4, 4] and not mask[50, 60]  # a sketch with its own mask keeps it
     tools.show(None, View(90.0), np.zeros((128, 128), bool))
     assert not tools.sketch.mask  # no hair there: an empty mask
+
+
+def test_a_stale_mask_is_shown_as_the_hairs_outline_and_its_strokes_stay():
+    outline = np.zeros((128, 128), bool)
+    outline[20:100, 30:90] = True
+    corner, stroke = np.array([[1.0, 1], [9, 1], [9, 9]]), np.array([[50.0, 30], [50, 80]])
+    old = Sketch((128, 128), View(), (corner,), (stroke,))
+    tools = SketchTools()
+    tools.show(old, View(), outline, stale=True)
+    _, mask = tools.sketch.rasterize(128)
+    assert mask[50, 60] and not mask[4, 4] and len(tools.sketch.strokes) == 1
+    tools.show(old, View(), outline)  # not stale: the sketch's own mask
+    _, mask = tools.sketch.rasterize(128)
+    assert mask[4, 4] and not mask[50, 60]

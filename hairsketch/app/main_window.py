@@ -268,7 +268,9 @@ class App(DocumentActions, EditActions, PortraitActions):
     def set_view(self, view: View) -> None:
         self._pending_view = None
         if view != self.session.state.view:
-            if self._do("view", view.to_dict()) and self.session.state.sketch is None:
+            if self._do("view", view.to_dict()) and (
+                self.session.state.sketch is None or self.session.sketch_is_stale()
+            ):
                 if self.sketch_panel.tools.sketch.mask:  # the hair shows here: its outline is the mask
                     self.status(OUTLINE_SHOWN)
         else:
@@ -335,6 +337,10 @@ class App(DocumentActions, EditActions, PortraitActions):
         if sketch is None or not (sketch.mask or sketch.strokes):
             self.error(NO_EDIT_SKETCH)
             return
+        shown = self.sketch_panel.tools.sketch
+        if self.session.sketch_is_stale() and shown.mask:  # the panel shows the hair's outline: take that
+            if not self._do("sketch", {"sketch": shown.to_dict()}):
+                return
         params = {"roots": int(self.config.roots), "seed": 0}
         if (self.config.s2o, self.config.v2v) != ("s2o", "v2v"):
             params.update(s2o=str(self.config.s2o), v2v=str(self.config.v2v))
@@ -535,7 +541,10 @@ class App(DocumentActions, EditActions, PortraitActions):
             orient = st.orientation
         self.sketch_panel.photo = self._photo(st)
         self.sketch_panel.glyphs = self._photo_glyphs(st)
-        self.sketch_panel.show(st.sketch, st.view, orient, st.strands, st.selection, defer=defer_backdrop)
+        stale = st.sketch is not None and st.strands is not None and self.session.sketch_is_stale()
+        self.sketch_panel.show(
+            st.sketch, st.view, orient, st.strands, st.selection, defer=defer_backdrop, stale=stale
+        )
         self.sketch_panel.set_warnings(self._sketch_warnings(st))
         self.strand_panel.set_strands(st.strands, st.selection)
         if self.follow_view and self._followed != st.view:

@@ -284,6 +284,7 @@ class SketchPanel:
         strands=None,
         selection: np.ndarray | None = None,
         defer: bool = False,
+        stale: bool = False,
     ) -> None:
         """Show the session's sketch of ``view`` over the bust and the current hair ``strands``.
 
@@ -291,10 +292,11 @@ class SketchPanel:
         selection : (S,) bool selected strands (the edit tools' wisp), or None
         defer : new hair whose backdrop is not drawn yet is drawn by the next :meth:`poll`, and the
             strokes now (a build's result: the strand view shows the hair first, in this frame)
+        stale : the sketch's mask predates the hair (``Session.sketch_is_stale``): the hair's
+            outline is shown as the mask instead (sketch_tools)
         """
-        self.tools.show(
-            sketch, view, self._outline(strands, view) if sketch is None or not sketch.mask else None
-        )
+        outlined = sketch is None or not sketch.mask or stale
+        self.tools.show(sketch, view, self._outline(strands, view) if outlined else None, stale)
         self.edit.show(strands, selection, view)
         self.orientation = orientation
         self.strands = strands if self.show_hair else None

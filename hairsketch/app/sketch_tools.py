@@ -22,7 +22,9 @@ Conventions
 * A view with hair and no mask of its own starts from the hair's outline
   there (``show(..., outline=)``, :func:`~hairsketch.pipeline.hair_outline`):
   it is the mask shown and the one Mask + and Mask - edit, since an Update
-  takes its view's mask as the hair's outline in full.
+  takes its view's mask as the hair's outline in full. So does a view whose
+  mask was drawn before the hair changed in another view (``stale``): its
+  strokes stay, its old mask is not shown.
 * The eraser works on what its press touches: pressed within
   ``ERASER_RADIUS`` sketch pixels of a stroke, the gesture removes every
   stroke that near the cursor along the drag and leaves the mask alone
@@ -164,8 +166,7 @@ class SketchTools(Gesture):
     _points: list = field(default_factory=list)
     _erasing: Sketch | None = None
     _erase_mask: bool = False
-    _source: Sketch | None = None  # the sketch ``show`` scaled last (sketches never change)
-    _outline: np.ndarray | None = None  # the outline ``show`` was given last
+    _source: tuple = (None, None, False)  # ``show``'s last sketch, outline, stale (sketches never change)
 
     def __post_init__(self):
         self.set_tool(self.tool)
@@ -179,16 +180,21 @@ class SketchTools(Gesture):
         self.tool = tool
         self._points, self._erasing = [], None
 
-    def show(self, sketch: Sketch | None, view: View, outline: np.ndarray | None = None) -> None:
+    def show(
+        self, sketch: Sketch | None, view: View, outline: np.ndarray | None = None, stale: bool = False
+    ) -> None:
         """Show the session's ``sketch`` of ``view`` (None: an empty sketch); drops any gesture.
 
         outline : (n, n) bool, the hair's outline in ``view``, or None: the mask of a sketch
-            that has none (module doc)
+            that has none, or with ``stale`` the mask instead of the sketch's own (a mask drawn
+            before the hair changed in another view; the strokes stay; module doc)
         """
-        if sketch is None or sketch is not self._source or view != self.view or outline is not self._outline:
-            self._source, self._outline = sketch, outline  # scaled once per sketch and outline
+        key = (sketch, outline, stale)
+        same = all(a is b for a, b in zip(key, self._source, strict=True))
+        if sketch is None or view != self.view or not same:
+            self._source = key  # scaled once per sketch and outline
             base = (sketch or Sketch((SKETCH_SIZE, SKETCH_SIZE), view)).scaled_to(SKETCH_SIZE)
-            if not base.mask and outline is not None and np.any(outline):
+            if (stale or not base.mask) and outline is not None and np.any(outline):
                 g = SKETCH_SIZE / np.shape(outline)[0]
                 start = tuple(r * g for r in mask_to_polygons(np.asarray(outline, bool)))
                 base = Sketch(base.image_size, base.view, start, base.strokes)

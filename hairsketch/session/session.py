@@ -56,6 +56,19 @@ class Session:
     def __len__(self) -> int:
         return len(self.operations)
 
+    def sketch_is_stale(self) -> bool:
+        """Whether the current view's sketch predates the hair: the hair was last built or updated
+        in another view after this view's sketch was drawn, so its mask may no longer be the hair's
+        outline here (an Update takes it in full: the app shows the hair's outline instead)."""
+        view = self.state.view
+        for i in range(self.cursor - 1, -1, -1):
+            kind, at = self.operations[i]["kind"], self._states[i + 1].view
+            if kind in ("build", "edit"):
+                return at != view
+            if kind in ("sketch", "clear", "portrait") and at == view:
+                return False
+        return False
+
     # -- acting ---------------------------------------------------------------------
     def do(self, kind: str, params: dict | None = None, progress: Callable | None = None) -> State:
         """Compute ``kind`` on the current state and record it; returns the new state."""
