@@ -405,11 +405,12 @@ def test_cancel_and_update_in_another_view(app, fake_build):
     assert "Sketch the change" in app.errors[-1] and not app.worker.busy
     app.close_message()
     old = app.session.state.strands
-    app.set_view(View(90.0))
+    app.set_view(View(90.0))  # its mask predates the front's Update: the outline shown is built from
+    n = len(app.session.operations)
     app.build_single()  # Edit menu: "Rebuild from this view alone"
     _until_built(app)
-    last = app.session.operations[app.session.cursor - 1]
-    assert last["kind"] == "build" and app.session.state.strands is not old
+    assert [op["kind"] for op in app.session.operations[n:]] == ["sketch", "build"]
+    assert app.session.state.strands is not old
 
 
 def _dead_pid() -> int:

@@ -326,10 +326,21 @@ class App(DocumentActions, EditActions, PortraitActions):
         st = self.session.state
         if self.worker.busy or self._refuse(build_problem(st.sketch, st.portrait is not None)):
             return
+        if not self._take_shown_sketch():
+            return
         params = {"roots": int(self.config.roots), "seed": 0}
         if (self.config.s2o, self.config.o2v) != ("s2o", "o2v"):
             params.update(s2o=str(self.config.s2o), o2v=str(self.config.o2v))
         self._start("build", params, "building...")
+
+    def _take_shown_sketch(self) -> bool:
+        """Where this view's mask predates the hair the panel shows the hair's outline with the
+        view's strokes instead (``Session.sketch_is_stale``): record that sketch, so a build or an
+        Update takes what the user sees. False when it could not be recorded (the error is shown)."""
+        shown = self.sketch_panel.tools.sketch
+        if self.session.sketch_is_stale() and shown.mask:
+            return self._do("sketch", {"sketch": shown.to_dict()})
+        return True
 
     def update_hair(self) -> None:
         """Refine the current hair from this view's sketch with V2VNet (the ``edit`` operation)."""
@@ -337,10 +348,8 @@ class App(DocumentActions, EditActions, PortraitActions):
         if sketch is None or not (sketch.mask or sketch.strokes):
             self.error(NO_EDIT_SKETCH)
             return
-        shown = self.sketch_panel.tools.sketch
-        if self.session.sketch_is_stale() and shown.mask:  # the panel shows the hair's outline: take that
-            if not self._do("sketch", {"sketch": shown.to_dict()}):
-                return
+        if not self._take_shown_sketch():
+            return
         params = {"roots": int(self.config.roots), "seed": 0}
         if (self.config.s2o, self.config.v2v) != ("s2o", "v2v"):
             params.update(s2o=str(self.config.s2o), v2v=str(self.config.v2v))
