@@ -7,9 +7,10 @@
   and is built too; then one undo, so the file holds a redo branch and its
   cursor sits before the last build.
 * two_view: the bob sketch, built; the bust turned to the side (yaw 90);
-  there, the hair's silhouette lengthened 20 px behind the head with five
-  strokes down into it (written as sketches/side_bob_longer.json), and a
-  V2VNet edit.
+  there, the hair's outline (what the app starts the view's mask from)
+  lengthened 20 px behind the head with five strokes down into it (written
+  as sketches/side_bob_longer.json), and a V2VNet edit, its mask the hair's
+  outline in full (``outline: "full"``).
 * edited: the side-swept sketch, built; then every editing tool once: the
   bangs cut at the brows (front layer only), the flared ends trimmed off the
   silhouette, a wisp over the right temple selected on the scalp in the side
@@ -18,6 +19,11 @@
   at the tips, on all hair), and the hair over the left temple selected
   from the front and curled (5 mm ringlets, a turn per 22 mm).
   The strokes and lassos are ``EDITS`` below (sketch.json pixels, 512 x 512).
+
+``two_view_before_outline.hairsession`` is not made here: it is the two-view
+session as recorded before an ``edit`` wrote its ``outline`` (its mask joined
+to the hair's silhouette), kept as written so that the replay tests show
+such sessions replaying as they were.
 """
 
 from __future__ import annotations
@@ -25,12 +31,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from hairsketch.core.frame import View
-from hairsketch.core.raster import hair_maps
 from hairsketch.core.sketch import Sketch
 from hairsketch.eval.multiview import lengthened_sketch
+from hairsketch.pipeline import hair_outline
 from hairsketch.session.session import Session
 
 HERE = Path(__file__).resolve().parent
@@ -83,8 +87,7 @@ def two_view(out: Path) -> None:
     s.do("build", BUILD)
     side = View(90.0)
     s.do("view", side.to_dict())
-    silhouette = np.asarray(hair_maps(s.state.strands.rotated(side)).mask)
-    edit = lengthened_sketch(silhouette, side, 20)
+    edit = lengthened_sketch(hair_outline(s.state.strands, side), side, 20)
     edit.save(SKETCHES / "side_bob_longer.json")
     s.do("sketch", {"sketch": edit.to_dict()})
     s.do("edit", BUILD)
