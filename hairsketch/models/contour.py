@@ -194,9 +194,8 @@ def constrain(
     # fill and steer: beside the bust, the front half of the box stands for "in front of it"
     facing = _in_front(box, np.where(np.isfinite(bust_z), bust_z, box.center[2]))
     length2 = (raw**2).sum(0)
-    fill = (inside if fill_mask is None else _blocks(np.asarray(fill_mask, bool), w).any((-2, -1)))[
-        None
-    ] & facing
+    fills = inside if fill_mask is None else _blocks(np.asarray(fill_mask, bool), w).any((-2, -1))
+    fill = fills[None] & facing
     if config.fill_depth is not None:
         fill &= _within_profile(box, bust_z, config.fill_depth)
     cut = np.where(fill, threshold * config.fill, threshold)
