@@ -64,10 +64,12 @@ def check_params(kind: str, params: dict, where: str = "operation") -> None:
             raise OperationError(f"{where} ({kind}): params.{key} must be a {want.__name__}, got {_type(v)}")
         if want is int and not -_INT64 <= v < _INT64:
             raise OperationError(f"{where} ({kind}): params.{key} does not fit in int64")
-    if kind == "edit" and params.get("outline", "add") not in ("full", "add"):
-        raise OperationError(
-            f"{where} ({kind}): params.outline must be 'full' or 'add', got {params['outline']!r}"
-        )
+    if kind == "edit" and "outline" in params:  # none recorded: the older "add" (operations.make_op)
+        from hairsketch.pipeline import OUTLINES
+
+        if params["outline"] not in OUTLINES:
+            choices, got = " or ".join(repr(o) for o in OUTLINES), params["outline"]
+            raise OperationError(f"{where} ({kind}): params.outline must be {choices}, got {got!r}")
     roots = params.get("roots", 1)
     if roots < 1:
         raise OperationError(f"{where} ({kind}): params.roots must be at least 1, got {roots}")
